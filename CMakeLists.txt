@@ -1,0 +1,46 @@
+cmake_minimum_required(VERSION 3.25)
+project(tube_dem VERSION 0.1.0 LANGUAGES C CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+option(TUBE_WERROR "Treat warnings as errors" OFF)
+option(TUBE_NATIVE "Optimise for the build machine's CPU (-march=native)" ON)
+
+# -ffp-contract=off: no fused multiply-add reassociation, so results are the same
+# bits whatever the optimiser decides (determinism is a tested property).
+add_compile_options(-Wall -Wextra -ffp-contract=off)
+if(TUBE_WERROR)
+  add_compile_options(-Werror)
+endif()
+if(TUBE_NATIVE)
+  add_compile_options(-march=native)
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenMP REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(GTest REQUIRED)
+
+find_package(Threads REQUIRED)
+
+execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                OUTPUT_VARIABLE TUBE_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT TUBE_GIT_REVISION)
+  set(TUBE_GIT_REVISION "unknown")
+endif()
+
+add_subdirectory(engine)
+add_subdirectory(schemas)
+
+enable_testing()
+add_subdirectory(tests)
+add_subdirectory(bench)

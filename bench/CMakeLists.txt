@@ -1,0 +1,8 @@
+file(GLOB bench_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+if(TARGET tube_scene)
+  foreach(src ${bench_srcs})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src})
+    target_link_libraries(${name} PRIVATE tube_scene)
+  endforeach()
+endif()

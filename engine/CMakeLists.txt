@@ -1,0 +1,43 @@
+# Library targets follow the data flow of DESIGN.md section 1: the physics core
+# links no JSON or HDF5; specs and files sit in their own libraries; the scene
+# library ties them together for the CLI, the server, the tests and bench/.
+
+function(tube_library name)
+  cmake_parse_arguments(ARG "" "" "DIRS;DEPS" ${ARGN})
+  set(srcs "")
+  foreach(d ${ARG_DIRS})
+    file(GLOB s CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${d}/*.cpp)
+    list(APPEND srcs ${s})
+  endforeach()
+  if(NOT srcs)
+    return()
+  endif()
+  add_library(${name} STATIC ${srcs})
+  target_include_directories(${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(${name} PUBLIC Eigen3::Eigen ${ARG_DEPS})
+endfunction()
+
+# Shapes and exact mass properties.
+tube_library(tube_geometry DIRS geometry)
+# Pure feature distance kernels.
+tube_library(tube_collision DIRS collision)
+# Bodies, laws, neighbour lists, the World step, walls, observers.
+tube_library(tube_core DIRS body law world loading observe
+             DEPS tube_geometry tube_collision OpenMP::OpenMP_CXX)
+# Run specs parsed and validated against schemas/ (valijson).
+tube_library(tube_spec DIRS spec DEPS tube_geometry nlohmann_json::nlohmann_json tube_schemas)
+# NDJSON sink, HDF5 result files.
+tube_library(tube_io DIRS io DEPS nlohmann_json::nlohmann_json ${HDF5_C_LIBRARIES})
+if(TARGET tube_io)
+  target_include_directories(tube_io PUBLIC ${HDF5_INCLUDE_DIRS})
+  target_compile_definitions(tube_io PUBLIC ${HDF5_DEFINITIONS})
+endif()
+# Scene builders and run drivers.
+tube_library(tube_scene DIRS scene DEPS tube_core tube_spec tube_io)
+if(TARGET tube_scene)
+  target_compile_definitions(tube_scene PRIVATE TUBE_VERSION="${PROJECT_VERSION}"
+                             TUBE_GIT_REVISION="${TUBE_GIT_REVISION}")
+  # The engine CLI (thin main).
+  add_executable(dem cli/main.cpp)
+  target_link_libraries(dem PRIVATE tube_scene)
+endif()

@@ -1,0 +1,86 @@
+// Run specification after parsing and validation: every value present and
+// checked (DESIGN.md section 4). SI units. Produced by parse_spec(); consumed by
+// the scene builders.
+#pragma once
+
+#include <array>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "core/types.hpp"
+#include "geometry/shape.hpp"
+
+namespace tube {
+
+struct ContactSettings {
+  double kn = 5.5e6;             // normal stiffness k_n (N/m)
+  double kt = 5.5e6;             // tangential stiffness k_t (N/m)
+  double friction = 0.3;         // Coulomb coefficient mu between bodies (-)
+  double wall_friction = 0.3;    // Coulomb coefficient mu against walls (-)
+  double normal_damping = 0.0;   // damping ratio zeta of the normal dashpot (-)
+};
+
+struct TimeSettings {
+  std::optional<double> dt;        // time step (s); absent = fraction of the estimate
+  double numerical_damping = 0.0;  // Cundall damping of body resultants, [0, 1) (-)
+};
+
+struct OutputSettings {
+  double history_every = 0;   // simulated seconds between history rows (0 = every step)
+  double snapshot_every = 0;  // simulated seconds between snapshots (0 = none) (s)
+};
+
+struct ShapeSpec {
+  enum class Kind { sphere, box, shell_sector, polyhedron } kind = Kind::sphere;
+  double radius = 0;                     // sphere radius (m)
+  Vec3 size = Vec3::Zero();              // box outer extent (m)
+  double rounding_radius = 0;            // box / polyhedron rounding radius (m)
+  std::vector<Vec3> vertices;            // polyhedron vertices, local frame (m)
+  std::vector<std::vector<int>> faces;   // polyhedron faces
+};
+
+struct BodySpec {
+  ShapeSpec shape;
+  double density = 0;                        // kg/m^3
+  Vec3 position = Vec3::Zero();              // centre of mass, world (m)
+  Quat orientation = Quat::Identity();       // local frame -> world
+  Vec3 velocity = Vec3::Zero();              // world (m/s)
+  Vec3 angular_velocity = Vec3::Zero();      // world (rad/s)
+  bool driven = false;                       // velocity imposed, never changed
+};
+
+struct WallSpec {
+  enum class Kind { plane, cylinder } kind = Kind::plane;
+  std::string name;
+  Vec3 point = Vec3::Zero();     // plane: a point on it; cylinder: a point on the axis (m)
+  Vec3 normal = Vec3::UnitZ();   // plane: unit normal towards the side it holds bodies on
+  Vec3 axis = Vec3::UnitZ();     // cylinder: unit axis direction
+  double radius = 0;             // cylinder radius (m); bodies are held inside
+  Vec3 velocity = Vec3::Zero();  // imposed translation velocity (m/s)
+};
+
+struct SceneSpec {
+  double duration = 0;                          // simulated time (s)
+  Vec3 gravity = Vec3(0, 0, -9.81);             // m/s^2
+  std::vector<BodySpec> bodies;
+  std::vector<WallSpec> walls;
+};
+
+struct RunSpec {
+  std::string kind;   // "scene" (more kinds come with later issues)
+  std::string name;
+  std::uint64_t seed = 42;
+  int threads = 0;    // 0 = let the CLI/OMP decide
+  ContactSettings contact;
+  TimeSettings time;
+  OutputSettings output;
+  ShellGeometry shell;
+  double shell_density = 2000;  // kg/m^3
+  SceneSpec scene;
+  nlohmann::json resolved;  // the spec with every default applied (what `dem validate` prints)
+};
+
+}  // namespace tube

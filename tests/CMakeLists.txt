@@ -1,0 +1,23 @@
+include(GoogleTest)
+
+# One GoogleTest executable per test file. A file named <module>_..._test.cpp links
+# the library tube_<module> when it exists (geometry, collision, core, spec, io),
+# else tube_scene; so each module's tests build without the rest of the engine.
+file(GLOB_RECURSE test_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+foreach(src ${test_srcs})
+  get_filename_component(name ${src} NAME_WE)
+  string(REGEX MATCH "^[a-z]+" module ${name})
+  if(TARGET tube_${module})
+    set(lib tube_${module})
+  else()
+    set(lib tube_scene)
+  endif()
+  if(NOT TARGET ${lib})
+    continue()
+  endif()
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE ${lib} GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    TUBE_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TUBE_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+endforeach()
