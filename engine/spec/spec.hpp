@@ -23,6 +23,16 @@ struct ContactSettings {
   double normal_damping = 0.0;   // damping ratio zeta of the normal dashpot (-)
 };
 
+// Bond law of the paper, Eqs. 2.1 and 2.2 (used from the shells issue on).
+struct BondSettings {
+  double kI = 5.5e6;            // mode I (opening) stiffness k_I (N/m)
+  double kII = 5.5e6;           // mode II (sliding) stiffness k_II (N/m)
+  double fI = 85;               // mode I yield force f_I* (N)
+  double fII = 50;              // mode II yield force f_II* (N)
+  double q = 2;                 // shape exponent of the yield function (-)
+  double weibull_modulus = 0;   // 0 = every interface has f_I*; > 0 = Weibull scatter (-)
+};
+
 struct TimeSettings {
   std::optional<double> dt;        // time step (s); absent = fraction of the estimate
   double numerical_damping = 0.0;  // Cundall damping of body resultants, [0, 1) (-)
@@ -75,6 +85,7 @@ struct RunSpec {
   std::uint64_t seed = 42;
   int threads = 0;    // 0 = let the CLI/OMP decide
   ContactSettings contact;
+  BondSettings bond;
   TimeSettings time;
   OutputSettings output;
   ShellGeometry shell;
