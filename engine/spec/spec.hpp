@@ -54,7 +54,7 @@ struct ShapeSpec {
 
 struct BodySpec {
   ShapeSpec shape;
-  double density = 0;                        // kg/m^3
+  double density = 2000;                     // kg/m^3 (schema default: the paper's baked clay)
   Vec3 position = Vec3::Zero();              // centre of mass, world (m)
   Quat orientation = Quat::Identity();       // local frame -> world
   Vec3 velocity = Vec3::Zero();              // world (m/s)

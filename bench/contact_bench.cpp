@@ -1,0 +1,163 @@
+// Contact throughput of the engine on a dense packing of shell sectors.
+//
+// Scene: NX x NY x NZ shells (default 6 x 6 x 6 = 216 shells = 2,592 sectors, the
+// size of the reference measurement in issue 2), each shell 12 unbonded sectors
+// of the default geometry, axes along x, stacked in a box of 6 plane walls with
+// the shells pressed into each other and into the walls by `squeeze` (m), under
+// gravity and friction. After a warm-up the same state is stepped with 1 and
+// with 2 threads; the figures printed are steps per second, active interactions
+// (sub-element contacts that overlap) per second and ns per active interaction
+// per step, and the speed-up. The two runs must end in the same bits.
+//
+// Usage: contact_bench [NX NY NZ] [--steps N] [--warmup N] [--squeeze M] [--only THREADS]
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+
+#include <omp.h>
+
+#include "scene/shells.hpp"
+#include "world/world.hpp"
+
+using namespace tube;
+
+namespace {
+
+struct Figures {
+  double steps_per_s, contacts, ns_per_contact;
+  std::uint64_t hash;
+  std::int64_t rebuilds;
+};
+
+Figures measure(World w, int threads, int steps) {
+  omp_set_num_threads(threads);
+  double contact_steps = 0;
+  const std::int64_t r0 = w.stats().rebuilds;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int s = 0; s < steps; ++s) {
+    w.step();
+    contact_steps += static_cast<double>(w.stats().active_contacts);
+  }
+  const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (w.diagnostics().any()) {
+    std::fprintf(stderr, "bench scene failed: %s\n", w.diagnostics().first_what.c_str());
+    std::exit(1);
+  }
+  return {steps / el, contact_steps / steps, el * 1e9 / contact_steps, w.state_hash(),
+          w.stats().rebuilds - r0};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int n[3] = {6, 6, 6};
+  int steps = 2000, warmup = 500;
+  double squeeze = 2e-6;
+  int only = 0;  // measure only this thread count (for profiling)
+  int pos = 0;
+  for (int k = 1; k < argc; ++k) {
+    if (!std::strcmp(argv[k], "--steps") && k + 1 < argc) {
+      steps = std::atoi(argv[++k]);
+    } else if (!std::strcmp(argv[k], "--warmup") && k + 1 < argc) {
+      warmup = std::atoi(argv[++k]);
+    } else if (!std::strcmp(argv[k], "--only") && k + 1 < argc) {
+      only = std::atoi(argv[++k]);
+    } else if (!std::strcmp(argv[k], "--squeeze") && k + 1 < argc) {
+      squeeze = std::atof(argv[++k]);
+    } else if (pos < 3) {
+      n[pos++] = std::atoi(argv[k]);
+    } else {
+      std::fprintf(stderr, "usage: contact_bench [NX NY NZ] [--steps N] [--warmup N] [--squeeze M]\n");
+      return 2;
+    }
+  }
+
+  WorldSettings s;  // the paper's stiffnesses, mu = 0.3
+  s.dt = 2e-7;      // the default time step of the shell runs (DESIGN.md section 2)
+  s.normal_damping = 0.05;
+  World w(s);
+  const ShellGeometry g;
+  const Shape sector = make_shell_sector(g);
+  const int sh = w.add_shape(sector);
+  const double D = 2 * g.outer_radius - squeeze, L = g.length - squeeze;
+  // Shell axis along world x: local z -> world x.
+  const Quat axis_x(Eigen::AngleAxisd(M_PI / 2, Vec3::UnitY()));
+  for (int i = 0; i < n[0]; ++i)
+    for (int j = 0; j < n[1]; ++j)
+      for (int k = 0; k < n[2]; ++k) {
+        // Turn every shell by a different angle about its axis, so the sector
+        // interfaces do not line up from shell to shell.
+        const Quat spin(Eigen::AngleAxisd(0.37 * (i + 3 * j + 7 * k), Vec3::UnitZ()));
+        const Vec3 c((i + 0.5) * L, (j + 0.5) * D, (k + 0.5) * D);
+        for (const Pose& p : shell_sector_poses(sector, g.sectors, c, axis_x * spin))
+          w.add_body(sh, 2000, p.position, p.orientation, Vec3::Zero(), Vec3::Zero(), false);
+      }
+  const Vec3 hi(n[0] * L, n[1] * D, n[2] * D);
+  auto plane = [&](const char* name, Vec3 point, Vec3 normal) {
+    Wall wl;
+    wl.name = name;
+    wl.point = point;
+    wl.normal = normal;
+    w.add_wall(wl);
+  };
+  plane("x0", Vec3::Zero(), Vec3::UnitX());
+  plane("y0", Vec3::Zero(), Vec3::UnitY());
+  plane("z0", Vec3::Zero(), Vec3::UnitZ());
+  plane("x1", hi, -Vec3::UnitX());
+  plane("y1", hi, -Vec3::UnitY());
+  plane("z1", hi, -Vec3::UnitZ());
+
+  std::printf("contact_bench: %d shells, %d sector bodies, dt %.3g s (stability estimate %.3g s)\n",
+              n[0] * n[1] * n[2], w.body_count(), s.dt, w.critical_time_step());
+  omp_set_num_threads(only > 0 ? only : 2);
+  w.run(warmup);
+  std::printf("after %d warm-up steps: %lld body pairs, %lld active contacts, skin %.3g m\n",
+              warmup, static_cast<long long>(w.stats().listed_pairs),
+              static_cast<long long>(w.stats().active_contacts), w.skin());
+
+  {
+    const ContactCounts c = w.contact_counts();
+    std::printf("  listed: %lld vertex contacts, %lld edge contacts, %lld wall contacts\n"
+                "  active: %lld vertex-vertex, %lld vertex-edge, %lld vertex-face, %lld edge-edge, "
+                "%lld wall\n",
+                (long long)c.listed_vertex, (long long)c.listed_edge, (long long)c.listed_wall,
+                (long long)c.active_vv, (long long)c.active_ve, (long long)c.active_vf,
+                (long long)c.active_ee, (long long)c.active_wall);
+  }
+  {
+    long long touching = 0, vlisted_idle = 0, elisted_idle = 0;
+    for (const BodyPair& p : w.body_pairs()) {
+      bool any = false;
+      for (int k = p.v0; k < p.v1; ++k) any |= w.vertex_contacts()[k].active != 0;
+      for (int k = p.e0; k < p.e1; ++k) any |= w.edge_contacts()[k].active != 0;
+      touching += any;
+      if (!any) {
+        vlisted_idle += p.v1 - p.v0;
+        elisted_idle += p.e1 - p.e0;
+      }
+    }
+    std::printf("  body pairs touching: %lld of %zu; contacts listed in untouching pairs: %lld vertex, %lld edge\n",
+                touching, w.body_pairs().size(), vlisted_idle, elisted_idle);
+  }
+  if (only > 0) {
+    const Figures f = measure(w, only, steps);
+    std::printf("threads %d: %.1f steps/s, %.0f active interactions, %.1f ns per active interaction per step\n",
+                only, f.steps_per_s, f.contacts, f.ns_per_contact);
+    return 0;
+  }
+  const Figures f1 = measure(w, 1, steps);
+  const Figures f2 = measure(w, 2, steps);
+  for (const auto& [t, f] : {std::pair{1, f1}, std::pair{2, f2}}) {
+    std::printf("threads %d: %.1f steps/s, %.0f active interactions, %.3g interactions/s, "
+                "%.1f ns per active interaction per step, %lld rebuilds\n",
+                t, f.steps_per_s, f.contacts, f.steps_per_s * f.contacts, f.ns_per_contact,
+                static_cast<long long>(f.rebuilds));
+  }
+  std::printf("speed-up 1 -> 2 threads: %.2f; reference (Rockable, this machine type): "
+              "800 ns (1 thread), 560 ns (2 threads) per active interaction per step\n",
+              f1.ns_per_contact / f2.ns_per_contact);
+  std::printf("bit-identical across thread counts: %s\n", f1.hash == f2.hash ? "yes" : "NO");
+  return f1.hash == f2.hash ? 0 : 1;
+}

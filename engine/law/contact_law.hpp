@@ -1,0 +1,53 @@
+// Frictional contact law between rounded sub-elements (paper section 2.1,
+// Fig. 3d-f; DESIGN.md section 2). Pure function: kinematics, parameters and
+// tangential history in; force and new history out.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/types.hpp"
+
+namespace tube {
+
+struct ContactLawParams {
+  double kn;        // normal stiffness (N/m)
+  double kt;        // tangential stiffness (N/m)
+  double mu;        // Coulomb coefficient (-)
+  double two_zeta;  // 2 x damping ratio: c_n = 2 zeta sqrt(k_n m_eff) (-)
+};
+
+// n: unit normal from body i to body j; overlap: delta_n > 0 (m); vrel: velocity
+// of j's material point relative to i's at the contact point (m/s); meff: reduced
+// mass (kg); dt (s). ft: tangential force on j, carried across steps (N).
+// Returns the total force on j (N); the force on i is its opposite.
+//
+//   f_n = k_n delta_n + c_n d(delta_n)/dt, clamped at 0 (no attraction);
+//   f_t <- rotate(f_t) - k_t v_t dt, capped at mu f_n (Coulomb).
+//
+// The dashpot acts on the normal force only and is never accumulated into the
+// tangential spring, so no viscous term depends on dt.
+inline Vec3 frictional_contact_force(const Vec3& n, double overlap, const Vec3& vrel,
+                                     double meff, double dt, const ContactLawParams& p,
+                                     Vec3& ft) {
+  const double vn = vrel.dot(n);  // > 0 when separating: d(delta)/dt = -vn
+  double fn = p.kn * overlap - p.two_zeta * std::sqrt(p.kn * meff) * vn;
+  fn = std::max(fn, 0.0);
+
+  // Carry the spring into the current tangent plane, keeping its magnitude
+  // (the contact plane rotates with the bodies).
+  const double ft2_old = ft.squaredNorm();
+  if (ft2_old > 0) {
+    ft -= ft.dot(n) * n;
+    const double ft2_new = ft.squaredNorm();
+    if (ft2_new > 0) ft *= std::sqrt(ft2_old / ft2_new);
+  }
+  const Vec3 vt = vrel - vn * n;
+  ft -= (p.kt * dt) * vt;
+  const double cap = p.mu * fn;
+  const double ft2 = ft.squaredNorm();
+  if (ft2 > cap * cap) ft *= cap / std::sqrt(ft2);
+  return fn * n + ft;
+}
+
+}  // namespace tube

@@ -1,0 +1,131 @@
+#include "scene/build.hpp"
+
+#include <sstream>
+#include <stdexcept>
+
+#include "spec/spec_error.hpp"
+
+namespace tube {
+
+WorldSettings world_settings(const RunSpec& spec) {
+  WorldSettings w;
+  w.kn = spec.contact.kn;
+  w.kt = spec.contact.kt;
+  w.friction = spec.contact.friction;
+  w.wall_friction = spec.contact.wall_friction;
+  w.normal_damping = spec.contact.normal_damping;
+  w.numerical_damping = spec.time.numerical_damping;
+  w.gravity = spec.scene.gravity;
+  if (spec.time.dt) w.dt = *spec.time.dt;
+  return w;
+}
+
+Shape make_shape(const ShapeSpec& s, const ShellGeometry& shell) {
+  switch (s.kind) {
+    case ShapeSpec::Kind::sphere:
+      return make_sphere(s.radius);
+    case ShapeSpec::Kind::box:
+      return make_box(s.size, s.rounding_radius);
+    case ShapeSpec::Kind::shell_sector:
+      return make_shell_sector(shell);
+    case ShapeSpec::Kind::polyhedron:
+      return make_convex_polyhedron(s.vertices, s.faces, s.rounding_radius);
+  }
+  throw std::logic_error("unhandled shape kind");
+}
+
+namespace {
+const char* shape_key(ShapeSpec::Kind k) {
+  switch (k) {
+    case ShapeSpec::Kind::sphere: return "sphere";
+    case ShapeSpec::Kind::box: return "box";
+    case ShapeSpec::Kind::shell_sector: return "shell_sector";
+    case ShapeSpec::Kind::polyhedron: return "polyhedron";
+  }
+  return "?";
+}
+}  // namespace
+
+BuiltScene build_scene(const RunSpec& spec) {
+  BuiltScene out;
+  std::vector<SpecIssue> issues;
+  WorldSettings ws = world_settings(spec);
+  // A provisional dt: the real one is checked against the estimate below.
+  if (!spec.time.dt) ws.dt = 1.0;
+  out.world = std::make_unique<World>(ws);
+  World& w = *out.world;
+
+  // One shape per distinct body shape spec would save memory; bodies of the same
+  // spec share a shape. Shell sectors all share one.
+  int sector_shape = -1;
+  for (size_t i = 0; i < spec.scene.bodies.size(); ++i) {
+    const BodySpec& b = spec.scene.bodies[i];
+    const std::string ptr = "/bodies/" + std::to_string(i);
+    int s = -1;
+    try {
+      if (b.shape.kind == ShapeSpec::Kind::shell_sector) {
+        if (sector_shape < 0) sector_shape = w.add_shape(make_shape(b.shape, spec.shell));
+        s = sector_shape;
+      } else {
+        s = w.add_shape(make_shape(b.shape, spec.shell));
+      }
+    } catch (const std::invalid_argument& e) {
+      const std::string where = b.shape.kind == ShapeSpec::Kind::shell_sector
+                                    ? std::string("/shell")
+                                    : ptr + "/shape/" + shape_key(b.shape.kind);
+      issues.push_back({where, e.what()});
+      continue;
+    }
+    const int id = w.add_body(s, b.density, b.position, b.orientation, b.velocity,
+                              b.angular_velocity, b.driven);
+    if (b.driven) out.driven_bodies.push_back(id);
+  }
+  for (const WallSpec& ws_ : spec.scene.walls) {
+    Wall wall;
+    wall.kind = ws_.kind == WallSpec::Kind::plane ? Wall::Kind::plane : Wall::Kind::cylinder;
+    wall.name = ws_.name;
+    wall.point = ws_.point;
+    wall.normal = ws_.normal;
+    wall.axis = ws_.axis;
+    wall.radius = ws_.radius;
+    wall.velocity = ws_.velocity;
+    w.add_wall(wall);
+  }
+  if (!issues.empty()) throw SpecError(issues);
+
+  // Bodies must not start inside each other or a wall (relative tolerance: a
+  // billionth of the rounding radius, so exact touching is allowed).
+  const auto overlaps = w.initial_overlaps(1e-9);
+  for (const auto& o : overlaps) {
+    std::ostringstream os;
+    if (o.body_b >= 0) {
+      os << "body " << o.body_a << " overlaps body " << o.body_b << " by " << o.overlap
+         << " m at the start";
+      issues.push_back({"/bodies/" + std::to_string(o.body_b) + "/position", os.str()});
+    } else {
+      const int wi = -1 - o.body_b;
+      os << "body " << o.body_a << " overlaps wall '" << spec.scene.walls[wi].name << "' by "
+         << o.overlap << " m at the start";
+      issues.push_back({"/bodies/" + std::to_string(o.body_a) + "/position", os.str()});
+    }
+    if (issues.size() >= 20) break;  // enough to see the pattern
+  }
+
+  out.dt_critical = w.critical_time_step();
+  if (spec.time.dt) {
+    if (*spec.time.dt > out.dt_critical) {
+      std::ostringstream os;
+      os << "time step " << *spec.time.dt << " s is above the stability estimate "
+         << out.dt_critical << " s (2 / omega_max from the stiffnesses and masses)";
+      issues.push_back({"/time/dt", os.str()});
+    }
+  } else {
+    out.dt_from_estimate = true;
+    w.settings().dt = std::isfinite(out.dt_critical) ? kDefaultDtFraction * out.dt_critical
+                                                     : 1e-6;
+  }
+  if (!issues.empty()) throw SpecError(issues);
+  return out;
+}
+
+}  // namespace tube

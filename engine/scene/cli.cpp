@@ -1,0 +1,159 @@
+#include "scene/cli.hpp"
+
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <omp.h>
+
+#include "scene/build.hpp"
+#include "scene/run.hpp"
+#include "spec/parse.hpp"
+#include "spec/spec_error.hpp"
+
+namespace tube {
+
+namespace {
+
+constexpr int kExitFailed = 1;
+constexpr int kExitUsage = 2;
+constexpr int kExitInvalid = 3;
+
+const char* kUsage =
+    "usage:\n"
+    "  dem run SPEC.json --out DIR [--threads N] [--run-id ID]\n"
+    "  dem validate SPEC.json\n"
+    "  dem version\n"
+    "SPEC.json may be '-' for standard input.\n";
+
+int usage(const std::string& why) {
+  std::cerr << "dem: " << why << "\n" << kUsage;
+  return kExitUsage;
+}
+
+bool read_text(const std::string& path, std::string* text) {
+  if (path == "-") {
+    std::ostringstream os;
+    os << std::cin.rdbuf();
+    *text = os.str();
+    return true;
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return false;
+  std::ostringstream os;
+  os << in.rdbuf();
+  *text = os.str();
+  return static_cast<bool>(in) || in.eof();
+}
+
+int report_invalid(const SpecError& e, const std::string& path) {
+  std::cerr << "dem: " << path << " is not a valid run spec"
+            << (e.syntax() ? " (not JSON)" : "") << ":\n";
+  for (const SpecIssue& i : e.issues())
+    std::cerr << "  " << (i.pointer.empty() ? "(document)" : i.pointer) << ": " << i.message << "\n";
+  nlohmann::json errors = nlohmann::json::array();
+  for (const SpecIssue& i : e.issues()) errors.push_back({{"pointer", i.pointer}, {"message", i.message}});
+  std::cout << nlohmann::json{{"valid", false}, {"syntax_error", e.syntax()}, {"errors", errors}}.dump()
+            << "\n";
+  return kExitInvalid;
+}
+
+}  // namespace
+
+int dem_main(int argc, char** argv) {
+  std::vector<std::string> args(argv + 1, argv + argc);
+  if (args.empty()) return usage("missing command");
+  const std::string cmd = args[0];
+  if (cmd == "version" || cmd == "--version") {
+    std::cout << engine_version() << "\n";
+    return 0;
+  }
+  if (cmd == "help" || cmd == "--help" || cmd == "-h") {
+    std::cout << kUsage;
+    return 0;
+  }
+  if (cmd != "run" && cmd != "validate") return usage("unknown command '" + cmd + "'");
+
+  std::string spec_path, out_dir, run_id = "local";
+  int threads = 0;
+  for (size_t k = 1; k < args.size(); ++k) {
+    const std::string& a = args[k];
+    auto value = [&](const char* name) -> const std::string* {
+      if (k + 1 >= args.size()) return nullptr;
+      (void)name;
+      return &args[++k];
+    };
+    if (a == "--out" && cmd == "run") {
+      const std::string* v = value("--out");
+      if (!v) return usage("--out needs a directory");
+      out_dir = *v;
+    } else if (a == "--threads" && cmd == "run") {
+      const std::string* v = value("--threads");
+      if (!v) return usage("--threads needs a number");
+      char* end = nullptr;
+      const long t = std::strtol(v->c_str(), &end, 10);
+      if (*end != '\0' || t < 1 || t > 1024) return usage("--threads must be a whole number from 1 to 1024");
+      threads = static_cast<int>(t);
+    } else if (a == "--run-id" && cmd == "run") {
+      const std::string* v = value("--run-id");
+      if (!v) return usage("--run-id needs a value");
+      run_id = *v;
+    } else if (!a.empty() && a[0] == '-' && a != "-") {
+      return usage("unknown option '" + a + "' for '" + cmd + "'");
+    } else if (spec_path.empty()) {
+      spec_path = a;
+    } else {
+      return usage("unexpected argument '" + a + "'");
+    }
+  }
+  if (spec_path.empty()) return usage("missing SPEC.json");
+  if (cmd == "run" && out_dir.empty()) return usage("missing --out DIR");
+
+  std::string text;
+  if (!read_text(spec_path, &text)) {
+    std::cerr << "dem: cannot read " << spec_path << "\n";
+    return kExitUsage;
+  }
+  RunSpec spec;
+  try {
+    spec = parse_spec(text);
+  } catch (const SpecError& e) {
+    return report_invalid(e, spec_path);
+  }
+
+  if (cmd == "validate") {
+    try {
+      if (spec.kind == "scene") {
+        const BuiltScene scene = build_scene(spec);
+        std::cerr << "dem: valid; " << scene.world->body_count() << " bodies, time step "
+                  << scene.world->settings().dt << " s"
+                  << (scene.dt_from_estimate ? " (default)" : "") << ", stability estimate "
+                  << scene.dt_critical << " s\n";
+      }
+    } catch (const SpecError& e) {
+      return report_invalid(e, spec_path);
+    }
+    std::cout << spec.resolved.dump(2) << "\n";
+    return 0;
+  }
+
+  if (threads == 0 && spec.threads > 0) threads = spec.threads;
+  if (threads > 0) omp_set_num_threads(threads);
+  RunOptions opt;
+  opt.out_dir = out_dir;
+  opt.run_id = run_id;
+  try {
+    run_spec(spec, opt);
+  } catch (const SpecError& e) {
+    return report_invalid(e, spec_path);
+  } catch (const std::exception& e) {
+    std::cerr << "dem: run failed: " << e.what() << "\n";
+    return kExitFailed;
+  }
+  return 0;
+}
+
+}  // namespace tube

@@ -1,0 +1,38 @@
+// Run drivers: step a built scene to the end, feed the observers, write the
+// sinks (NDJSON live on a stream, result.h5 complete at the end).
+#pragma once
+
+#include <iostream>
+#include <stdexcept>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "spec/spec.hpp"
+
+namespace tube {
+
+struct RunOptions {
+  std::string out_dir;          // result.h5 goes here (created if missing)
+  std::string run_id = "local";
+  std::ostream* ndjson = &std::cout;  // one JSON object per line
+  std::ostream* log = &std::cerr;     // human messages
+  double progress_interval_s = 1.0;   // wall-clock seconds between progress lines
+};
+
+// A run that could not finish: the physics went wrong (non-finite values,
+// excessive overlaps, lost contacts) or a file could not be written. The
+// message says where and when.
+class RunFailed : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Runs a validated spec to completion and returns its summary. Throws SpecError
+// for semantic errors found while building, RunFailed when the run fails.
+nlohmann::json run_spec(const RunSpec& spec, const RunOptions& options);
+
+// Engine version string ("0.1.0 (git abc1234)").
+std::string engine_version();
+
+}  // namespace tube

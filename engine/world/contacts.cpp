@@ -1,0 +1,791 @@
+// Neighbour list (broad and narrow phase) and contact forces of the World.
+//
+// Two-level Verlet list, as in Rockable: body pairs whose bounding spheres are
+// closer than the skin, then, for each pair, the sub-element pairs (vertex-vertex,
+// vertex-edge, vertex-face, edge-edge) whose core features are closer than
+// r_i + r_j + skin. The list is rebuilt only when some pair of bodies may have
+// closed the skin since the last rebuild (a conservative bound on the motion of
+// every feature), so no contact can appear unseen between rebuilds. Tangential
+// spring history is keyed by the feature pair and carried across rebuilds.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <unordered_map>
+
+#include <omp.h>
+
+#include "collision/distance.hpp"
+#include "law/contact_law.hpp"
+#include "world/world.hpp"
+
+namespace tube {
+
+namespace {
+
+// Identities of contacts, for carrying the tangential history over a rebuild:
+// a vertex contact is (vertex, other body), an edge contact (edge, edge).
+inline std::uint64_t pack(std::int32_t x, std::int32_t y) {
+  return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(x)) << 32) |
+         static_cast<std::uint32_t>(y);
+}
+inline std::uint64_t wall_key(std::int32_t wall, std::int32_t vertex) {
+  return (static_cast<std::uint64_t>(wall) << 32) | static_cast<std::uint32_t>(vertex);
+}
+
+// Run body(begin, end, out) over [0, n) in contiguous blocks, one per thread, and
+// concatenate the per-thread outputs in block order: the result is the same as a
+// serial loop's, whatever the number of threads.
+template <class T, class F>
+std::vector<T> collect_in_order(int n, F body) {
+  const int nt = std::max(1, std::min(omp_get_max_threads(), n));
+  std::vector<std::vector<T>> parts(nt);
+#pragma omp parallel num_threads(nt)
+  {
+    const int t = omp_get_thread_num();
+    const int b = static_cast<int>(static_cast<long long>(n) * t / nt);
+    const int e = static_cast<int>(static_cast<long long>(n) * (t + 1) / nt);
+    body(b, e, parts[t]);
+  }
+  size_t total = 0;
+  for (auto& p : parts) total += p.size();
+  std::vector<T> out;
+  out.reserve(total);
+  for (auto& p : parts) out.insert(out.end(), p.begin(), p.end());
+  return out;
+}
+
+// Largest displacement of any point of a body within `bound` of its centre,
+// from (x0, q0) to (x, q): |dx| + bound * angle, with angle <= pi |dq.vec|.
+inline double motion_bound(const Vec3& x, const Quat& q, const Vec3& x0, const Quat& q0,
+                           double bound) {
+  const Quat dq = q * q0.conjugate();
+  return (x - x0).norm() + bound * M_PI * dq.vec().norm();
+}
+
+// Whether an edge pair must be listed: its segments are within `cut2` (squared)
+// and, for clearly non-parallel edges, the closest points of the two lines are
+// inside the segments or close enough to get there. Moving either line by up to
+// `margin` moves its closest-point parameter by about margin / (|d| sin angle);
+// the pair is kept unless a parameter is further outside [0, 1] than 4x that.
+// Nearly parallel pairs (sin angle < 0.1) are always kept.
+inline bool edge_pair_may_touch(const Vec3& a0, const Vec3& a1, const Vec3& b0, const Vec3& b1,
+                                double cut2, double margin) {
+  if (!(segment_segment_dist2(a0, a1, b0, b1) < cut2)) return false;
+  const Vec3 da = a1 - a0, db = b1 - b0, r = b0 - a0;
+  const Vec3 c = da.cross(db);
+  const double cc = c.squaredNorm(), aa = da.squaredNorm(), bb = db.squaredNorm();
+  if (cc < 0.01 * aa * bb) return true;
+  const double s = r.cross(db).dot(c) / cc, t = r.cross(da).dot(c) / cc;
+  const double sin_angle = std::sqrt(cc / (aa * bb));
+  const double ms = 4 * margin / (std::sqrt(aa) * sin_angle);
+  const double mt = 4 * margin / (std::sqrt(bb) * sin_angle);
+  return s > -ms && s < 1 + ms && t > -mt && t < 1 + mt;
+}
+
+}  // namespace
+
+bool World::neighbor_list_stale() const {
+  double d1 = 0, d2 = 0;  // the two largest body motions
+  for (int b = 0; b < body_count(); ++b) {
+    const double d = motion_bound(x_[b], q_[b], x_ref_[b], q_ref_[b], bound_[b]);
+    if (d > d1) {
+      d2 = d1;
+      d1 = d;
+    } else if (d > d2) {
+      d2 = d;
+    }
+  }
+  double dw = 0;
+  for (size_t w = 0; w < walls_.size(); ++w) dw = std::max(dw, (walls_[w].point - wall_ref_[w]).norm());
+  return d1 + std::max(d2, dw) >= skin_;
+}
+
+void World::rebuild_neighbor_list() {
+  const int n = body_count();
+  if (skin_ <= 0) {
+    if (settings_.neighbor_skin > 0) {
+      skin_ = settings_.neighbor_skin;
+    } else {
+      double rmin = std::numeric_limits<double>::infinity();
+      for (int b = 0; b < n; ++b) rmin = std::min(rmin, radius_[b]);
+      skin_ = n > 0 ? 0.2 * rmin : 0;
+    }
+  }
+  const double skin = skin_;
+
+  // --- broad phase: body pairs, through a uniform grid of cells ---------------
+  double bmax = 0;
+  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity());
+  Vec3 hi = -lo;
+  for (int b = 0; b < n; ++b) {
+    bmax = std::max(bmax, bound_[b]);
+    lo = lo.cwiseMin(x_[b]);
+    hi = hi.cwiseMax(x_[b]);
+  }
+  double cell = 2 * bmax + skin;
+  std::array<long long, 3> dims{1, 1, 1};
+  if (n > 0) {
+    // Grow the cell until the grid has at most ~4 cells per body.
+    for (;;) {
+      for (int k = 0; k < 3; ++k) dims[k] = static_cast<long long>((hi[k] - lo[k]) / cell) + 1;
+      if (dims[0] * dims[1] * dims[2] <= 4LL * n + 64) break;
+      cell *= 1.5;
+    }
+  }
+  const long long ncell = dims[0] * dims[1] * dims[2];
+  std::vector<std::array<int, 3>> bc(n);
+  std::vector<int> cstart(ncell + 1, 0), cbody(n);
+  auto cell_of = [&](const std::array<int, 3>& c) {
+    return (static_cast<long long>(c[2]) * dims[1] + c[1]) * dims[0] + c[0];
+  };
+  for (int b = 0; b < n; ++b) {
+    for (int k = 0; k < 3; ++k) {
+      bc[b][k] = std::min(static_cast<int>((x_[b][k] - lo[k]) / cell), static_cast<int>(dims[k] - 1));
+    }
+    ++cstart[cell_of(bc[b]) + 1];
+  }
+  for (long long c = 0; c < ncell; ++c) cstart[c + 1] += cstart[c];
+  {
+    std::vector<int> fill(cstart.begin(), cstart.end() - 1);
+    for (int b = 0; b < n; ++b) cbody[fill[cell_of(bc[b])]++] = b;
+  }
+  const auto pairs = collect_in_order<std::array<int, 2>>(n, [&](int b0, int b1, auto& out) {
+    std::vector<int> js;
+    for (int i = b0; i < b1; ++i) {
+      js.clear();
+      for (int dz = -1; dz <= 1; ++dz)
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            const std::array<int, 3> c{bc[i][0] + dx, bc[i][1] + dy, bc[i][2] + dz};
+            if (c[0] < 0 || c[1] < 0 || c[2] < 0 || c[0] >= dims[0] || c[1] >= dims[1] ||
+                c[2] >= dims[2])
+              continue;
+            const long long id = cell_of(c);
+            for (int s = cstart[id]; s < cstart[id + 1]; ++s) {
+              const int j = cbody[s];
+              if (j <= i) continue;
+              if (driven_[i] && driven_[j]) continue;  // imposed motions: no forces needed
+              const double reach = bound_[i] + bound_[j] + skin;
+              if ((x_[i] - x_[j]).squaredNorm() < reach * reach) js.push_back(j);
+            }
+          }
+      std::sort(js.begin(), js.end());
+      for (int j : js) out.push_back({i, j});
+    }
+  });
+
+  // --- narrow phase: vertex contacts and edge contacts of each pair ----------
+  // Each thread takes a contiguous block of pairs; the blocks are concatenated
+  // in order, so the lists are the same whatever the number of threads.
+  struct Part {
+    std::vector<BodyPair> pairs;
+    std::vector<VertexContact> vc;
+    std::vector<EdgeContact> ec;
+    std::vector<std::int32_t> cand;
+  };
+  const int np = static_cast<int>(pairs.size());
+  const int nt = std::max(1, std::min(omp_get_max_threads(), np));
+  std::vector<Part> parts(nt);
+#pragma omp parallel num_threads(nt)
+  {
+    const int t = omp_get_thread_num();
+    const int p0 = static_cast<int>(static_cast<long long>(np) * t / nt);
+    const int p1 = static_cast<int>(static_cast<long long>(np) * (t + 1) / nt);
+    Part& out = parts[t];
+    std::vector<int> va, vb, ea, eb;
+    auto near_vertices = [&](int self, int other, std::vector<int>& out_v) {
+      out_v.clear();
+      const double reach = bound_[other] + radius_[self] + skin;
+      const int nv = static_cast<int>(shapes_[shape_[self]].vertices.size());
+      for (int k = 0; k < nv; ++k) {
+        const int g = voff_[self] + k;
+        if ((wv_[g] - x_[other]).squaredNorm() < reach * reach) out_v.push_back(g);
+      }
+    };
+    auto near_edges = [&](int self, int other, std::vector<int>& out_e) {
+      out_e.clear();
+      const double reach = bound_[other] + radius_[self] + skin;
+      const int ne = static_cast<int>(shapes_[shape_[self]].edges.size());
+      for (int k = 0; k < ne; ++k) {
+        const int g = eoff_[self] + k;
+        if (point_segment_dist2(x_[other], wv_[edge_[g][0]], wv_[edge_[g][1]]) < reach * reach)
+          out_e.push_back(g);
+      }
+    };
+    // One vertex contact per vertex of `self` near `other`, with the features of
+    // `other` within reach as candidates.
+    auto vertex_contacts = [&](int self, int other, const std::vector<int>& verts,
+                               const std::vector<int>& other_edges, double cut2) {
+      const Shape& so = shapes_[shape_[other]];
+      for (int g : verts) {
+        const Vec3& p = wv_[g];
+        const int start = static_cast<int>(out.cand.size());
+        int nf = 0, ne = 0, nv = 0;
+        for (size_t k = 0; k < so.faces.size(); ++k) {
+          const int gf = foff_[other] + static_cast<int>(k);
+          if (point_polygon_dist2(p, wv_.data(), &fidx_[fstart_[gf]], fcount_[gf], wn_[gf]) < cut2) {
+            out.cand.push_back(gf);
+            ++nf;
+          }
+        }
+        for (int ge : other_edges) {
+          if (point_segment_dist2(p, wv_[edge_[ge][0]], wv_[edge_[ge][1]]) < cut2) {
+            out.cand.push_back(ge);
+            ++ne;
+          }
+        }
+        if (so.edges.empty()) {  // a body without edges (a sphere): its vertices
+          for (size_t k = 0; k < so.vertices.size(); ++k) {
+            const int gv = voff_[other] + static_cast<int>(k);
+            if ((wv_[gv] - p).squaredNorm() < cut2) {
+              out.cand.push_back(gv);
+              ++nv;
+            }
+          }
+        }
+        if (nf + ne + nv == 0) continue;
+        VertexContact c;
+        c.vertex = g;
+        c.i = self;
+        c.j = other;
+        c.cand = start;
+        c.nface = static_cast<std::uint16_t>(nf);
+        c.nedge = static_cast<std::uint16_t>(ne);
+        c.nvert = static_cast<std::uint16_t>(nv);
+        c.active = 0;
+        c.kind = FeatureKind::vertex;
+        c.ft = Vec3::Zero();
+        out.vc.push_back(c);
+      }
+    };
+    for (int p = p0; p < p1; ++p) {
+      const int a = pairs[p][0], b = pairs[p][1];
+      // Motion of any point of either edge relative to the other until the next
+      // rebuild: at most the skin (translation and rotation both count in it).
+      const double edge_margin = skin;
+      const double cut = radius_[a] + radius_[b] + skin;
+      const double cut2 = cut * cut;
+      near_vertices(a, b, va);
+      near_vertices(b, a, vb);
+      near_edges(a, b, ea);
+      near_edges(b, a, eb);
+      BodyPair bp;
+      bp.a = a;
+      bp.b = b;
+      bp.v0 = static_cast<int>(out.vc.size());
+      vertex_contacts(a, b, va, eb, cut2);
+      vertex_contacts(b, a, vb, ea, cut2);
+      bp.v1 = static_cast<int>(out.vc.size());
+      bp.e0 = static_cast<int>(out.ec.size());
+      for (int ga : ea)
+        for (int gb : eb)
+          if (edge_pair_may_touch(wv_[edge_[ga][0]], wv_[edge_[ga][1]], wv_[edge_[gb][0]],
+                                  wv_[edge_[gb][1]], cut2, edge_margin)) {
+            EdgeContact c;
+            c.ea = ga;
+            c.eb = gb;
+            c.i = a;
+            c.j = b;
+            c.active = 0;
+            c.ft = Vec3::Zero();
+            out.ec.push_back(c);
+          }
+      bp.e1 = static_cast<int>(out.ec.size());
+      if (bp.v1 > bp.v0 || bp.e1 > bp.e0) out.pairs.push_back(bp);
+    }
+  }
+  std::vector<BodyPair> new_pairs;
+  std::vector<VertexContact> new_vc;
+  std::vector<EdgeContact> new_ec;
+  std::vector<std::int32_t> new_cand;
+  for (Part& part : parts) {
+    const int dv = static_cast<int>(new_vc.size()), de = static_cast<int>(new_ec.size());
+    const int dc = static_cast<int>(new_cand.size());
+    for (BodyPair bp : part.pairs) {
+      bp.v0 += dv;
+      bp.v1 += dv;
+      bp.e0 += de;
+      bp.e1 += de;
+      new_pairs.push_back(bp);
+    }
+    for (VertexContact c : part.vc) {
+      c.cand += dc;
+      new_vc.push_back(c);
+    }
+    new_ec.insert(new_ec.end(), part.ec.begin(), part.ec.end());
+    new_cand.insert(new_cand.end(), part.cand.begin(), part.cand.end());
+  }
+
+  // --- walls: every vertex of a body that is within the skin of a wall --------
+  auto new_wall = collect_in_order<WallContact>(n, [&](int b0, int b1, auto& out) {
+    for (int b = b0; b < b1; ++b) {
+      if (driven_[b]) continue;
+      const Shape& s = shapes_[shape_[b]];
+      for (size_t w = 0; w < walls_.size(); ++w) {
+        const Wall& wl = walls_[w];
+        auto gap = [&](const Vec3& p, double r) {  // distance from the wall surface (m)
+          if (wl.kind == Wall::Kind::plane) return wl.normal.dot(p - wl.point) - r;
+          const Vec3 d = p - wl.point;
+          return wl.radius - (d - d.dot(wl.axis) * wl.axis).norm() - r;
+        };
+        if (gap(x_[b], bound_[b]) >= skin) continue;
+        for (size_t k = 0; k < s.vertices.size(); ++k) {
+          const int g = voff_[b] + static_cast<int>(k);
+          if (gap(wv_[g], radius_[b]) < skin) {
+            WallContact c;
+            c.body = b;
+            c.vertex = g;
+            c.wall = static_cast<int>(w);
+            c.active = 0;
+            c.ft = Vec3::Zero();
+            out.push_back(c);
+          }
+        }
+      }
+    }
+  });
+
+  // --- carry the tangential history over, and count active contacts lost -----
+  {
+    std::int64_t expected = 0, found = 0;
+    std::unordered_map<std::uint64_t, int> old;
+    old.reserve(vcon_.size());
+    for (size_t k = 0; k < vcon_.size(); ++k)
+      if (vcon_[k].active) old.emplace(pack(vcon_[k].vertex, vcon_[k].j), static_cast<int>(k));
+    expected += static_cast<std::int64_t>(old.size());
+    for (VertexContact& c : new_vc) {
+      auto it = old.find(pack(c.vertex, c.j));
+      if (it == old.end()) continue;
+      c.ft = vcon_[it->second].ft;
+      c.active = 1;
+      c.kind = vcon_[it->second].kind;
+      ++found;
+    }
+    old.clear();
+    for (size_t k = 0; k < econ_.size(); ++k)
+      if (econ_[k].active) old.emplace(pack(econ_[k].ea, econ_[k].eb), static_cast<int>(k));
+    expected += static_cast<std::int64_t>(old.size());
+    for (EdgeContact& c : new_ec) {
+      auto it = old.find(pack(c.ea, c.eb));
+      if (it == old.end()) continue;
+      c.ft = econ_[it->second].ft;
+      c.active = 1;
+      ++found;
+    }
+    old.clear();
+    for (size_t k = 0; k < wall_contacts_.size(); ++k)
+      if (wall_contacts_[k].active)
+        old.emplace(wall_key(wall_contacts_[k].wall, wall_contacts_[k].vertex), static_cast<int>(k));
+    expected += static_cast<std::int64_t>(old.size());
+    for (WallContact& c : new_wall) {
+      auto it = old.find(wall_key(c.wall, c.vertex));
+      if (it == old.end()) continue;
+      c.ft = wall_contacts_[it->second].ft;
+      c.active = 1;
+      ++found;
+    }
+    if (expected > found)
+      note_problem(&diag_.lost_contacts, expected - found,
+                   "active contacts dropped by a neighbour-list rebuild");
+  }
+  pairs_ = std::move(new_pairs);
+  vcon_ = std::move(new_vc);
+  econ_ = std::move(new_ec);
+  cand_ = std::move(new_cand);
+  wall_contacts_ = std::move(new_wall);
+  pf_.assign(pairs_.size(), Vec3::Zero());
+  pta_.assign(pairs_.size(), Vec3::Zero());
+  ptb_.assign(pairs_.size(), Vec3::Zero());
+  wf_.assign(wall_contacts_.size(), Vec3::Zero());
+  wt_.assign(wall_contacts_.size(), Vec3::Zero());
+
+  // --- per-body pair lists (CSR), in pair order -------------------------------
+  body_pstart_.assign(n + 1, 0);
+  for (const BodyPair& p : pairs_) {
+    ++body_pstart_[p.a + 1];
+    ++body_pstart_[p.b + 1];
+  }
+  for (int b = 0; b < n; ++b) body_pstart_[b + 1] += body_pstart_[b];
+  body_pentries_.resize(body_pstart_[n]);
+  {
+    std::vector<int> fill(body_pstart_.begin(), body_pstart_.end() - 1);
+    for (size_t k = 0; k < pairs_.size(); ++k) {
+      body_pentries_[fill[pairs_[k].a]++] = static_cast<int>(2 * k);
+      body_pentries_[fill[pairs_[k].b]++] = static_cast<int>(2 * k + 1);
+    }
+  }
+  body_wstart_.assign(n + 1, 0);
+  for (const WallContact& c : wall_contacts_) ++body_wstart_[c.body + 1];
+  for (int b = 0; b < n; ++b) body_wstart_[b + 1] += body_wstart_[b];
+
+  x_ref_ = x_;
+  q_ref_ = q_;
+  wall_ref_.resize(walls_.size());
+  for (size_t w = 0; w < walls_.size(); ++w) wall_ref_[w] = walls_[w].point;
+  ++stats_.rebuilds;
+  stats_.listed_pairs = static_cast<std::int64_t>(pairs_.size());
+  stats_.listed_contacts =
+      static_cast<std::int64_t>(vcon_.size() + econ_.size() + wall_contacts_.size());
+}
+
+bool World::closest_point(const VertexContact& c, Vec3* pb, double* dist2,
+                          FeatureKind* kind) const {
+  const Vec3& a = wv_[c.vertex];
+  const std::int32_t* f = &cand_[c.cand];
+  const double rsum = radius_[c.i] + radius_[c.j];
+  // Heights above the candidate faces' planes. The core lies below each of its
+  // face planes, so a height >= r_i + r_j separates the vertex sphere from the
+  // whole body j: no contact, and nothing else to test (the usual case for a
+  // listed contact that is not touching).
+  int inside_face = -1;
+  double h_face = 0;
+  for (int k = 0; k < c.nface; ++k) {
+    const int g = f[k];
+    const double h = wn_[g].dot(a) - wd_[g];
+    if (h >= rsum) return false;
+    // A face whose prism holds the vertex (above its plane): for a convex core
+    // its projection is the closest point of the whole core.
+    if (inside_face < 0 && h > 0) {
+      const FeatureHit hit =
+          vertex_face_indexed(a, wv_.data(), &fidx_[fstart_[g]], fcount_[g], wn_[g]);
+      if (hit.valid) {
+        inside_face = g;
+        h_face = h;
+      }
+    }
+  }
+  if (inside_face >= 0) {
+    *pb = a - h_face * wn_[inside_face];
+    *dist2 = h_face * h_face;
+    *kind = FeatureKind::face;
+    return true;
+  }
+  // Otherwise the closest point lies on an edge (inside it or at an end).
+  double best = std::numeric_limits<double>::infinity();
+  f += c.nface;
+  for (int k = 0; k < c.nedge; ++k) {
+    const Vec3& b0 = wv_[edge_[f[k]][0]];
+    const Vec3 d = wv_[edge_[f[k]][1]] - b0, w = a - b0;
+    const double tn = w.dot(d), len2 = d.squaredNorm();
+    const double t = tn <= 0 ? 0.0 : (tn >= len2 ? 1.0 : tn / len2);
+    const Vec3 p = b0 + t * d;
+    const double d2 = (p - a).squaredNorm();
+    if (d2 < best) {
+      best = d2;
+      *pb = p;
+      *kind = (tn > 0 && tn < len2) ? FeatureKind::edge : FeatureKind::vertex;
+    }
+  }
+  f += c.nedge;
+  for (int k = 0; k < c.nvert; ++k) {
+    const double d2 = (wv_[f[k]] - a).squaredNorm();
+    if (d2 < best) {
+      best = d2;
+      *pb = wv_[f[k]];
+      *kind = FeatureKind::vertex;
+    }
+  }
+  *dist2 = best;
+  return best < std::numeric_limits<double>::infinity();
+}
+
+bool World::edge_closest(const EdgeContact& c, Vec3* pa, Vec3* pb, double* dist2) const {
+  const Vec3& a0 = wv_[edge_[c.ea][0]];
+  const Vec3& b0 = wv_[edge_[c.eb][0]];
+  const Vec3 da = wv_[edge_[c.ea][1]] - a0, db = wv_[edge_[c.eb][1]] - b0, r = b0 - a0;
+  const Vec3 cr = da.cross(db);
+  const double cc = cr.squaredNorm();
+  if (!(cc > kParallelTol * da.squaredNorm() * db.squaredNorm())) return false;  // parallel
+  // The distance of the two lines, |r . c| / |c|, bounds the segments' from
+  // below: far lines cannot touch.
+  const double rsum = radius_[c.i] + radius_[c.j];
+  const double rc = r.dot(cr);
+  if (rc * rc >= rsum * rsum * cc) return false;
+  // Closest points of the two lines, strictly inside both segments (interior
+  // rule of distance.hpp, on the numerators).
+  const double sn = r.cross(db).dot(cr), tn = r.cross(da).dot(cr);
+  if (!(sn > 0 && sn < cc && tn > 0 && tn < cc)) return false;
+  *pa = a0 + (sn / cc) * da;
+  *pb = b0 + (tn / cc) * db;
+  const Vec3 w = *pb - *pa;
+  *dist2 = w.squaredNorm();
+  // Normal cones: w must point out of body i through edge ea, i.e. lie between
+  // the normals of the two faces meeting at ea (seen along the edge), and -w out
+  // of body j through eb. A relative tolerance keeps the borderline case of an
+  // edge lying on a face of the other body.
+  auto in_cone = [&](const std::array<int, 2>& faces, const Vec3& e, const Vec3& dir) {
+    if (faces[0] < 0 || faces[1] < 0) return false;
+    const Vec3& n1 = wn_[faces[0]];
+    const Vec3& n2 = wn_[faces[1]];
+    const double c12 = n1.cross(n2).dot(e);
+    const double scale = 1e-6 * e.norm() * dir.norm();
+    if (std::abs(c12) <= 1e-9 * e.norm()) return false;  // coplanar faces: a face, not an edge
+    const double sgn = c12 > 0 ? 1.0 : -1.0;
+    return sgn * n1.cross(dir).dot(e) >= -scale && sgn * dir.cross(n2).dot(e) >= -scale &&
+           dir.dot(n1 + n2) > 0;
+  };
+  return in_cone(eface_[c.ea], da, w) && in_cone(eface_[c.eb], db, -w);
+}
+
+template <class C>
+Vec3 World::contact_force(C& c, const Vec3& pa, const Vec3& pb, double dist2, Vec3* ta, Vec3* tb,
+                          std::int64_t* excessive) const {
+  const int i = c.i, j = c.j;
+  const double ri = radius_[i], rj = radius_[j], rsum = ri + rj;
+  if (!(dist2 < rsum * rsum)) {
+    c.active = 0;
+    c.ft.setZero();
+    return Vec3::Zero();
+  }
+  if (!(dist2 > 0)) {  // coincident cores: no normal; the overlap monitor reports it
+    ++*excessive;
+    c.active = 0;
+    return Vec3::Zero();
+  }
+  const double d = std::sqrt(dist2);
+  const Vec3 nrm = (pb - pa) / d;
+  const double overlap = rsum - d;
+  // Contact point: middle of the overlap of the two spheres along the normal.
+  const Vec3 pc = pa + (ri - 0.5 * overlap) * nrm;
+  const Vec3 ai = pc - x_[i], aj = pc - x_[j];
+  const Vec3 vrel = (v_[j] + omega_[j].cross(aj)) - (v_[i] + omega_[i].cross(ai));
+  const double imass = inv_mass_[i] + inv_mass_[j];
+  const double meff = imass > 0 ? 1.0 / imass : std::min(mass_[i], mass_[j]);
+  const ContactLawParams law{settings_.kn, settings_.kt, settings_.friction,
+                             2 * settings_.normal_damping};
+  const Vec3 f = frictional_contact_force(nrm, overlap, vrel, meff, settings_.dt, law, c.ft);
+  c.active = 1;
+  if (overlap > settings_.max_overlap_fraction * std::min(ri, rj)) ++*excessive;
+  // Torques about each centre: body j takes f at pc, body i takes -f.
+  *ta += ai.cross(-f);
+  *tb += aj.cross(f);
+  return f;
+}
+
+void World::compute_contact_forces() {
+  const int np = static_cast<int>(pairs_.size());
+  std::int64_t active = 0, excessive = 0;
+  int first_bad = std::numeric_limits<int>::max();
+  // One task per body pair; each pair's contacts are summed in list order into
+  // the pair's slot (no shared writes).
+#pragma omp parallel for schedule(dynamic, 64) reduction(+ : active, excessive) reduction(min : first_bad)
+  for (int p = 0; p < np; ++p) {
+    const BodyPair& bp = pairs_[p];
+    Vec3 fb = Vec3::Zero(), ta = Vec3::Zero(), tb = Vec3::Zero();
+    std::int64_t bad = 0;
+    for (int k = bp.v0; k < bp.v1; ++k) {
+      VertexContact& c = vcon_[k];
+      Vec3 pb;
+      double d2;
+      FeatureKind kind;
+      // A pair of vertex spheres is counted once, from the body of lower index.
+      if (!closest_point(c, &pb, &d2, &kind) || (kind == FeatureKind::vertex && c.i > c.j)) {
+        c.active = 0;
+        c.ft.setZero();
+        continue;
+      }
+      c.kind = kind;
+      // Forces are on j = the other body; orient them onto the pair's (a, b).
+      Vec3 ti = Vec3::Zero(), tj = Vec3::Zero();
+      const Vec3 f = contact_force(c, wv_[c.vertex], pb, d2, &ti, &tj, &bad);
+      if (c.i == bp.a) {
+        fb += f;
+        ta += ti;
+        tb += tj;
+      } else {
+        fb -= f;
+        ta += tj;
+        tb += ti;
+      }
+      active += c.active;
+    }
+    for (int k = bp.e0; k < bp.e1; ++k) {
+      EdgeContact& c = econ_[k];
+      Vec3 pa, pb;
+      double d2;
+      if (!edge_closest(c, &pa, &pb, &d2)) {
+        c.active = 0;
+        c.ft.setZero();
+        continue;
+      }
+      fb += contact_force(c, pa, pb, d2, &ta, &tb, &bad);
+      active += c.active;
+    }
+    pf_[p] = fb;
+    pta_[p] = ta;
+    ptb_[p] = tb;
+    if (bad > 0) {
+      excessive += bad;
+      first_bad = std::min(first_bad, p);
+    }
+  }
+  stats_.active_contacts = active;
+  if (excessive > 0) {
+    std::ostringstream os;
+    os << "overlap deeper than " << settings_.max_overlap_fraction
+       << " x the rounding radius between bodies " << pairs_[first_bad].a << " and "
+       << pairs_[first_bad].b;
+    note_problem(&diag_.excessive_overlaps, excessive, os.str());
+  }
+}
+
+ContactCounts World::contact_counts() const {
+  ContactCounts n;
+  n.listed_vertex = static_cast<std::int64_t>(vcon_.size());
+  n.listed_edge = static_cast<std::int64_t>(econ_.size());
+  n.listed_wall = static_cast<std::int64_t>(wall_contacts_.size());
+  for (const VertexContact& c : vcon_) {
+    if (!c.active) continue;
+    if (c.kind == FeatureKind::vertex) ++n.active_vv;
+    else if (c.kind == FeatureKind::edge) ++n.active_ve;
+    else ++n.active_vf;
+  }
+  for (const EdgeContact& c : econ_) n.active_ee += c.active;
+  for (const WallContact& c : wall_contacts_) n.active_wall += c.active;
+  return n;
+}
+
+double World::wall_overlap(const WallContact& c, Vec3* normal) const {
+  const Wall& w = walls_[c.wall];
+  const double r = radius_[c.body];
+  const Vec3& p = wv_[c.vertex];
+  if (w.kind == Wall::Kind::plane) {
+    *normal = -w.normal;
+    return r - w.normal.dot(p - w.point);
+  }
+  const Vec3 d = p - w.point;
+  const Vec3 radial = d - d.dot(w.axis) * w.axis;
+  const double rho = radial.norm();
+  *normal = rho > 0 ? Vec3(radial / rho) : Vec3(w.axis.unitOrthogonal());
+  return rho + r - w.radius;
+}
+
+std::vector<World::Overlap> World::initial_overlaps(double rel_tol) {
+  update_features();
+  rebuild_neighbor_list();
+  std::vector<Overlap> out;
+  auto check = [&](int i, int j, double dist2) {
+    const double ov = radius_[i] + radius_[j] - std::sqrt(dist2);
+    if (ov > rel_tol * std::min(radius_[i], radius_[j]))
+      out.push_back({std::min(i, j), std::max(i, j), ov});
+  };
+  for (const VertexContact& c : vcon_) {
+    Vec3 pb;
+    double d2;
+    FeatureKind kind;
+    if (closest_point(c, &pb, &d2, &kind)) check(c.i, c.j, d2);
+  }
+  for (const EdgeContact& c : econ_) {
+    Vec3 pa, pb;
+    double d2;
+    if (edge_closest(c, &pa, &pb, &d2)) check(c.i, c.j, d2);
+  }
+  for (const WallContact& c : wall_contacts_) {
+    Vec3 nrm;
+    const double ov = wall_overlap(c, &nrm);
+    if (ov > rel_tol * radius_[c.body]) out.push_back({c.body, -1 - c.wall, ov});
+  }
+  return out;
+}
+
+void World::compute_wall_forces() {
+  const int nc = static_cast<int>(wall_contacts_.size());
+  const double dt = settings_.dt;
+  const ContactLawParams law{settings_.kn, settings_.kt, settings_.wall_friction,
+                             2 * settings_.normal_damping};
+  const double frac = settings_.max_overlap_fraction;
+  std::int64_t active = 0, excessive = 0;
+  int first_bad = std::numeric_limits<int>::max();
+#pragma omp parallel for schedule(static) reduction(+ : active, excessive) reduction(min : first_bad)
+  for (int k = 0; k < nc; ++k) {
+    WallContact& c = wall_contacts_[k];
+    const Wall& w = walls_[c.wall];
+    const int b = c.body;
+    const double r = radius_[b];
+    const Vec3& p = wv_[c.vertex];
+    Vec3 nrm;
+    const double gap = -wall_overlap(c, &nrm);
+    if (!(gap < 0)) {
+      c.active = 0;
+      c.ft.setZero();
+      wf_[k].setZero();
+      wt_[k].setZero();
+      continue;
+    }
+    const double overlap = -gap;
+    const Vec3 pc = p + (r - 0.5 * overlap) * nrm;
+    const Vec3 a = pc - x_[b];
+    // Wall velocity relative to the body point, i.e. the wall plays body j.
+    const Vec3 vrel = w.velocity - (v_[b] + omega_[b].cross(a));
+    // The law returns the force on the wall; the body takes its opposite. The
+    // history ft is stored as the force on the body, hence the sign flips.
+    Vec3 ft_wall = -c.ft;
+    const Vec3 f_wall = frictional_contact_force(nrm, overlap, vrel, mass_[b], dt, law, ft_wall);
+    c.ft = -ft_wall;
+    c.active = 1;
+    ++active;
+    wf_[k] = -f_wall;
+    wt_[k] = a.cross(-f_wall);
+    if (overlap > frac * r) {
+      ++excessive;
+      first_bad = std::min(first_bad, k);
+    }
+  }
+  stats_.active_contacts += active;
+  if (excessive > 0) {
+    std::ostringstream os;
+    os << "overlap deeper than " << frac << " x the rounding radius between body "
+       << wall_contacts_[first_bad].body << " and wall '" << walls_[wall_contacts_[first_bad].wall].name
+       << "'";
+    note_problem(&diag_.excessive_overlaps, excessive, os.str());
+  }
+}
+
+void World::sum_body_forces() {
+  const int n = body_count();
+  const double alpha = settings_.numerical_damping;
+  const Vec3 g = settings_.gravity;
+#pragma omp parallel for schedule(static)
+  for (int b = 0; b < n; ++b) {
+    Vec3 f = Vec3::Zero(), t = Vec3::Zero();
+    for (int e = body_pstart_[b]; e < body_pstart_[b + 1]; ++e) {
+      const int entry = body_pentries_[e];
+      const int k = entry >> 1;
+      if (entry & 1) {
+        f += pf_[k];
+        t += ptb_[k];
+      } else {
+        f -= pf_[k];
+        t += pta_[k];
+      }
+    }
+    for (int k = body_wstart_[b]; k < body_wstart_[b + 1]; ++k) {
+      f += wf_[k];
+      t += wt_[k];
+    }
+    fc_[b] = f;
+    tc_[b] = t;
+    if (driven_[b]) {
+      force_[b] = f;
+      torque_[b] = t;
+      continue;
+    }
+    f += mass_[b] * g;
+    if (alpha > 0) {
+      // Cundall's numerical damping: each resultant component is reduced by
+      // alpha |F_k| against the velocity component (Cundall & Strack 1979).
+      for (int k = 0; k < 3; ++k) {
+        f[k] -= alpha * std::abs(f[k]) * (v_[b][k] > 0 ? 1.0 : (v_[b][k] < 0 ? -1.0 : 0.0));
+        t[k] -= alpha * std::abs(t[k]) * (omega_[b][k] > 0 ? 1.0 : (omega_[b][k] < 0 ? -1.0 : 0.0));
+      }
+    }
+    force_[b] = f;
+    torque_[b] = t;
+  }
+  // Reactions on the walls, summed in contact order.
+  for (Wall& w : walls_) w.force.setZero();
+  for (size_t k = 0; k < wall_contacts_.size(); ++k) walls_[wall_contacts_[k].wall].force -= wf_[k];
+}
+
+}  // namespace tube

@@ -1,0 +1,32 @@
+// Every knob of the World, with its unit. Defaults are the paper's values where
+// the paper gives one (DESIGN.md section 2); the run spec (schemas/) overrides them.
+#pragma once
+
+#include "core/types.hpp"
+
+namespace tube {
+
+struct WorldSettings {
+  // Frictional contact law (paper section 2.1, Fig. 3d-f).
+  double kn = 5.5e6;            // normal stiffness k_n (N/m)
+  double kt = 5.5e6;            // tangential stiffness k_t (N/m)
+  double friction = 0.3;        // Coulomb coefficient between bodies (-)
+  double wall_friction = 0.3;   // Coulomb coefficient against walls (-)
+  double normal_damping = 0.0;  // damping ratio zeta: c_n = 2 zeta sqrt(k_n m_eff) (-)
+
+  // Time integration.
+  double dt = 1e-6;                // time step (s)
+  double numerical_damping = 0.0;  // Cundall damping of body resultants, [0, 1) (-)
+  Vec3 gravity = Vec3(0, 0, -9.81);  // (m/s^2)
+
+  // Neighbour list: feature pairs closer than r_a + r_b + skin are listed; the list
+  // is rebuilt when bodies may have moved the skin (m). <= 0: 0.2 x the smallest
+  // rounding radius of the bodies present at the first step.
+  double neighbor_skin = 0;
+
+  // Monitors: an overlap larger than this fraction of the smaller rounding radius
+  // of the pair counts as excessive (the cores would interpenetrate soon) (-).
+  double max_overlap_fraction = 1.0;
+};
+
+}  // namespace tube

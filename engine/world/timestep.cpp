@@ -1,0 +1,35 @@
+// Stability estimate of the explicit scheme.
+//
+// Velocity Verlet is stable for dt < 2 / omega_max, omega_max the highest natural
+// frequency of the linearised system. For a body with contact springs k_c at
+// points p_c, Gershgorin's theorem bounds the eigenvalues of M^-1 K of that body's
+// block by sum_c k_c (1/m + lambda_c), lambda_c = the rotational mobility at p_c
+// (largest eigenvalue of P^T I^-1 P, P = [p_c]_x, computed per shape at
+// add_shape). Coupling to an equally mobile neighbour at most doubles it. The
+// contacts a body may have at once are taken as one per vertex, at least 6, each
+// with the stiffest of k_n and k_t: a conservative bound that holds before any
+// contact exists, so a scene can be checked before it runs.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "world/world.hpp"
+
+namespace tube {
+
+double World::critical_time_step() const {
+  const double k = std::max(settings_.kn, settings_.kt);
+  double w2max = 0;
+  for (int b = 0; b < body_count(); ++b) {
+    if (driven_[b]) continue;
+    const Shape& s = shapes_[shape_[b]];
+    const double density = mass_[b] / s.volume;
+    const double mobility = 1.0 / mass_[b] + shape_rot_mobility_[shape_[b]] / density;
+    const double contacts = std::max<double>(static_cast<double>(s.vertices.size()), 6.0);
+    w2max = std::max(w2max, 2.0 * k * contacts * mobility);
+  }
+  if (w2max <= 0) return std::numeric_limits<double>::infinity();
+  return 2.0 / std::sqrt(w2max);
+}
+
+}  // namespace tube

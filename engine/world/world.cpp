@@ -1,0 +1,321 @@
+#include "world/world.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include "collision/distance.hpp"
+#include "law/contact_law.hpp"
+#include "world/rotation.hpp"
+
+namespace tube {
+
+World::World(const WorldSettings& settings) : settings_(settings) {
+  if (!(settings_.dt > 0)) throw std::invalid_argument("time step must be > 0");
+}
+
+int World::add_shape(Shape shape) {
+  // Rotational mobility at the contact points, for the time-step estimate: for a
+  // unit force at lever arm p (body frame, principal axes), the angular
+  // acceleration per unit force is I^-1 (p x d); its largest projection back on
+  // the contact point velocity is lambda_max(P^T I^-1 P), P = [p]_x. Per unit
+  // density here; divided by the density at add_body.
+  double worst = 0;
+  const Vec3 inv_i = shape.principal_inertia.cwiseInverse();
+  auto lever = [&](const Vec3& p) {
+    Mat3 P;
+    P << 0, -p.z(), p.y(), p.z(), 0, -p.x(), -p.y(), p.x(), 0;
+    const Mat3 m = P.transpose() * inv_i.asDiagonal() * P;
+    Eigen::SelfAdjointEigenSolver<Mat3> es(m, Eigen::EigenvaluesOnly);
+    worst = std::max(worst, es.eigenvalues().maxCoeff());
+  };
+  for (const Vec3& v : shape.vertices) {
+    const double len = v.norm();
+    // Contact points sit on the vertex sphere: lever arm up to |v| + r.
+    const Vec3 dir = len > 0 ? Vec3(v / len) : Vec3::UnitX();
+    lever(dir * (len + shape.radius));
+    if (len > 0) {
+      // Tangential forces at a sphere's surface act at r from its centre in any
+      // direction orthogonal to the normal: cover the two other axes too.
+      lever(dir.unitOrthogonal() * (len + shape.radius));
+    }
+  }
+  shapes_.push_back(std::move(shape));
+  shape_rot_mobility_.push_back(worst);
+  return static_cast<int>(shapes_.size()) - 1;
+}
+
+int World::add_body(int s, double density, const Vec3& position, const Quat& orientation,
+                    const Vec3& velocity, const Vec3& angular_velocity, bool driven) {
+  if (s < 0 || s >= shape_count()) throw std::out_of_range("unknown shape index");
+  if (!(density > 0)) throw std::invalid_argument("density must be > 0");
+  const Shape& sh = shapes_[s];
+  const int b = body_count();
+  shape_.push_back(s);
+  const double m = density * sh.volume;
+  mass_.push_back(m);
+  inv_mass_.push_back(driven ? 0.0 : 1.0 / m);
+  const Vec3 inertia = density * sh.principal_inertia;
+  inertia_.push_back(inertia);
+  inv_inertia_.push_back(driven ? Vec3::Zero() : Vec3(inertia.cwiseInverse()));
+  driven_.push_back(driven ? 1 : 0);
+  radius_.push_back(sh.radius);
+  bound_.push_back(sh.bounding_radius);
+
+  voff_.push_back(static_cast<int>(wv_.size()));
+  eoff_.push_back(static_cast<int>(edge_.size()));
+  foff_.push_back(static_cast<int>(fstart_.size()));
+  const int v0 = voff_.back();
+  for (size_t k = 0; k < sh.vertices.size(); ++k) {
+    wv_.push_back(Vec3::Zero());
+    vbody_.push_back(b);
+  }
+  const int f0 = static_cast<int>(fstart_.size());
+  for (const auto& e : sh.edges) {
+    edge_.push_back({v0 + e[0], v0 + e[1]});
+    // The two faces that hold this edge (one in each direction on a closed core).
+    std::array<int, 2> ef{-1, -1};
+    int found = 0;
+    for (size_t f = 0; f < sh.faces.size() && found < 2; ++f) {
+      const auto& fv = sh.faces[f];
+      for (size_t k = 0; k < fv.size(); ++k) {
+        const int u = fv[k], w = fv[(k + 1) % fv.size()];
+        if ((u == e[0] && w == e[1]) || (u == e[1] && w == e[0])) {
+          ef[found++] = f0 + static_cast<int>(f);
+          break;
+        }
+      }
+    }
+    eface_.push_back(ef);
+  }
+  for (const auto& f : sh.faces) {
+    fstart_.push_back(static_cast<int>(fidx_.size()));
+    fcount_.push_back(static_cast<int>(f.size()));
+    for (int k : f) fidx_.push_back(v0 + k);
+    wn_.push_back(Vec3::Zero());
+    wd_.push_back(0);
+  }
+
+  x_.push_back(position);
+  const Quat qb = (orientation * sh.local_to_body.conjugate()).normalized();
+  q_.push_back(qb);
+  v_.push_back(velocity);
+  // L = R I R^T omega (world frame).
+  const Mat3 R = qb.toRotationMatrix();
+  L_.push_back(R * inertia.asDiagonal() * (R.transpose() * angular_velocity));
+  omega_.push_back(angular_velocity);
+  force_.push_back(Vec3::Zero());
+  torque_.push_back(Vec3::Zero());
+  fc_.push_back(Vec3::Zero());
+  tc_.push_back(Vec3::Zero());
+  // Adding a body invalidates the neighbour list and the forces.
+  x_ref_.clear();
+  forces_ready_ = false;
+  return b;
+}
+
+int World::add_wall(const Wall& wall) {
+  walls_.push_back(wall);
+  Wall& w = walls_.back();
+  w.normal.normalize();
+  w.axis.normalize();
+  x_ref_.clear();
+  forces_ready_ = false;
+  return static_cast<int>(walls_.size()) - 1;
+}
+
+Vec3 World::angular_momentum(int b) const {
+  if (driven_[b]) {
+    const Mat3 R = q_[b].toRotationMatrix();
+    return R * inertia_[b].asDiagonal() * (R.transpose() * omega_[b]);
+  }
+  return L_[b];
+}
+
+Quat World::orientation(int b) const { return q_[b] * shapes_[shape_[b]].local_to_body; }
+
+void World::refresh_omega(int b) {
+  if (driven_[b]) return;  // imposed
+  const Mat3 R = q_[b].toRotationMatrix();
+  omega_[b] = R * inv_inertia_[b].asDiagonal() * (R.transpose() * L_[b]);
+}
+
+double World::kinetic_energy() const {
+  double e = 0;
+  for (int b = 0; b < body_count(); ++b) {
+    const Vec3 Lb = angular_momentum(b);
+    e += 0.5 * mass_[b] * v_[b].squaredNorm() + 0.5 * omega_[b].dot(Lb);
+  }
+  return e;
+}
+
+double World::potential_energy() const {
+  double e = 0;
+  for (int b = 0; b < body_count(); ++b) e -= mass_[b] * settings_.gravity.dot(x_[b]);
+  return e;
+}
+
+double World::elastic_energy() const {
+  // 1/2 k_n delta^2 per normal spring and |f_t|^2 / (2 k_t) per tangential spring.
+  double e = 0;
+  auto spring = [&](double rsum, double dist2, const Vec3& ft) {
+    const double ov = rsum - std::sqrt(dist2);
+    if (ov > 0) e += 0.5 * settings_.kn * ov * ov;
+    e += 0.5 * ft.squaredNorm() / settings_.kt;
+  };
+  for (const VertexContact& c : vcon_) {
+    if (!c.active) continue;
+    Vec3 pb;
+    double d2;
+    FeatureKind kind;
+    if (closest_point(c, &pb, &d2, &kind)) spring(radius_[c.i] + radius_[c.j], d2, c.ft);
+  }
+  for (const EdgeContact& c : econ_) {
+    if (!c.active) continue;
+    Vec3 pa, pb;
+    double d2;
+    if (edge_closest(c, &pa, &pb, &d2)) spring(radius_[c.i] + radius_[c.j], d2, c.ft);
+  }
+  for (const WallContact& c : wall_contacts_) {
+    if (!c.active) continue;
+    Vec3 nrm;
+    const double ov = wall_overlap(c, &nrm);
+    if (ov > 0) e += 0.5 * settings_.kn * ov * ov;
+    e += 0.5 * c.ft.squaredNorm() / settings_.kt;
+  }
+  return e;
+}
+
+std::uint64_t World::state_hash() const {
+  // FNV-1a over the raw bits of the state.
+  std::uint64_t h = 1469598103934665603ull;
+  auto mix = [&](double d) {
+    std::uint64_t u;
+    std::memcpy(&u, &d, sizeof u);
+    for (int k = 0; k < 8; ++k) {
+      h ^= (u >> (8 * k)) & 0xff;
+      h *= 1099511628211ull;
+    }
+  };
+  for (int b = 0; b < body_count(); ++b) {
+    for (int k = 0; k < 3; ++k) mix(x_[b][k]);
+    for (int k = 0; k < 3; ++k) mix(v_[b][k]);
+    for (int k = 0; k < 3; ++k) mix(L_[b][k]);
+    mix(q_[b].w());
+    mix(q_[b].x());
+    mix(q_[b].y());
+    mix(q_[b].z());
+  }
+  return h;
+}
+
+// ---------------------------------------------------------------------------
+// The time step: velocity Verlet (kick-drift-kick) for translation and a
+// splitting of the free rigid-body rotation for orientation.
+//
+//   1. kick(dt/2):  v += dt/2 F/m,  L += dt/2 T
+//   2. drift(dt):   x += dt v;  q <- free rotation with L fixed (exact sub-flows)
+//   3. forces at the new positions, with the half-step velocities
+//   4. kick(dt/2)
+// ---------------------------------------------------------------------------
+void World::prepare() {
+  if (forces_ready_) return;
+  update_features();
+  if (x_ref_.empty() || neighbor_list_stale()) rebuild_neighbor_list();
+  compute_contact_forces();
+  compute_wall_forces();
+  sum_body_forces();
+  forces_ready_ = true;
+}
+
+void World::step() {
+  const double dt = settings_.dt;
+  prepare();  // the first half kick needs the forces of the current state
+  kick(0.5 * dt);
+  drift(dt);
+  update_features();
+  if (x_ref_.empty() || neighbor_list_stale()) rebuild_neighbor_list();
+  compute_contact_forces();
+  compute_wall_forces();
+  sum_body_forces();
+  kick(0.5 * dt);
+  ++step_;
+  time_ += dt;
+  monitor();
+}
+
+void World::kick(double h) {
+  const int n = body_count();
+#pragma omp parallel for schedule(static)
+  for (int b = 0; b < n; ++b) {
+    if (driven_[b]) continue;
+    v_[b] += (h * inv_mass_[b]) * force_[b];
+    L_[b] += h * torque_[b];
+    refresh_omega(b);
+  }
+}
+
+void World::drift(double h) {
+  const int n = body_count();
+#pragma omp parallel for schedule(static)
+  for (int b = 0; b < n; ++b) {
+    x_[b] += h * v_[b];
+    if (driven_[b]) {
+      q_[b] = rotate_world(q_[b], omega_[b], h);
+    } else {
+      q_[b] = free_rotation(q_[b], L_[b], inertia_[b], h);
+      refresh_omega(b);
+    }
+  }
+  for (Wall& w : walls_) w.point += h * w.velocity;
+}
+
+void World::update_features() {
+  const int n = body_count();
+#pragma omp parallel for schedule(static)
+  for (int b = 0; b < n; ++b) {
+    const Shape& sh = shapes_[shape_[b]];
+    const Mat3 R = q_[b].toRotationMatrix();
+    const int v0 = voff_[b];
+    for (size_t k = 0; k < sh.vertices.size(); ++k) wv_[v0 + k] = x_[b] + R * sh.vertices[k];
+    const int f0 = foff_[b];
+    for (size_t k = 0; k < sh.face_normals.size(); ++k) {
+      wn_[f0 + k] = R * sh.face_normals[k];
+      wd_[f0 + k] = wn_[f0 + k].dot(wv_[v0 + sh.faces[k][0]]);
+    }
+  }
+}
+
+void World::note_problem(std::int64_t* counter, std::int64_t n, const std::string& what) {
+  if (n <= 0) return;
+  *counter += n;
+  if (diag_.first_step < 0) {
+    diag_.first_step = step_;
+    diag_.first_time = time_;
+    diag_.first_what = what;
+  }
+}
+
+void World::monitor() {
+  std::int64_t bad = 0;
+  int first = -1;
+  for (int b = 0; b < body_count(); ++b) {
+    const bool ok = x_[b].allFinite() && v_[b].allFinite() && L_[b].allFinite() &&
+                    q_[b].coeffs().allFinite();
+    if (!ok) {
+      ++bad;
+      if (first < 0) first = b;
+    }
+  }
+  if (bad > 0) {
+    std::ostringstream os;
+    os << "non-finite state of body " << first << " (" << bad << " bodies)";
+    note_problem(&diag_.non_finite, bad, os.str());
+  }
+}
+
+}  // namespace tube

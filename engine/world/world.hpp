@@ -1,0 +1,285 @@
+// The DEM world: rigid spheropolyhedral bodies, walls, sub-element contacts, and
+// the time step as a pipeline (World::step). SI units everywhere.
+//
+// Data is split by who writes it (STYLE.md 1): shapes are read-only after setup;
+// body state (positions, momenta) is written by the integrator only; contact
+// results are written by the contact loop into one slot per contact and summed
+// per body in a fixed order afterwards, so the result is the same bits whatever
+// the number of OpenMP threads (no atomics, no reductions of doubles).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "collision/distance.hpp"
+#include "core/types.hpp"
+#include "geometry/shape.hpp"
+#include "world/settings.hpp"
+
+namespace tube {
+
+// Contacts between two bodies come in two families (the sub-element model of
+// Rockable, with a closest-feature rule that counts each vertex sphere once):
+//
+//  - VertexContact: a vertex sphere of body i against the core of body j. Its
+//    contact point is the point of j's core closest to the vertex, searched among
+//    the candidate faces, edges (and, for a body without edges, vertices) of j
+//    that were near it at the last neighbour-list rebuild. For a convex core this
+//    closest point is unique, so a vertex has at most one contact per neighbour
+//    body, whichever feature (face, edge or vertex of j) carries it; the
+//    tangential history follows the vertex, not the feature. When the closest
+//    feature is a vertex of j, the pair of vertex spheres is counted once, from
+//    the body of lower index.
+//  - EdgeContact: two edges whose closest points are strictly inside both, with
+//    the connecting direction in the normal cone of each edge (the edges are
+//    each other's closest features), and not parallel (parallel edges are
+//    carried by the vertex contacts at the ends of their overlap).
+//
+// Closest feature kinds of a vertex contact.
+enum class FeatureKind : std::uint8_t { vertex = 0, edge = 1, face = 2 };
+
+struct VertexContact {
+  std::int32_t vertex;    // global vertex index (owned by body i)
+  std::int32_t i, j;
+  std::int32_t cand;      // first candidate feature in World::cand_
+  std::uint16_t nface, nedge, nvert;  // candidate faces, then edges, then vertices
+  std::uint8_t active;    // 1 when the vertex sphere overlaps j's rounded core
+  FeatureKind kind;       // closest feature of j at the last evaluation
+  Vec3 ft;                // tangential spring force on body j, world frame (N)
+};
+
+struct EdgeContact {
+  std::int32_t ea, eb;    // global edges of body i and body j
+  std::int32_t i, j;
+  std::uint8_t active;
+  Vec3 ft;                // tangential spring force on body j, world frame (N)
+};
+
+// The contacts of one body pair (a < b), contiguous in the lists.
+struct BodyPair {
+  std::int32_t a, b;
+  std::int32_t v0, v1;    // range of vertex contacts
+  std::int32_t e0, e1;    // range of edge contacts
+};
+
+// Counts of listed and active contacts by closest-feature kind.
+struct ContactCounts {
+  std::int64_t listed_vertex = 0, listed_edge = 0, listed_wall = 0;
+  std::int64_t active_vv = 0, active_ve = 0, active_vf = 0, active_ee = 0, active_wall = 0;
+};
+
+// One listed vertex-wall pair.
+struct WallContact {
+  std::int32_t body;
+  std::int32_t vertex;   // global vertex index
+  std::int32_t wall;
+  std::uint8_t active;
+  Vec3 ft;               // tangential spring force on the body, world frame (N)
+};
+
+struct Wall {
+  enum class Kind { plane, cylinder } kind = Kind::plane;
+  std::string name;
+  Vec3 point = Vec3::Zero();     // plane: a point of it; cylinder: a point of the axis (m)
+  Vec3 normal = Vec3::UnitZ();   // plane: unit normal, towards the held side
+  Vec3 axis = Vec3::UnitZ();     // cylinder: unit axis
+  double radius = 0;             // cylinder: radius (m), bodies held inside
+  Vec3 velocity = Vec3::Zero();  // imposed translation velocity (m/s)
+  Vec3 force = Vec3::Zero();     // reaction: total force the bodies exert on it (N)
+};
+
+// Counts of silent problems (STYLE.md 11). A run fails loudly when any is non-zero.
+struct Diagnostics {
+  std::int64_t non_finite = 0;        // bodies with a non-finite state
+  std::int64_t excessive_overlaps = 0;  // contacts deeper than max_overlap_fraction * r
+  std::int64_t lost_contacts = 0;     // active contacts dropped by a list rebuild
+  // First occurrence, for the error message.
+  std::int64_t first_step = -1;
+  double first_time = 0;
+  std::string first_what;
+  bool any() const { return non_finite + excessive_overlaps + lost_contacts > 0; }
+};
+
+struct StepStats {
+  std::int64_t listed_pairs = 0;      // body pairs in the neighbour list
+  std::int64_t listed_contacts = 0;   // vertex + edge + wall contacts listed
+  std::int64_t active_contacts = 0;   // body-body + wall contacts overlapping
+  std::int64_t rebuilds = 0;          // neighbour-list rebuilds so far
+};
+
+class World {
+ public:
+  explicit World(const WorldSettings& settings);
+
+  // --- setup ---------------------------------------------------------------
+  int add_shape(Shape shape);  // returns the shape index
+  // orientation: rotation of the shape's LOCAL frame (the one it was described in)
+  // to the world; position: world position of the centre of mass. Velocities in
+  // the world frame. A driven body keeps its velocity and angular velocity.
+  int add_body(int shape, double density, const Vec3& position, const Quat& orientation,
+               const Vec3& velocity, const Vec3& angular_velocity, bool driven);
+  int add_wall(const Wall& wall);
+
+  // Stability estimate of the explicit scheme (s): 2 / omega_max, with omega_max
+  // bounded from every stiffness that can act on a body (see timestep.cpp).
+  double critical_time_step() const;
+
+  // --- stepping --------------------------------------------------------------
+  // Computes the contacts and forces of the current state (done by the first
+  // step() anyway; call it to observe the initial state).
+  void prepare();
+  void step();
+  void run(std::int64_t steps) {
+    for (std::int64_t s = 0; s < steps; ++s) step();
+  }
+
+  // --- state (world frame, SI) -------------------------------------------------
+  std::int64_t step_count() const { return step_; }
+  double time() const { return time_; }
+  int body_count() const { return static_cast<int>(x_.size()); }
+  const Vec3& position(int b) const { return x_[b]; }
+  const Vec3& velocity(int b) const { return v_[b]; }
+  Vec3 angular_velocity(int b) const { return omega_[b]; }
+  Vec3 angular_momentum(int b) const;
+  Quat orientation(int b) const;  // of the body's local (user) frame
+  const Quat& body_orientation(int b) const { return q_[b]; }  // principal frame
+  double mass(int b) const { return mass_[b]; }
+  double volume(int b) const { return shapes_[shape_[b]].volume; }
+  Vec3 principal_inertia(int b) const { return inertia_[b]; }
+  int body_shape(int b) const { return shape_[b]; }
+  bool driven(int b) const { return driven_[b]; }
+  const Shape& shape(int s) const { return shapes_[s]; }
+  int shape_count() const { return static_cast<int>(shapes_.size()); }
+  // Total contact + wall force and torque on a body at the last step (N, N m),
+  // without gravity: the reaction of a driven body.
+  const Vec3& contact_force(int b) const { return fc_[b]; }
+  const Vec3& contact_torque(int b) const { return tc_[b]; }
+  const std::vector<Wall>& walls() const { return walls_; }
+  Wall& wall(int w) { return walls_[w]; }
+
+  double kinetic_energy() const;   // translational + rotational (J)
+  double potential_energy() const; // gravity, relative to z = 0 along -gravity (J)
+  // Elastic energy stored in the normal and tangential springs (J).
+  double elastic_energy() const;
+  const StepStats& stats() const { return stats_; }
+  const Diagnostics& diagnostics() const { return diag_; }
+  const std::vector<VertexContact>& vertex_contacts() const { return vcon_; }
+  const std::vector<EdgeContact>& edge_contacts() const { return econ_; }
+  ContactCounts contact_counts() const;
+  const std::vector<BodyPair>& body_pairs() const { return pairs_; }
+  const std::vector<WallContact>& wall_contacts() const { return wall_contacts_; }
+  const WorldSettings& settings() const { return settings_; }
+  WorldSettings& settings() { return settings_; }
+
+  // 64-bit hash of every body's position, orientation and velocities (bitwise):
+  // the determinism tests compare it across thread counts.
+  std::uint64_t state_hash() const;
+
+  // Update the features and the neighbour list for the current state without
+  // stepping, and list every pair of overlapping rounded features (overlap larger
+  // than rel_tol x the smaller rounding radius): a scene must start without any.
+  struct Overlap {
+    int body_a, body_b;  // body_b = -1 - wall index for a wall
+    double overlap;      // m
+  };
+  std::vector<Overlap> initial_overlaps(double rel_tol);
+
+  // Set a body's translational velocity (e.g. to impose a plate speed).
+  void set_velocity(int b, const Vec3& v) { v_[b] = v; }
+  // Neighbour-list skin in use (m); 0 before the first rebuild.
+  double skin() const { return skin_; }
+
+ private:
+  void update_features();                 // world positions of vertices, normals
+  bool neighbor_list_stale() const;
+  void rebuild_neighbor_list();
+  void compute_contact_forces();
+  void compute_wall_forces();
+  void sum_body_forces();
+  void kick(double h);                    // v += h F/m, L += h T
+  void drift(double h);                   // positions, orientations
+  void monitor();
+  void note_problem(std::int64_t* counter, std::int64_t n, const std::string& what);
+  void refresh_omega(int b);
+  // Closest point of body j's core to a vertex contact's vertex, among its
+  // candidates; returns false when there is none (the vertex is inside j).
+  bool closest_point(const VertexContact& c, Vec3* pb, double* dist2, FeatureKind* kind) const;
+  // Closest points of an edge contact when the pair is valid (see EdgeContact).
+  bool edge_closest(const EdgeContact& c, Vec3* pa, Vec3* pb, double* dist2) const;
+  // Force on body j of one contact from its closest points; adds the torques.
+  template <class C>
+  Vec3 contact_force(C& c, const Vec3& pa, const Vec3& pb, double dist2, Vec3* ta, Vec3* tb,
+                     std::int64_t* excessive) const;
+  // Overlap (m) of a wall contact's vertex sphere with its wall (< 0: a gap), and
+  // the unit normal from the body towards the wall.
+  double wall_overlap(const WallContact& c, Vec3* normal) const;
+
+  WorldSettings settings_;
+  double skin_ = 0;
+  bool forces_ready_ = false;  // force_/torque_ belong to the current state
+  std::int64_t step_ = 0;
+  double time_ = 0;
+
+  // Read-only after setup.
+  std::vector<Shape> shapes_;
+  // Per shape: the largest rotational mobility at its contact points (1/(kg)),
+  // used by the time-step estimate.
+  std::vector<double> shape_rot_mobility_;
+
+  // Per body (nbody).
+  std::vector<int> shape_;            // shape index
+  std::vector<double> mass_;          // kg
+  std::vector<double> inv_mass_;      // 1/kg (0 for driven bodies)
+  std::vector<Vec3> inertia_;         // principal moments (kg m^2)
+  std::vector<Vec3> inv_inertia_;     // 1/(kg m^2) (0 for driven bodies)
+  std::vector<std::uint8_t> driven_;
+  std::vector<double> radius_;        // rounding radius r (m)
+  std::vector<double> bound_;         // bounding radius about the centre of mass (m)
+  std::vector<int> voff_, eoff_, foff_;  // first global vertex / edge / face
+
+  std::vector<Vec3> x_;       // centre of mass (m)
+  std::vector<Quat> q_;       // body (principal) frame -> world
+  std::vector<Vec3> v_;       // m/s
+  std::vector<Vec3> L_;       // angular momentum about the centre of mass (kg m^2/s)
+  std::vector<Vec3> omega_;   // angular velocity (rad/s), derived from L and q
+  std::vector<Vec3> force_;   // total force incl. gravity and damping (N)
+  std::vector<Vec3> torque_;  // total torque (N m)
+  std::vector<Vec3> fc_, tc_; // contact-only resultants (N, N m)
+
+  // Global features (world frame), rewritten every step.
+  std::vector<Vec3> wv_;                  // vertex positions (m)
+  std::vector<int> vbody_;                // owning body per vertex
+  std::vector<std::array<int, 2>> edge_;  // global vertex indices per edge
+  std::vector<int> fstart_, fcount_;      // face -> range of fidx_
+  std::vector<int> fidx_;                 // global vertex indices of faces
+  std::vector<Vec3> wn_;                  // face normals (world)
+  std::vector<double> wd_;                // face plane offsets n . x (m)
+
+  std::vector<Wall> walls_;
+
+  // Per edge: the two faces that meet at it (global face indices).
+  std::vector<std::array<int, 2>> eface_;
+
+  // Neighbour list.
+  std::vector<BodyPair> pairs_;
+  std::vector<VertexContact> vcon_;
+  std::vector<EdgeContact> econ_;
+  std::vector<std::int32_t> cand_;  // candidate features of the vertex contacts
+  std::vector<WallContact> wall_contacts_;
+  // Per-pair results (one slot each): force on body b, torques on a and b.
+  std::vector<Vec3> pf_, pta_, ptb_;
+  std::vector<Vec3> wf_, wt_; // wall contacts: force and torque on the body
+  // Body -> its pairs (CSR): entry = 2 * pair + side, side 0 = body is a.
+  std::vector<int> body_pstart_, body_pentries_;
+  std::vector<int> body_wstart_;      // wall contacts are sorted by body
+  // Reference state at the last rebuild, for the staleness test.
+  std::vector<Vec3> x_ref_;
+  std::vector<Quat> q_ref_;
+  std::vector<Vec3> wall_ref_;
+
+  StepStats stats_;
+  Diagnostics diag_;
+};
+
+}  // namespace tube

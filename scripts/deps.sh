@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Installs the Debian packages tube-dem needs, only those missing. Idempotent;
+# sourced or run by scripts/run.sh and scripts/test.sh.
+set -euo pipefail
+
+packages=(
+  build-essential cmake ninja-build git pkg-config
+  libeigen3-dev libomp-dev libhdf5-dev nlohmann-json3-dev libvalijson-dev
+  libcpp-httplib-dev libsqlite3-dev libgtest-dev
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if ((${#missing[@]})); then
+  echo "tube-dem: installing missing Debian packages: ${missing[*]}" >&2
+  sudo=""
+  if [ "$(id -u)" != 0 ]; then sudo="sudo"; fi
+  export DEBIAN_FRONTEND=noninteractive
+  $sudo apt-get update -q
+  $sudo apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi
