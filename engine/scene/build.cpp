@@ -1,6 +1,9 @@
 #include "scene/build.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <sstream>
+#include <tuple>
 #include <stdexcept>
 
 #include "spec/spec_error.hpp"
@@ -95,20 +98,32 @@ BuiltScene build_scene(const RunSpec& spec) {
 
   // Bodies must not start inside each other or a wall (relative tolerance: a
   // billionth of the rounding radius, so exact touching is allowed).
-  const auto overlaps = w.initial_overlaps(1e-9);
-  for (const auto& o : overlaps) {
+  // One error per overlapping pair (its deepest overlap), in pair order.
+  auto overlaps = w.initial_overlaps(1e-9);
+  std::sort(overlaps.begin(), overlaps.end(), [](const World::Overlap& x, const World::Overlap& y) {
+    return std::tie(x.body_a, x.body_b) < std::tie(y.body_a, y.body_b);
+  });
+  size_t reported = 0;
+  for (size_t k = 0; k < overlaps.size();) {
+    const World::Overlap o = overlaps[k];
+    double deepest = o.overlap;
+    for (; k < overlaps.size() && overlaps[k].body_a == o.body_a && overlaps[k].body_b == o.body_b; ++k)
+      deepest = std::max(deepest, overlaps[k].overlap);
+    if (++reported > 20) continue;  // enough to see the pattern
     std::ostringstream os;
     if (o.body_b >= 0) {
-      os << "body " << o.body_a << " overlaps body " << o.body_b << " by " << o.overlap
+      os << "body " << o.body_b << " overlaps body " << o.body_a << " by " << deepest
          << " m at the start";
       issues.push_back({"/bodies/" + std::to_string(o.body_b) + "/position", os.str()});
     } else {
       const int wi = -1 - o.body_b;
       os << "body " << o.body_a << " overlaps wall '" << spec.scene.walls[wi].name << "' by "
-         << o.overlap << " m at the start";
+         << deepest << " m at the start";
       issues.push_back({"/bodies/" + std::to_string(o.body_a) + "/position", os.str()});
     }
-    if (issues.size() >= 20) break;  // enough to see the pattern
+  }
+  if (reported > 20) {
+    issues.push_back({"/bodies", std::to_string(reported) + " overlapping pairs in all (20 listed)"});
   }
 
   out.dt_critical = w.critical_time_step();

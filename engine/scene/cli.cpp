@@ -1,6 +1,7 @@
 #include "scene/cli.hpp"
 
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -9,6 +10,7 @@
 
 #include <omp.h>
 
+#include "io/ndjson.hpp"
 #include "scene/build.hpp"
 #include "scene/run.hpp"
 #include "spec/parse.hpp"
@@ -35,6 +37,7 @@ int usage(const std::string& why) {
 }
 
 bool read_text(const std::string& path, std::string* text) {
+  if (path != "-" && std::filesystem::is_directory(path)) return false;
   if (path == "-") {
     std::ostringstream os;
     os << std::cin.rdbuf();
@@ -95,7 +98,8 @@ int dem_main(int argc, char** argv) {
       if (!v) return usage("--threads needs a number");
       char* end = nullptr;
       const long t = std::strtol(v->c_str(), &end, 10);
-      if (*end != '\0' || t < 1 || t > 1024) return usage("--threads must be a whole number from 1 to 1024");
+      if (v->empty() || *end != '\0' || t < 1 || t > 256)
+        return usage("--threads must be a whole number from 1 to 256");
       threads = static_cast<int>(t);
     } else if (a == "--run-id" && cmd == "run") {
       const std::string* v = value("--run-id");
@@ -149,7 +153,13 @@ int dem_main(int argc, char** argv) {
     run_spec(spec, opt);
   } catch (const SpecError& e) {
     return report_invalid(e, spec_path);
+  } catch (const RunFailed& e) {
+    // The run driver has already written its {"type":"error"} line.
+    std::cerr << "dem: run failed: " << e.what() << "\n";
+    return kExitFailed;
   } catch (const std::exception& e) {
+    // Anything else (I/O, ...): the reader of stdout must learn why too.
+    NdjsonSink(std::cout).error(e.what());
     std::cerr << "dem: run failed: " << e.what() << "\n";
     return kExitFailed;
   }

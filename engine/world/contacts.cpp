@@ -255,6 +255,7 @@ void World::rebuild_neighbor_list() {
         c.nvert = static_cast<std::uint16_t>(nv);
         c.active = 0;
         c.kind = FeatureKind::vertex;
+        c.last_face = 0;
         c.ft = Vec3::Zero();
         out.vc.push_back(c);
       }
@@ -429,8 +430,8 @@ void World::rebuild_neighbor_list() {
       static_cast<std::int64_t>(vcon_.size() + econ_.size() + wall_contacts_.size());
 }
 
-bool World::closest_point(const VertexContact& c, Vec3* pb, double* dist2,
-                          FeatureKind* kind) const {
+bool World::closest_point(const VertexContact& c, Vec3* pb, double* dist2, FeatureKind* kind,
+                          int* feature) const {
   const Vec3& a = wv_[c.vertex];
   const std::int32_t* f = &cand_[c.cand];
   const double rsum = radius_[c.i] + radius_[c.j];
@@ -438,29 +439,36 @@ bool World::closest_point(const VertexContact& c, Vec3* pb, double* dist2,
   // face planes, so a height >= r_i + r_j separates the vertex sphere from the
   // whole body j: no contact, and nothing else to test (the usual case for a
   // listed contact that is not touching).
-  int inside_face = -1;
-  double h_face = 0;
-  for (int k = 0; k < c.nface; ++k) {
+  double h[8];
+  const int nf = c.nface;
+  for (int k = 0; k < nf; ++k) {
     const int g = f[k];
-    const double h = wn_[g].dot(a) - wd_[g];
-    if (h >= rsum) return false;
-    // A face whose prism holds the vertex (above its plane): for a convex core
-    // its projection is the closest point of the whole core.
-    if (inside_face < 0 && h > 0) {
-      const FeatureHit hit =
-          vertex_face_indexed(a, wv_.data(), &fidx_[fstart_[g]], fcount_[g], wn_[g]);
-      if (hit.valid) {
-        inside_face = g;
-        h_face = h;
-      }
-    }
+    const double hk = wn_[g].dot(a) - wd_[g];
+    if (hk >= rsum) return false;
+    if (k < 8) h[k] = hk;
   }
-  if (inside_face >= 0) {
-    *pb = a - h_face * wn_[inside_face];
-    *dist2 = h_face * h_face;
+  // A face whose prism holds the vertex (above its plane): for a convex core its
+  // projection is the closest point of the whole core. The face found last step
+  // is tried first (temporal coherence).
+  auto try_face = [&](int k) {
+    const int g = f[k];
+    const double hk = k < 8 ? h[k] : wn_[g].dot(a) - wd_[g];
+    if (!(hk > 0)) return false;
+    if (!vertex_face_indexed(a, wv_.data(), &fidx_[fstart_[g]], fcount_[g], wn_[g]).valid)
+      return false;
+    *pb = a - hk * wn_[g];
+    *dist2 = hk * hk;
     *kind = FeatureKind::face;
+    *feature = g;
     return true;
-  }
+  };
+  const int last = c.last_face;
+  if (last < nf && try_face(last)) return true;
+  for (int k = 0; k < nf; ++k)
+    if (k != last && try_face(k)) {
+      c.last_face = static_cast<std::uint16_t>(k);
+      return true;
+    }
   // Otherwise the closest point lies on an edge (inside it or at an end).
   double best = std::numeric_limits<double>::infinity();
   f += c.nface;
@@ -474,7 +482,13 @@ bool World::closest_point(const VertexContact& c, Vec3* pb, double* dist2,
     if (d2 < best) {
       best = d2;
       *pb = p;
-      *kind = (tn > 0 && tn < len2) ? FeatureKind::edge : FeatureKind::vertex;
+      if (tn > 0 && tn < len2) {
+        *kind = FeatureKind::edge;
+        *feature = f[k];
+      } else {
+        *kind = FeatureKind::vertex;
+        *feature = edge_[f[k]][tn <= 0 ? 0 : 1];
+      }
     }
   }
   f += c.nedge;
@@ -484,10 +498,34 @@ bool World::closest_point(const VertexContact& c, Vec3* pb, double* dist2,
       best = d2;
       *pb = wv_[f[k]];
       *kind = FeatureKind::vertex;
+      *feature = f[k];
     }
   }
   *dist2 = best;
   return best < std::numeric_limits<double>::infinity();
+}
+
+bool World::vertex_pair_counted(const VertexContact& c, int vb) const {
+  // Counted once: from the body of lower index, and only when the pair is
+  // mutual, i.e. vertex a is also the point of body i's core closest to vb:
+  // (vb - a) lies in a's normal cone, (vb - a) . (a_k - a) <= 0 for every
+  // neighbour a_k of a. Otherwise vb's own contact (with a closer point of
+  // body i) carries this overlap.
+  if (c.i > c.j) return false;
+  const int a = c.vertex;
+  const Vec3 d = wv_[vb] - wv_[a];
+  const double dn = d.norm();
+  for (int k = vnbr_start_[a]; k < vnbr_start_[a + 1]; ++k) {
+    const Vec3 e = wv_[vnbr_[k]] - wv_[a];
+    if (d.dot(e) > 1e-9 * dn * e.norm()) return false;
+  }
+  return true;
+}
+
+bool World::evaluate_vertex(const VertexContact& c, Vec3* pb, double* dist2, FeatureKind* kind,
+                            int* feature) const {
+  if (!closest_point(c, pb, dist2, kind, feature)) return false;
+  return *kind != FeatureKind::vertex || vertex_pair_counted(c, *feature);
 }
 
 bool World::edge_closest(const EdgeContact& c, Vec3* pa, Vec3* pb, double* dist2) const {
@@ -550,17 +588,39 @@ Vec3 World::contact_force(C& c, const Vec3& pa, const Vec3& pb, double dist2, Ve
   const Vec3 pc = pa + (ri - 0.5 * overlap) * nrm;
   const Vec3 ai = pc - x_[i], aj = pc - x_[j];
   const Vec3 vrel = (v_[j] + omega_[j].cross(aj)) - (v_[i] + omega_[i].cross(ai));
-  const double imass = inv_mass_[i] + inv_mass_[j];
-  const double meff = imass > 0 ? 1.0 / imass : std::min(mass_[i], mass_[j]);
   const ContactLawParams law{settings_.kn, settings_.kt, settings_.friction,
                              2 * settings_.normal_damping};
-  const Vec3 f = frictional_contact_force(nrm, overlap, vrel, meff, settings_.dt, law, c.ft);
+  double cn = 0;
+  if (law.two_zeta > 0) {
+    const double imass = inv_mass_[i] + inv_mass_[j];
+    cn = normal_dashpot(law, imass > 0 ? 1.0 / imass : std::min(mass_[i], mass_[j]));
+  }
+  const Vec3 f = frictional_contact_force(nrm, overlap, vrel, cn, settings_.dt, law, c.ft);
   c.active = 1;
   if (overlap > settings_.max_overlap_fraction * std::min(ri, rj)) ++*excessive;
   // Torques about each centre: body j takes f at pc, body i takes -f.
   *ta += ai.cross(-f);
   *tb += aj.cross(f);
   return f;
+}
+
+bool World::separates(int g, int body, double rsum) const {
+  const Vec3& n = wn_[g];
+  const double d = wd_[g] + rsum;
+  const int v0 = voff_[body], v1 = v0 + static_cast<int>(shapes_[shape_[body]].vertices.size());
+  for (int v = v0; v < v1; ++v)
+    if (n.dot(wv_[v]) < d) return false;
+  return true;
+}
+
+int World::find_separating_face(int a, int b, double rsum) const {
+  for (int side = 0; side < 2; ++side) {
+    const int self = side == 0 ? a : b, other = side == 0 ? b : a;
+    const int f0 = foff_[self], f1 = f0 + static_cast<int>(shapes_[shape_[self]].faces.size());
+    for (int g = f0; g < f1; ++g)
+      if (separates(g, other, rsum)) return g;
+  }
+  return -1;
 }
 
 void World::compute_contact_forces() {
@@ -571,19 +631,81 @@ void World::compute_contact_forces() {
   // the pair's slot (no shared writes).
 #pragma omp parallel for schedule(dynamic, 64) reduction(+ : active, excessive) reduction(min : first_bad)
   for (int p = 0; p < np; ++p) {
-    const BodyPair& bp = pairs_[p];
+    struct EdgeGeom {
+      bool valid;
+      Vec3 pa, pb;
+      double d2;
+    };
+    static thread_local std::vector<EdgeGeom> egeom;
+    BodyPair& bp = pairs_[p];
     Vec3 fb = Vec3::Zero(), ta = Vec3::Zero(), tb = Vec3::Zero();
     std::int64_t bad = 0;
+    const double rsum = radius_[bp.a] + radius_[bp.b];
+    if (bp.sep_face >= 0 &&
+        separates(bp.sep_face, vbody_[fidx_[fstart_[bp.sep_face]]] == bp.a ? bp.b : bp.a, rsum)) {
+      if (bp.live) {  // separated since the last step: release every spring
+        for (int k = bp.v0; k < bp.v1; ++k) {
+          vcon_[k].active = 0;
+          vcon_[k].ft.setZero();
+        }
+        for (int k = bp.e0; k < bp.e1; ++k) {
+          econ_[k].active = 0;
+          econ_[k].ft.setZero();
+        }
+        bp.live = 0;
+      }
+      pf_[p].setZero();
+      pta_[p].setZero();
+      ptb_[p].setZero();
+      continue;
+    }
+    std::int64_t pair_active = 0;
+    // Edge contacts first: their geometry decides which vertex-edge contacts
+    // they take over (below).
+    const int ne = bp.e1 - bp.e0;
+    egeom.resize(ne);
+    for (int m = 0; m < ne; ++m) {
+      EdgeGeom& g = egeom[m];
+      g.valid = edge_closest(econ_[bp.e0 + m], &g.pa, &g.pb, &g.d2) && g.d2 < rsum * rsum;
+    }
     for (int k = bp.v0; k < bp.v1; ++k) {
       VertexContact& c = vcon_[k];
       Vec3 pb;
       double d2;
       FeatureKind kind;
-      // A pair of vertex spheres is counted once, from the body of lower index.
-      if (!closest_point(c, &pb, &d2, &kind) || (kind == FeatureKind::vertex && c.i > c.j)) {
+      int feature;
+      if (!evaluate_vertex(c, &pb, &d2, &kind, &feature) || !(d2 < rsum * rsum)) {
         c.active = 0;
         c.ft.setZero();
         continue;
+      }
+      if (kind == FeatureKind::edge) {
+        // An edge ending at this vertex whose edge contact with the same edge of
+        // j holds carries this overlap: its closest points are closer. The
+        // tangential spring moves over to it when it takes over.
+        bool taken = false;
+        for (int m = 0; m < ne && !taken; ++m) {
+          if (!egeom[m].valid) continue;
+          EdgeContact& e = econ_[bp.e0 + m];
+          const int mine = c.i == e.i ? e.ea : e.eb, theirs = c.i == e.i ? e.eb : e.ea;
+          if (theirs != feature || (edge_[mine][0] != c.vertex && edge_[mine][1] != c.vertex))
+            continue;
+          // Only when the crossing is on this vertex's half of its edge: for two
+          // nearly parallel edges along each other, the vertex contact at the far
+          // end stays, so the line contact keeps two points as its edges turn
+          // from parallel (two vertex contacts) to crossing.
+          const Vec3& m0 = wv_[edge_[mine][0]];
+          const Vec3 dm = wv_[edge_[mine][1]] - m0;
+          const double s_half = ((c.i == e.i ? egeom[m].pa : egeom[m].pb) - m0).dot(dm) / dm.squaredNorm();
+          if ((edge_[mine][0] == c.vertex) != (s_half < 0.5)) continue;
+          taken = true;
+          if (c.active && !e.active) e.ft = c.i == e.i ? c.ft : Vec3(-c.ft);
+        }
+        if (taken) {
+          c.active = 0;
+          c.ft.setZero();
+          continue;
+        }
       }
       c.kind = kind;
       // Forces are on j = the other body; orient them onto the pair's (a, b).
@@ -598,20 +720,22 @@ void World::compute_contact_forces() {
         ta += tj;
         tb += ti;
       }
-      active += c.active;
+      pair_active += c.active;
     }
-    for (int k = bp.e0; k < bp.e1; ++k) {
-      EdgeContact& c = econ_[k];
-      Vec3 pa, pb;
-      double d2;
-      if (!edge_closest(c, &pa, &pb, &d2)) {
+    for (int m = 0; m < ne; ++m) {
+      EdgeContact& c = econ_[bp.e0 + m];
+      const EdgeGeom& g = egeom[m];
+      if (!g.valid) {
         c.active = 0;
         c.ft.setZero();
         continue;
       }
-      fb += contact_force(c, pa, pb, d2, &ta, &tb, &bad);
-      active += c.active;
+      fb += contact_force(c, g.pa, g.pb, g.d2, &ta, &tb, &bad);
+      pair_active += c.active;
     }
+    active += pair_active;
+    bp.live = pair_active > 0;
+    bp.sep_face = bp.live ? -1 : find_separating_face(bp.a, bp.b, rsum);
     pf_[p] = fb;
     pta_[p] = ta;
     ptb_[p] = tb;
@@ -674,7 +798,9 @@ std::vector<World::Overlap> World::initial_overlaps(double rel_tol) {
     Vec3 pb;
     double d2;
     FeatureKind kind;
-    if (closest_point(c, &pb, &d2, &kind)) check(c.i, c.j, d2);
+    int feature;
+    // As in the force loop, a pair of vertex spheres counts once.
+    if (evaluate_vertex(c, &pb, &d2, &kind, &feature)) check(c.i, c.j, d2);
   }
   for (const EdgeContact& c : econ_) {
     Vec3 pa, pb;
@@ -721,7 +847,8 @@ void World::compute_wall_forces() {
     // The law returns the force on the wall; the body takes its opposite. The
     // history ft is stored as the force on the body, hence the sign flips.
     Vec3 ft_wall = -c.ft;
-    const Vec3 f_wall = frictional_contact_force(nrm, overlap, vrel, mass_[b], dt, law, ft_wall);
+    const Vec3 f_wall =
+        frictional_contact_force(nrm, overlap, vrel, normal_dashpot(law, mass_[b]), dt, law, ft_wall);
     c.ft = -ft_wall;
     c.active = 1;
     ++active;

@@ -22,12 +22,13 @@ inline Quat free_rotation(const Quat& q, const Vec3& L, const Vec3& I, double h)
   auto sub = [&](int k, double hk) {
     const double phi = hk * Lb[k] / I[k];
     const double c = std::cos(0.5 * phi), s = std::sin(0.5 * phi);
+    // cos and sin of the full angle from the half angle's (one sincos a sub-flow).
+    const double cp = c * c - s * s, sp = 2 * s * c;
     // r <- r * (c, s e_k): rotate the body by phi about its own axis k.
     Quat e(c, 0, 0, 0);
     e.vec()[k] = s;
     r = r * e;
     // The fixed world vector seen from the rotated body turns by -phi about k.
-    const double cp = std::cos(phi), sp = std::sin(phi);
     const int a = (k + 1) % 3, b = (k + 2) % 3;
     const double la = Lb[a], lb = Lb[b];
     Lb[a] = cp * la + sp * lb;

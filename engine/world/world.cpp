@@ -73,6 +73,12 @@ int World::add_body(int s, double density, const Vec3& position, const Quat& ori
   for (size_t k = 0; k < sh.vertices.size(); ++k) {
     wv_.push_back(Vec3::Zero());
     vbody_.push_back(b);
+    // Neighbours of the vertex along the core's edges (global indices).
+    for (const auto& e : sh.edges) {
+      if (e[0] == static_cast<int>(k)) vnbr_.push_back(v0 + e[1]);
+      if (e[1] == static_cast<int>(k)) vnbr_.push_back(v0 + e[0]);
+    }
+    vnbr_start_.push_back(static_cast<int>(vnbr_.size()));
   }
   const int f0 = static_cast<int>(fstart_.size());
   for (const auto& e : sh.edges) {
@@ -172,7 +178,8 @@ double World::elastic_energy() const {
     Vec3 pb;
     double d2;
     FeatureKind kind;
-    if (closest_point(c, &pb, &d2, &kind)) spring(radius_[c.i] + radius_[c.j], d2, c.ft);
+    int feature;
+    if (closest_point(c, &pb, &d2, &kind, &feature)) spring(radius_[c.i] + radius_[c.j], d2, c.ft);
   }
   for (const EdgeContact& c : econ_) {
     if (!c.active) continue;

@@ -46,6 +46,9 @@ struct VertexContact {
   std::uint16_t nface, nedge, nvert;  // candidate faces, then edges, then vertices
   std::uint8_t active;    // 1 when the vertex sphere overlaps j's rounded core
   FeatureKind kind;       // closest feature of j at the last evaluation
+  // Candidate face that held the vertex last (a search hint only: the result
+  // does not depend on it, so it may be written during const evaluations).
+  mutable std::uint16_t last_face;
   Vec3 ft;                // tangential spring force on body j, world frame (N)
 };
 
@@ -61,6 +64,11 @@ struct BodyPair {
   std::int32_t a, b;
   std::int32_t v0, v1;    // range of vertex contacts
   std::int32_t e0, e1;    // range of edge contacts
+  // A face of one body with every vertex sphere of the other at least r_a + r_b
+  // above its plane separates the pair: while it still does, the pair's
+  // contacts need no evaluation (temporal coherence). -1 = none known.
+  std::int32_t sep_face = -1;
+  std::uint8_t live = 1;  // some contact of the pair may hold state (active/ft)
 };
 
 // Counts of listed and active contacts by closest-feature kind.
@@ -204,9 +212,20 @@ class World {
   void refresh_omega(int b);
   // Closest point of body j's core to a vertex contact's vertex, among its
   // candidates; returns false when there is none (the vertex is inside j).
-  bool closest_point(const VertexContact& c, Vec3* pb, double* dist2, FeatureKind* kind) const;
+  // feature: the global index of the closest face, edge or vertex of j.
+  bool closest_point(const VertexContact& c, Vec3* pb, double* dist2, FeatureKind* kind,
+                     int* feature) const;
+  // Whether the vertex-vertex pair (c.vertex, vb) is counted from contact c.
+  bool vertex_pair_counted(const VertexContact& c, int vb) const;
+  // closest_point, then the vertex-vertex rule: false when c carries no contact.
+  bool evaluate_vertex(const VertexContact& c, Vec3* pb, double* dist2, FeatureKind* kind,
+                       int* feature) const;
   // Closest points of an edge contact when the pair is valid (see EdgeContact).
   bool edge_closest(const EdgeContact& c, Vec3* pa, Vec3* pb, double* dist2) const;
+  // Whether face g separates the rounded cores: every vertex of `body` is at
+  // least rsum above its plane.
+  bool separates(int g, int body, double rsum) const;
+  int find_separating_face(int a, int b, double rsum) const;
   // Force on body j of one contact from its closest points; adds the torques.
   template <class C>
   Vec3 contact_force(C& c, const Vec3& pa, const Vec3& pb, double dist2, Vec3* ta, Vec3* tb,
@@ -250,6 +269,7 @@ class World {
   // Global features (world frame), rewritten every step.
   std::vector<Vec3> wv_;                  // vertex positions (m)
   std::vector<int> vbody_;                // owning body per vertex
+  std::vector<int> vnbr_start_{0}, vnbr_; // vertex -> neighbour vertices (CSR)
   std::vector<std::array<int, 2>> edge_;  // global vertex indices per edge
   std::vector<int> fstart_, fcount_;      // face -> range of fidx_
   std::vector<int> fidx_;                 // global vertex indices of faces

@@ -78,12 +78,12 @@ Probe vertex_edge_vs_edge_edge(double eps) {
   return p;
 }
 
-// ENGINE BUG (reported): a vertex contact (vertex V of body i, closest feature
+// Regression test (a bug found and fixed in issue 2): a vertex contact (vertex V of body i, closest feature
 // edge e_j of body j) and an edge contact (e_i incident to V, e_j) are both
 // counted when e_i's closest point to e_j lies just inside e_i: the same overlap
 // is counted twice, so the force and the spring energy double in a step
 // (engine/world/contacts.cpp, compute_contact_forces: the vertex-contact loop
-// and the edge-contact loop of a pair are independent). Must fail until fixed.
+// and the edge-contact loop of a pair are independent).
 TEST(Continuity, VertexEdgeToEdgeEdgeSwitch) {
   const double eps = 1e-4;
   const Probe up = vertex_edge_vs_edge_edge(+eps);
@@ -164,7 +164,7 @@ TEST(Continuity, VertexFaceToVertexEdgeSwitch) {
   expect_single_contact(edge);
 }
 
-// ENGINE BUG (reported): the vertex-vertex pair (corner V of the box, centre C of
+// Regression test (a bug found and fixed in issue 2): the vertex-vertex pair (corner V of the box, centre C of
 // the sphere) is counted from the body of lower index whenever the two vertex
 // spheres overlap, even when C's closest feature on the box is not V but the
 // edge or the face next to it, which C's own vertex contact already counts. Near
@@ -172,7 +172,7 @@ TEST(Continuity, VertexFaceToVertexEdgeSwitch) {
 // first in the body list: the result depends on the body order.
 // (engine/world/contacts.cpp, compute_contact_forces, the "counted once, from the
 // body of lower index" test: it must also require that the pair is mutual.)
-// Must fail until fixed.
+//
 TEST(Continuity, VertexVertexCountedOnceNearACorner) {
   // The top-front edge of A's core ends at the corner (19, 9, 9) mm. Sphere on the
   // edge eps before the corner (closest feature: the edge), past the corner

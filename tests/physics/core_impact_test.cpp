@@ -178,6 +178,47 @@ TEST(Impact, DurationIndependentOfSpeed) {
   }
 }
 
+// The same impact against the inside of a cylindrical wall (radius 50 mm, axis z):
+// the sphere moves along x, hits the wall at normal incidence, m_eff = m.
+TEST(Impact, SphereInsideCylinderUndamped) {
+  const double m = kRho * 4.0 / 3.0 * kPi * kR * kR * kR;
+  WorldSettings s = phys::base_settings(kKn, dt_for(m, 1000));
+  World w(s);
+  const int sh = w.add_shape(make_sphere(kR));
+  const double Rc = 0.05, v = 1.0;
+  const int b = phys::add_free_body(w, sh, kRho, Vec3(Rc - kR - 2e-6, 0, 0), Vec3(v, 0, 0));
+  Wall cyl;
+  cyl.kind = Wall::Kind::cylinder;
+  cyl.name = "mould";
+  cyl.point = Vec3::Zero();
+  cyl.axis = Vec3::UnitZ();
+  cyl.radius = Rc;
+  w.add_wall(cyl);
+  std::int64_t active_steps = 0;
+  double peak = 0;
+  bool touched = false;
+  for (int n = 0; n < 20000; ++n) {
+    w.step();
+    if (w.stats().active_contacts > 0) {
+      touched = true;
+      ++active_steps;
+      peak = std::max(peak, w.walls()[0].force.norm());
+    } else if (touched) {
+      break;
+    }
+  }
+  ASSERT_TRUE(touched);
+  const double tc = kPi * std::sqrt(m / kKn), fmax = v * std::sqrt(m * kKn);
+  const double e = -w.velocity(b).x() / v;
+  std::printf("cylinder: T_c %.6e (analytic %.6e) F_max %.6f (analytic %.6f) e %.8f\n",
+              active_steps * s.dt, tc, peak, fmax, e);
+  EXPECT_NEAR(active_steps * s.dt, tc, 2 * s.dt);
+  EXPECT_LT(rel_err(peak, fmax), 0.01);
+  EXPECT_NEAR(e, 1.0, 1e-3);
+  EXPECT_NEAR(w.velocity(b).y(), 0, 1e-12);
+  expect_clean(w);
+}
+
 class DampedImpact : public ::testing::TestWithParam<double> {};
 
 // Restitution of the clamped linear spring-dashpot, pair and wall; 0.5 %.

@@ -16,10 +16,14 @@
 //   u_eq = m g sin(theta) / (4 k_t)   (~1e-9 m here, box size 2e-2 m).
 // Tangential springs are undamped, so the box oscillates about u_eq; starting
 // from u = 0 with the normal force still building up, the first swing may reach
-// the Coulomb cap and slip a little (bounded: each slip dissipates). We check
-// the displacement along the slope stays below 10 u_eq (~1e-8 m, 5e-7 of the box
-// size, against ~1e-4 m of sliding at the same time) and that it does not grow
-// over the second half of the run (no creep: < 2 u_eq).
+// the Coulomb cap and slip a little: with a cap F_c = mu m g cos(theta) = 1.26 F_g
+// (F_g = m g sin(theta)), a rigid-block estimate of the first swing gives
+// u_max = F_c/K + (F_c/K)(F_g - F_c/2)/(F_c - F_g) ~ 3 u_eq (K = 4 k_t), after which
+// the dashpots, coupled through the rocking of the box, settle it. We check the
+// displacement along the slope stays below 4 u_eq (~3e-9 m, 1.6e-7 of the box
+// size, against ~1e-4 m of sliding over the same time), that it does not grow over
+// the second half of the run (no creep: < 2 u_eq), and that the force on the
+// slope is then exactly the weight.
 //
 // Slide (theta = 1.3 atan(mu)): the acceleration is measured from the velocity
 // along the slope between 5 ms and 15 ms; 1 %.
@@ -93,7 +97,7 @@ TEST(Slope, SticksBelowFrictionAngle) {
               "wall force along %.9f (m g sin %.9f) into %.9f (m g cos %.9f)\n",
               max_abs, max_late_change, u_eq, static_cast<long long>(sl.w.stats().active_contacts),
               f.dot(sl.down), m * kG * std::sin(theta), -f.dot(n), m * kG * std::cos(theta));
-  EXPECT_LT(max_abs, 10 * u_eq);
+  EXPECT_LT(max_abs, 4 * u_eq);
   EXPECT_LT(max_late_change, 2 * u_eq);
   // Settled by the end (the rocking couples the tangential springs to the normal
   // dashpots): the wall force is the weight to 1e-6.

@@ -5,10 +5,12 @@
 // nothing depends on the thread count or on scheduling.
 //
 // Scene: 300 bodies (spheres and rounded boxes of a few sizes) on a jittered grid
-// (std::mt19937_64, fixed seed) inside a box of 6 plane walls, random velocities
-// and spins, gravity, friction, normal and numerical damping: every code path of
-// the step (body-body contacts of all kinds, wall contacts, sliding and sticking,
-// damping, rebuilds) is exercised within the 400 steps compared.
+// (std::mt19937_64, fixed seed) inside a box of 6 plane walls, converging on the
+// centre with random velocities and spins on top, gravity, friction, normal and
+// numerical damping, dt = 0.8 x the stability estimate: body-body contacts of all
+// kinds, wall contacts, sliding, damping and ~300 list rebuilds all happen within
+// the 600 steps compared (state hash after every 50 steps; ~90 active contacts
+// at the end).
 #include <gtest/gtest.h>
 
 #include <omp.h>
