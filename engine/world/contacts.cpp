@@ -55,14 +55,6 @@ std::vector<T> collect_in_order(int n, F body) {
   return out;
 }
 
-// Largest displacement of any point of a body within `bound` of its centre,
-// from (x0, q0) to (x, q): |dx| + bound * angle, with angle <= pi |dq.vec|.
-inline double motion_bound(const Vec3& x, const Quat& q, const Vec3& x0, const Quat& q0,
-                           double bound) {
-  const Quat dq = q * q0.conjugate();
-  return (x - x0).norm() + bound * M_PI * dq.vec().norm();
-}
-
 // Whether an edge pair must be listed: its segments are within `cut2` (squared)
 // and, for clearly non-parallel edges, the closest points of the two lines are
 // inside the segments or close enough to get there. Moving either line by up to
@@ -85,10 +77,20 @@ inline bool edge_pair_may_touch(const Vec3& a0, const Vec3& a1, const Vec3& b0, 
 
 }  // namespace
 
+double World::motion_bound(int b) const {
+  // |dx| + bound * angle, with the rotation angle since the rebuild <= pi |dq.vec|
+  // (2 asin(s) <= pi s): no trigonometry.
+  const Quat dq = q_[b] * q_ref_[b].conjugate();
+  return (x_[b] - x_ref_[b]).norm() + bound_[b] * M_PI * dq.vec().norm();
+}
+
 bool World::neighbor_list_stale() const {
-  double d1 = 0, d2 = 0;  // the two largest body motions
-  for (int b = 0; b < body_count(); ++b) {
-    const double d = motion_bound(x_[b], q_[b], x_ref_[b], q_ref_[b], bound_[b]);
+  // Any two bodies approach each other by at most the sum of their motions, and
+  // a body and a wall by the sum of theirs: the list holds while the two largest
+  // body motions (or the largest body and wall motions) add up to less than the
+  // skin. motion_ is filled by the drift stage of step().
+  double d1 = 0, d2 = 0;
+  for (double d : motion_) {
     if (d > d1) {
       d2 = d1;
       d1 = d;
@@ -422,6 +424,7 @@ void World::rebuild_neighbor_list() {
 
   x_ref_ = x_;
   q_ref_ = q_;
+  motion_.assign(n, 0.0);
   wall_ref_.resize(walls_.size());
   for (size_t w = 0; w < walls_.size(); ++w) wall_ref_[w] = walls_[w].point;
   ++stats_.rebuilds;

@@ -242,59 +242,75 @@ void World::prepare() {
 void World::step() {
   const double dt = settings_.dt;
   prepare();  // the first half kick needs the forces of the current state
-  kick(0.5 * dt);
-  drift(dt);
-  update_features();
-  if (x_ref_.empty() || neighbor_list_stale()) rebuild_neighbor_list();
+  const int n = body_count();
+  const bool listed = !x_ref_.empty();
+  if (motion_.size() != static_cast<size_t>(n)) motion_.assign(n, 0.0);
+  // Stages 1-2 fused into one pass over the bodies (one parallel region):
+  // half kick, drift, world features, motion since the last list rebuild.
+#pragma omp parallel for schedule(static)
+  for (int b = 0; b < n; ++b) {
+    if (!driven_[b]) {
+      v_[b] += (0.5 * dt * inv_mass_[b]) * force_[b];
+      L_[b] += (0.5 * dt) * torque_[b];
+    }
+    x_[b] += dt * v_[b];
+    if (driven_[b]) {
+      q_[b] = rotate_world(q_[b], omega_[b], dt);
+    } else {
+      q_[b] = free_rotation(q_[b], L_[b], inertia_[b], dt);
+      refresh_omega(b);
+    }
+    update_body_features(b);
+    if (listed) motion_[b] = motion_bound(b);
+  }
+  for (Wall& w : walls_) w.point += dt * w.velocity;
+  // Stage 3: contacts and forces at the new positions, half-step velocities.
+  if (!listed || neighbor_list_stale()) rebuild_neighbor_list();
   compute_contact_forces();
   compute_wall_forces();
   sum_body_forces();
-  kick(0.5 * dt);
-  ++step_;
-  time_ += dt;
-  monitor();
-}
-
-void World::kick(double h) {
-  const int n = body_count();
-#pragma omp parallel for schedule(static)
+  // Stage 4: second half kick, and the check for non-finite states.
+  std::int64_t bad = 0;
+  int first = std::numeric_limits<int>::max();
+#pragma omp parallel for schedule(static) reduction(+ : bad) reduction(min : first)
   for (int b = 0; b < n; ++b) {
-    if (driven_[b]) continue;
-    v_[b] += (h * inv_mass_[b]) * force_[b];
-    L_[b] += h * torque_[b];
-    refresh_omega(b);
-  }
-}
-
-void World::drift(double h) {
-  const int n = body_count();
-#pragma omp parallel for schedule(static)
-  for (int b = 0; b < n; ++b) {
-    x_[b] += h * v_[b];
-    if (driven_[b]) {
-      q_[b] = rotate_world(q_[b], omega_[b], h);
-    } else {
-      q_[b] = free_rotation(q_[b], L_[b], inertia_[b], h);
+    if (!driven_[b]) {
+      v_[b] += (0.5 * dt * inv_mass_[b]) * force_[b];
+      L_[b] += (0.5 * dt) * torque_[b];
       refresh_omega(b);
     }
+    const bool ok = x_[b].allFinite() && v_[b].allFinite() && L_[b].allFinite() &&
+                    q_[b].coeffs().allFinite();
+    if (!ok) {
+      ++bad;
+      first = std::min(first, b);
+    }
   }
-  for (Wall& w : walls_) w.point += h * w.velocity;
+  ++step_;
+  time_ += dt;
+  if (bad > 0) {
+    std::ostringstream os;
+    os << "non-finite state of body " << first << " (" << bad << " bodies)";
+    note_problem(&diag_.non_finite, bad, os.str());
+  }
+}
+
+void World::update_body_features(int b) {
+  const Shape& sh = shapes_[shape_[b]];
+  const Mat3 R = q_[b].toRotationMatrix();
+  const int v0 = voff_[b];
+  for (size_t k = 0; k < sh.vertices.size(); ++k) wv_[v0 + k] = x_[b] + R * sh.vertices[k];
+  const int f0 = foff_[b];
+  for (size_t k = 0; k < sh.face_normals.size(); ++k) {
+    wn_[f0 + k] = R * sh.face_normals[k];
+    wd_[f0 + k] = wn_[f0 + k].dot(wv_[v0 + sh.faces[k][0]]);
+  }
 }
 
 void World::update_features() {
   const int n = body_count();
 #pragma omp parallel for schedule(static)
-  for (int b = 0; b < n; ++b) {
-    const Shape& sh = shapes_[shape_[b]];
-    const Mat3 R = q_[b].toRotationMatrix();
-    const int v0 = voff_[b];
-    for (size_t k = 0; k < sh.vertices.size(); ++k) wv_[v0 + k] = x_[b] + R * sh.vertices[k];
-    const int f0 = foff_[b];
-    for (size_t k = 0; k < sh.face_normals.size(); ++k) {
-      wn_[f0 + k] = R * sh.face_normals[k];
-      wd_[f0 + k] = wn_[f0 + k].dot(wv_[v0 + sh.faces[k][0]]);
-    }
-  }
+  for (int b = 0; b < n; ++b) update_body_features(b);
 }
 
 void World::note_problem(std::int64_t* counter, std::int64_t n, const std::string& what) {
@@ -304,24 +320,6 @@ void World::note_problem(std::int64_t* counter, std::int64_t n, const std::strin
     diag_.first_step = step_;
     diag_.first_time = time_;
     diag_.first_what = what;
-  }
-}
-
-void World::monitor() {
-  std::int64_t bad = 0;
-  int first = -1;
-  for (int b = 0; b < body_count(); ++b) {
-    const bool ok = x_[b].allFinite() && v_[b].allFinite() && L_[b].allFinite() &&
-                    q_[b].coeffs().allFinite();
-    if (!ok) {
-      ++bad;
-      if (first < 0) first = b;
-    }
-  }
-  if (bad > 0) {
-    std::ostringstream os;
-    os << "non-finite state of body " << first << " (" << bad << " bodies)";
-    note_problem(&diag_.non_finite, bad, os.str());
   }
 }
 

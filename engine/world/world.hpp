@@ -205,9 +205,9 @@ class World {
   void compute_contact_forces();
   void compute_wall_forces();
   void sum_body_forces();
-  void kick(double h);                    // v += h F/m, L += h T
-  void drift(double h);                   // positions, orientations
-  void monitor();
+  void update_body_features(int b);
+  // Largest displacement of any point of body b since the last rebuild (m).
+  double motion_bound(int b) const;
   void note_problem(std::int64_t* counter, std::int64_t n, const std::string& what);
   void refresh_omega(int b);
   // Closest point of body j's core to a vertex contact's vertex, among its
@@ -297,6 +297,7 @@ class World {
   std::vector<Vec3> x_ref_;
   std::vector<Quat> q_ref_;
   std::vector<Vec3> wall_ref_;
+  std::vector<double> motion_;  // per body: motion_bound at this step (m)
 
   StepStats stats_;
   Diagnostics diag_;
