@@ -37,8 +37,8 @@ inline std::uint64_t wall_key(std::int32_t wall, std::int32_t vertex) {
 // concatenate the per-thread outputs in block order: the result is the same as a
 // serial loop's, whatever the number of threads.
 template <class T, class F>
-std::vector<T> collect_in_order(int n, F body) {
-  const int nt = std::max(1, std::min(omp_get_max_threads(), n));
+std::vector<T> collect_in_order(int n, int parallel_min, F body) {
+  const int nt = n < parallel_min ? 1 : std::max(1, std::min(omp_get_max_threads(), n));
   std::vector<std::vector<T>> parts(nt);
 #pragma omp parallel num_threads(nt)
   {
@@ -152,7 +152,7 @@ void World::rebuild_neighbor_list() {
     std::vector<int> fill(cstart.begin(), cstart.end() - 1);
     for (int b = 0; b < n; ++b) cbody[fill[cell_of(bc[b])]++] = b;
   }
-  const auto pairs = collect_in_order<std::array<int, 2>>(n, [&](int b0, int b1, auto& out) {
+  const auto pairs = collect_in_order<std::array<int, 2>>(n, settings_.parallel_min, [&](int b0, int b1, auto& out) {
     std::vector<int> js;
     for (int i = b0; i < b1; ++i) {
       js.clear();
@@ -187,7 +187,7 @@ void World::rebuild_neighbor_list() {
     std::vector<std::int32_t> cand;
   };
   const int np = static_cast<int>(pairs.size());
-  const int nt = std::max(1, std::min(omp_get_max_threads(), np));
+  const int nt = np < settings_.parallel_min ? 1 : std::max(1, std::min(omp_get_max_threads(), np));
   std::vector<Part> parts(nt);
 #pragma omp parallel num_threads(nt)
   {
@@ -321,7 +321,7 @@ void World::rebuild_neighbor_list() {
   }
 
   // --- walls: every vertex of a body that is within the skin of a wall --------
-  auto new_wall = collect_in_order<WallContact>(n, [&](int b0, int b1, auto& out) {
+  auto new_wall = collect_in_order<WallContact>(n, settings_.parallel_min, [&](int b0, int b1, auto& out) {
     for (int b = b0; b < b1; ++b) {
       if (driven_[b]) continue;
       const Shape& s = shapes_[shape_[b]];
@@ -477,8 +477,9 @@ bool World::closest_point(const VertexContact& c, Vec3* pb, double* dist2, Featu
   f += c.nface;
   for (int k = 0; k < c.nedge; ++k) {
     const Vec3& b0 = wv_[edge_[f[k]][0]];
-    const Vec3 d = wv_[edge_[f[k]][1]] - b0, w = a - b0;
-    const double tn = w.dot(d), len2 = d.squaredNorm();
+    const Vec3& d = ewd_[f[k]];
+    const Vec3 w = a - b0;
+    const double tn = w.dot(d), len2 = ewl2_[f[k]];
     const double t = tn <= 0 ? 0.0 : (tn >= len2 ? 1.0 : tn / len2);
     const Vec3 p = b0 + t * d;
     const double d2 = (p - a).squaredNorm();
@@ -534,19 +535,23 @@ bool World::evaluate_vertex(const VertexContact& c, Vec3* pb, double* dist2, Fea
 bool World::edge_closest(const EdgeContact& c, Vec3* pa, Vec3* pb, double* dist2) const {
   const Vec3& a0 = wv_[edge_[c.ea][0]];
   const Vec3& b0 = wv_[edge_[c.eb][0]];
-  const Vec3 da = wv_[edge_[c.ea][1]] - a0, db = wv_[edge_[c.eb][1]] - b0, r = b0 - a0;
+  const Vec3& da = ewd_[c.ea];
+  const Vec3& db = ewd_[c.eb];
+  const Vec3 r = b0 - a0;
   const Vec3 cr = da.cross(db);
   const double cc = cr.squaredNorm();
-  if (!(cc > kParallelTol * da.squaredNorm() * db.squaredNorm())) return false;  // parallel
   // The distance of the two lines, |r . c| / |c|, bounds the segments' from
-  // below: far lines cannot touch.
+  // below: far lines cannot touch (the usual case: tested first).
   const double rsum = radius_[c.i] + radius_[c.j];
   const double rc = r.dot(cr);
   if (rc * rc >= rsum * rsum * cc) return false;
+  if (!(cc > kParallelTol * ewl2_[c.ea] * ewl2_[c.eb])) return false;  // parallel
   // Closest points of the two lines, strictly inside both segments (interior
   // rule of distance.hpp, on the numerators).
-  const double sn = r.cross(db).dot(cr), tn = r.cross(da).dot(cr);
-  if (!(sn > 0 && sn < cc && tn > 0 && tn < cc)) return false;
+  const double sn = r.cross(db).dot(cr);
+  if (!(sn > 0 && sn < cc)) return false;
+  const double tn = r.cross(da).dot(cr);
+  if (!(tn > 0 && tn < cc)) return false;
   *pa = a0 + (sn / cc) * da;
   *pb = b0 + (tn / cc) * db;
   const Vec3 w = *pb - *pa;
@@ -632,7 +637,7 @@ void World::compute_contact_forces() {
   int first_bad = std::numeric_limits<int>::max();
   // One task per body pair; each pair's contacts are summed in list order into
   // the pair's slot (no shared writes).
-#pragma omp parallel for schedule(dynamic, 64) reduction(+ : active, excessive) reduction(min : first_bad)
+#pragma omp parallel for schedule(dynamic, 64) reduction(+ : active, excessive) reduction(min : first_bad) if (np >= settings_.parallel_min)
   for (int p = 0; p < np; ++p) {
     struct EdgeGeom {
       bool valid;
@@ -826,7 +831,7 @@ void World::compute_wall_forces() {
   const double frac = settings_.max_overlap_fraction;
   std::int64_t active = 0, excessive = 0;
   int first_bad = std::numeric_limits<int>::max();
-#pragma omp parallel for schedule(static) reduction(+ : active, excessive) reduction(min : first_bad)
+#pragma omp parallel for schedule(static) reduction(+ : active, excessive) reduction(min : first_bad) if (nc >= settings_.parallel_min)
   for (int k = 0; k < nc; ++k) {
     WallContact& c = wall_contacts_[k];
     const Wall& w = walls_[c.wall];
@@ -876,7 +881,7 @@ void World::sum_body_forces() {
   const int n = body_count();
   const double alpha = settings_.numerical_damping;
   const Vec3 g = settings_.gravity;
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n >= settings_.parallel_min)
   for (int b = 0; b < n; ++b) {
     Vec3 f = Vec3::Zero(), t = Vec3::Zero();
     for (int e = body_pstart_[b]; e < body_pstart_[b + 1]; ++e) {

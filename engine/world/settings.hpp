@@ -27,6 +27,12 @@ struct WorldSettings {
   // Monitors: an overlap larger than this fraction of the smaller rounding radius
   // of the pair counts as excessive (the cores would interpenetrate soon) (-).
   double max_overlap_fraction = 1.0;
+
+  // Loops over fewer items than this run on one thread: for a small scene the
+  // cost of waking a second thread (and of a busy machine delaying it at every
+  // barrier) exceeds the work. Results do not depend on it: every loop gives the
+  // same bits whatever the thread count (tests set it to 1 to prove that).
+  int parallel_min = 256;
 };
 
 }  // namespace tube

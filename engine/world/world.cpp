@@ -83,6 +83,8 @@ int World::add_body(int s, double density, const Vec3& position, const Quat& ori
   const int f0 = static_cast<int>(fstart_.size());
   for (const auto& e : sh.edges) {
     edge_.push_back({v0 + e[0], v0 + e[1]});
+    ewd_.push_back(Vec3::Zero());
+    ewl2_.push_back((sh.vertices[e[1]] - sh.vertices[e[0]]).squaredNorm());
     // The two faces that hold this edge (one in each direction on a closed core).
     std::array<int, 2> ef{-1, -1};
     int found = 0;
@@ -247,7 +249,7 @@ void World::step() {
   if (motion_.size() != static_cast<size_t>(n)) motion_.assign(n, 0.0);
   // Stages 1-2 fused into one pass over the bodies (one parallel region):
   // half kick, drift, world features, motion since the last list rebuild.
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n >= settings_.parallel_min)
   for (int b = 0; b < n; ++b) {
     if (!driven_[b]) {
       v_[b] += (0.5 * dt * inv_mass_[b]) * force_[b];
@@ -272,7 +274,7 @@ void World::step() {
   // Stage 4: second half kick, and the check for non-finite states.
   std::int64_t bad = 0;
   int first = std::numeric_limits<int>::max();
-#pragma omp parallel for schedule(static) reduction(+ : bad) reduction(min : first)
+#pragma omp parallel for schedule(static) reduction(+ : bad) reduction(min : first) if (n >= settings_.parallel_min)
   for (int b = 0; b < n; ++b) {
     if (!driven_[b]) {
       v_[b] += (0.5 * dt * inv_mass_[b]) * force_[b];
@@ -300,6 +302,9 @@ void World::update_body_features(int b) {
   const Mat3 R = q_[b].toRotationMatrix();
   const int v0 = voff_[b];
   for (size_t k = 0; k < sh.vertices.size(); ++k) wv_[v0 + k] = x_[b] + R * sh.vertices[k];
+  const int e0 = eoff_[b];
+  for (size_t k = 0; k < sh.edges.size(); ++k)
+    ewd_[e0 + k] = wv_[edge_[e0 + k][1]] - wv_[edge_[e0 + k][0]];
   const int f0 = foff_[b];
   for (size_t k = 0; k < sh.face_normals.size(); ++k) {
     wn_[f0 + k] = R * sh.face_normals[k];
@@ -309,7 +314,7 @@ void World::update_body_features(int b) {
 
 void World::update_features() {
   const int n = body_count();
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n >= settings_.parallel_min)
   for (int b = 0; b < n; ++b) update_body_features(b);
 }
 

@@ -271,6 +271,8 @@ class World {
   std::vector<int> vbody_;                // owning body per vertex
   std::vector<int> vnbr_start_{0}, vnbr_; // vertex -> neighbour vertices (CSR)
   std::vector<std::array<int, 2>> edge_;  // global vertex indices per edge
+  std::vector<Vec3> ewd_;                 // edge vectors v1 - v0 (world, m)
+  std::vector<double> ewl2_;              // squared edge lengths (m^2)
   std::vector<int> fstart_, fcount_;      // face -> range of fidx_
   std::vector<int> fidx_;                 // global vertex indices of faces
   std::vector<Vec3> wn_;                  // face normals (world)

@@ -35,6 +35,9 @@ std::unique_ptr<World> make_scene() {
   s.normal_damping = 0.2;
   s.numerical_damping = 0.1;
   s.dt = 1e-6;  // replaced by half the stability estimate below
+  // Every loop parallel, however small, so both thread counts really split the
+  // work (by default loops under 256 items run on one thread).
+  s.parallel_min = 1;
   auto w = std::make_unique<World>(s);
   const int shapes[4] = {w->add_shape(make_sphere(0.004)), w->add_shape(make_sphere(0.0055)),
                          w->add_shape(make_box(Vec3(0.010, 0.008, 0.006), 0.001)),
