@@ -5,7 +5,7 @@ set -euo pipefail
 
 packages=(
   build-essential cmake ninja-build git pkg-config
-  libeigen3-dev libomp-dev libhdf5-dev nlohmann-json3-dev libvalijson-dev
+  libeigen3-dev libhdf5-dev nlohmann-json3-dev libvalijson-dev
   libcpp-httplib-dev libsqlite3-dev libgtest-dev
 )
 
