@@ -556,6 +556,7 @@ bool World::edge_closest(const EdgeContact& c, Vec3* pa, Vec3* pb, double* dist2
   *pb = b0 + (tn / cc) * db;
   const Vec3 w = *pb - *pa;
   *dist2 = w.squaredNorm();
+  if (!(*dist2 < rsum * rsum)) return false;  // not touching: no need for the cones
   // Normal cones: w must point out of body i through edge ea, i.e. lie between
   // the normals of the two faces meeting at ea (seen along the edge), and -w out
   // of body j through eb. A relative tolerance keeps the borderline case of an
