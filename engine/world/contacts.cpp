@@ -226,7 +226,7 @@ void World::rebuild_neighbor_list() {
         int nf = 0, ne = 0, nv = 0;
         for (size_t k = 0; k < so.faces.size(); ++k) {
           const int gf = foff_[other] + static_cast<int>(k);
-          if (point_polygon_dist2(p, wv_.data(), &fidx_[fstart_[gf]], fcount_[gf], wn_[gf]) < cut2) {
+          if (point_polygon_dist2(p, wv_.data(), &fidx_[fstart_[gf]], fcount_[gf], fw_[gf].n) < cut2) {
             out.cand.push_back(gf);
             ++nf;
           }
@@ -446,7 +446,7 @@ bool World::closest_point(const VertexContact& c, Vec3* pb, double* dist2, Featu
   const int nf = c.nface;
   for (int k = 0; k < nf; ++k) {
     const int g = f[k];
-    const double hk = wn_[g].dot(a) - wd_[g];
+    const double hk = fw_[g].n.dot(a) - fw_[g].d;
     if (hk >= rsum) return false;
     if (k < 8) h[k] = hk;
   }
@@ -455,11 +455,11 @@ bool World::closest_point(const VertexContact& c, Vec3* pb, double* dist2, Featu
   // is tried first (temporal coherence).
   auto try_face = [&](int k) {
     const int g = f[k];
-    const double hk = k < 8 ? h[k] : wn_[g].dot(a) - wd_[g];
+    const double hk = k < 8 ? h[k] : fw_[g].n.dot(a) - fw_[g].d;
     if (!(hk > 0)) return false;
-    if (!vertex_face_indexed(a, wv_.data(), &fidx_[fstart_[g]], fcount_[g], wn_[g]).valid)
+    if (!vertex_face_indexed(a, wv_.data(), &fidx_[fstart_[g]], fcount_[g], fw_[g].n).valid)
       return false;
-    *pb = a - hk * wn_[g];
+    *pb = a - hk * fw_[g].n;
     *dist2 = hk * hk;
     *kind = FeatureKind::face;
     *feature = g;
@@ -476,8 +476,8 @@ bool World::closest_point(const VertexContact& c, Vec3* pb, double* dist2, Featu
   double best = std::numeric_limits<double>::infinity();
   f += c.nface;
   for (int k = 0; k < c.nedge; ++k) {
-    const Vec3& b0 = wv_[edge_[f[k]][0]];
-    const Vec3& d = ewd_[f[k]];
+    const Vec3& b0 = ew_[f[k]].a0;
+    const Vec3& d = ew_[f[k]].d;
     const Vec3 w = a - b0;
     const double tn = w.dot(d), len2 = ewl2_[f[k]];
     const double t = tn <= 0 ? 0.0 : (tn >= len2 ? 1.0 : tn / len2);
@@ -533,10 +533,10 @@ bool World::evaluate_vertex(const VertexContact& c, Vec3* pb, double* dist2, Fea
 }
 
 bool World::edge_closest(const EdgeContact& c, Vec3* pa, Vec3* pb, double* dist2) const {
-  const Vec3& a0 = wv_[edge_[c.ea][0]];
-  const Vec3& b0 = wv_[edge_[c.eb][0]];
-  const Vec3& da = ewd_[c.ea];
-  const Vec3& db = ewd_[c.eb];
+  const Vec3& a0 = ew_[c.ea].a0;
+  const Vec3& b0 = ew_[c.eb].a0;
+  const Vec3& da = ew_[c.ea].d;
+  const Vec3& db = ew_[c.eb].d;
   const Vec3 r = b0 - a0;
   const Vec3 cr = da.cross(db);
   const double cc = cr.squaredNorm();
@@ -561,18 +561,21 @@ bool World::edge_closest(const EdgeContact& c, Vec3* pa, Vec3* pb, double* dist2
   // the normals of the two faces meeting at ea (seen along the edge), and -w out
   // of body j through eb. A relative tolerance keeps the borderline case of an
   // edge lying on a face of the other body.
-  auto in_cone = [&](const std::array<int, 2>& faces, const Vec3& e, const Vec3& dir) {
+  // Tests compare squares, so no square root is taken: x >= -tol is
+  // x >= 0 || x^2 <= tol^2.
+  const double w2 = *dist2;
+  auto in_cone = [&](const std::array<int, 2>& faces, const Vec3& e, double e2, const Vec3& dir) {
     if (faces[0] < 0 || faces[1] < 0) return false;
-    const Vec3& n1 = wn_[faces[0]];
-    const Vec3& n2 = wn_[faces[1]];
+    const Vec3& n1 = fw_[faces[0]].n;
+    const Vec3& n2 = fw_[faces[1]].n;
     const double c12 = n1.cross(n2).dot(e);
-    const double scale = 1e-6 * e.norm() * dir.norm();
-    if (std::abs(c12) <= 1e-9 * e.norm()) return false;  // coplanar faces: a face, not an edge
+    if (c12 * c12 <= 1e-18 * e2) return false;  // coplanar faces: a face, not an edge
     const double sgn = c12 > 0 ? 1.0 : -1.0;
-    return sgn * n1.cross(dir).dot(e) >= -scale && sgn * dir.cross(n2).dot(e) >= -scale &&
-           dir.dot(n1 + n2) > 0;
+    const double tol2 = 1e-12 * e2 * w2;  // (1e-6 |e| |dir|)^2
+    const double x1 = sgn * n1.cross(dir).dot(e), x2 = sgn * dir.cross(n2).dot(e);
+    return (x1 >= 0 || x1 * x1 <= tol2) && (x2 >= 0 || x2 * x2 <= tol2) && dir.dot(n1 + n2) > 0;
   };
-  return in_cone(eface_[c.ea], da, w) && in_cone(eface_[c.eb], db, -w);
+  return in_cone(eface_[c.ea], da, ewl2_[c.ea], w) && in_cone(eface_[c.eb], db, ewl2_[c.eb], -w);
 }
 
 template <class C>
@@ -614,8 +617,8 @@ Vec3 World::contact_force(C& c, const Vec3& pa, const Vec3& pb, double dist2, Ve
 }
 
 bool World::separates(int g, int body, double rsum) const {
-  const Vec3& n = wn_[g];
-  const double d = wd_[g] + rsum;
+  const Vec3& n = fw_[g].n;
+  const double d = fw_[g].d + rsum;
   const int v0 = voff_[body], v1 = v0 + static_cast<int>(shapes_[shape_[body]].vertices.size());
   for (int v = v0; v < v1; ++v)
     if (n.dot(wv_[v]) < d) return false;

@@ -83,7 +83,7 @@ int World::add_body(int s, double density, const Vec3& position, const Quat& ori
   const int f0 = static_cast<int>(fstart_.size());
   for (const auto& e : sh.edges) {
     edge_.push_back({v0 + e[0], v0 + e[1]});
-    ewd_.push_back(Vec3::Zero());
+    ew_.push_back({Vec3::Zero(), Vec3::Zero()});
     ewl2_.push_back((sh.vertices[e[1]] - sh.vertices[e[0]]).squaredNorm());
     // The two faces that hold this edge (one in each direction on a closed core).
     std::array<int, 2> ef{-1, -1};
@@ -104,8 +104,7 @@ int World::add_body(int s, double density, const Vec3& position, const Quat& ori
     fstart_.push_back(static_cast<int>(fidx_.size()));
     fcount_.push_back(static_cast<int>(f.size()));
     for (int k : f) fidx_.push_back(v0 + k);
-    wn_.push_back(Vec3::Zero());
-    wd_.push_back(0);
+    fw_.push_back({Vec3::Zero(), 0.0});
   }
 
   x_.push_back(position);
@@ -304,11 +303,11 @@ void World::update_body_features(int b) {
   for (size_t k = 0; k < sh.vertices.size(); ++k) wv_[v0 + k] = x_[b] + R * sh.vertices[k];
   const int e0 = eoff_[b];
   for (size_t k = 0; k < sh.edges.size(); ++k)
-    ewd_[e0 + k] = wv_[edge_[e0 + k][1]] - wv_[edge_[e0 + k][0]];
+    ew_[e0 + k] = {wv_[edge_[e0 + k][0]], wv_[edge_[e0 + k][1]] - wv_[edge_[e0 + k][0]]};
   const int f0 = foff_[b];
   for (size_t k = 0; k < sh.face_normals.size(); ++k) {
-    wn_[f0 + k] = R * sh.face_normals[k];
-    wd_[f0 + k] = wn_[f0 + k].dot(wv_[v0 + sh.faces[k][0]]);
+    fw_[f0 + k].n = R * sh.face_normals[k];
+    fw_[f0 + k].d = fw_[f0 + k].n.dot(wv_[v0 + sh.faces[k][0]]);
   }
 }
 

@@ -271,12 +271,20 @@ class World {
   std::vector<int> vbody_;                // owning body per vertex
   std::vector<int> vnbr_start_{0}, vnbr_; // vertex -> neighbour vertices (CSR)
   std::vector<std::array<int, 2>> edge_;  // global vertex indices per edge
-  std::vector<Vec3> ewd_;                 // edge vectors v1 - v0 (world, m)
+  // Edge start and vector v1 - v0 (world, m), side by side: the edge kernels read
+  // one place per edge instead of two vertices through an index.
+  struct EdgeWorld {
+    Vec3 a0, d;
+  };
+  std::vector<EdgeWorld> ew_;
   std::vector<double> ewl2_;              // squared edge lengths (m^2)
   std::vector<int> fstart_, fcount_;      // face -> range of fidx_
   std::vector<int> fidx_;                 // global vertex indices of faces
-  std::vector<Vec3> wn_;                  // face normals (world)
-  std::vector<double> wd_;                // face plane offsets n . x (m)
+  struct FaceWorld {
+    Vec3 n;    // outward unit normal (world)
+    double d;  // plane offset n . x (m)
+  };
+  std::vector<FaceWorld> fw_;
 
   std::vector<Wall> walls_;
 
