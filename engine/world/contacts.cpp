@@ -29,8 +29,26 @@ inline std::uint64_t pack(std::int32_t x, std::int32_t y) {
   return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(x)) << 32) |
          static_cast<std::uint32_t>(y);
 }
-inline std::uint64_t wall_key(std::int32_t wall, std::int32_t vertex) {
-  return (static_cast<std::uint64_t>(wall) << 32) | static_cast<std::uint32_t>(vertex);
+// Copies the tangential spring (and state) of every active contact of `old` to
+// the contact of the same identity in `fresh`; counts the active ones (expected)
+// and those found again (found): the difference was lost by the rebuild.
+template <class C, class Key>
+void carry_history(const std::vector<C>& old, std::vector<C>& fresh, Key key,
+                   std::int64_t* expected, std::int64_t* found) {
+  std::unordered_map<std::uint64_t, int> index;
+  index.reserve(old.size());
+  for (size_t k = 0; k < old.size(); ++k)
+    if (old[k].active) index.emplace(key(old[k]), static_cast<int>(k));
+  *expected += static_cast<std::int64_t>(index.size());
+  for (C& c : fresh) {
+    auto it = index.find(key(c));
+    if (it == index.end()) continue;
+    const C& prev = old[it->second];
+    c.ft = prev.ft;
+    c.active = 1;
+    if constexpr (requires { c.kind; }) c.kind = prev.kind;
+    ++*found;
+  }
 }
 
 // Run body(begin, end, out) over [0, n) in contiguous blocks, one per thread, and
@@ -352,42 +370,12 @@ void World::rebuild_neighbor_list() {
   // --- carry the tangential history over, and count active contacts lost -----
   {
     std::int64_t expected = 0, found = 0;
-    std::unordered_map<std::uint64_t, int> old;
-    old.reserve(vcon_.size());
-    for (size_t k = 0; k < vcon_.size(); ++k)
-      if (vcon_[k].active) old.emplace(pack(vcon_[k].vertex, vcon_[k].j), static_cast<int>(k));
-    expected += static_cast<std::int64_t>(old.size());
-    for (VertexContact& c : new_vc) {
-      auto it = old.find(pack(c.vertex, c.j));
-      if (it == old.end()) continue;
-      c.ft = vcon_[it->second].ft;
-      c.active = 1;
-      c.kind = vcon_[it->second].kind;
-      ++found;
-    }
-    old.clear();
-    for (size_t k = 0; k < econ_.size(); ++k)
-      if (econ_[k].active) old.emplace(pack(econ_[k].ea, econ_[k].eb), static_cast<int>(k));
-    expected += static_cast<std::int64_t>(old.size());
-    for (EdgeContact& c : new_ec) {
-      auto it = old.find(pack(c.ea, c.eb));
-      if (it == old.end()) continue;
-      c.ft = econ_[it->second].ft;
-      c.active = 1;
-      ++found;
-    }
-    old.clear();
-    for (size_t k = 0; k < wall_contacts_.size(); ++k)
-      if (wall_contacts_[k].active)
-        old.emplace(wall_key(wall_contacts_[k].wall, wall_contacts_[k].vertex), static_cast<int>(k));
-    expected += static_cast<std::int64_t>(old.size());
-    for (WallContact& c : new_wall) {
-      auto it = old.find(wall_key(c.wall, c.vertex));
-      if (it == old.end()) continue;
-      c.ft = wall_contacts_[it->second].ft;
-      c.active = 1;
-      ++found;
-    }
+    auto vkey = [](const VertexContact& c) { return pack(c.vertex, c.j); };
+    auto ekey = [](const EdgeContact& c) { return pack(c.ea, c.eb); };
+    auto wkey = [](const WallContact& c) { return pack(c.wall, c.vertex); };
+    carry_history(vcon_, new_vc, vkey, &expected, &found);
+    carry_history(econ_, new_ec, ekey, &expected, &found);
+    carry_history(wall_contacts_, new_wall, wkey, &expected, &found);
     if (expected > found)
       note_problem(&diag_.lost_contacts, expected - found,
                    "active contacts dropped by a neighbour-list rebuild");
