@@ -122,6 +122,7 @@ bool World::neighbor_list_stale() const {
 }
 
 void World::rebuild_neighbor_list() {
+  if (!bonds_indexed_) index_bonds();
   const int n = body_count();
   if (skin_ <= 0) {
     if (settings_.neighbor_skin > 0) {
@@ -186,6 +187,7 @@ void World::rebuild_neighbor_list() {
               const int j = cbody[s];
               if (j <= i) continue;
               if (driven_[i] && driven_[j]) continue;  // imposed motions: no forces needed
+              if (bonded(i, j)) continue;  // the bonds carry the pair's interaction
               const double reach = bound_[i] + bound_[j] + skin;
               if ((x_[i] - x_[j]).squaredNorm() < reach * reach) js.push_back(j);
             }
@@ -410,6 +412,7 @@ void World::rebuild_neighbor_list() {
   for (const WallContact& c : wall_contacts_) ++body_wstart_[c.body + 1];
   for (int b = 0; b < n; ++b) body_wstart_[b + 1] += body_wstart_[b];
 
+  relist_ = false;
   x_ref_ = x_;
   q_ref_ = q_;
   motion_.assign(n, 0.0);
@@ -595,7 +598,7 @@ Vec3 World::contact_force(C& c, const Vec3& pa, const Vec3& pb, double dist2, Ve
     const double imass = inv_mass_[i] + inv_mass_[j];
     cn = normal_dashpot(law, imass > 0 ? 1.0 / imass : std::min(mass_[i], mass_[j]));
   }
-  const Vec3 f = frictional_contact_force(nrm, overlap, vrel, cn, settings_.dt, law, c.ft);
+  const Vec3 f = frictional_contact_force(nrm, overlap, vrel, cn, spring_dt_, law, c.ft);
   c.active = 1;
   if (overlap > settings_.max_overlap_fraction * std::min(ri, rj)) ++*excessive;
   // Torques about each centre: body j takes f at pc, body i takes -f.
@@ -817,7 +820,7 @@ std::vector<World::Overlap> World::initial_overlaps(double rel_tol) {
 
 void World::compute_wall_forces() {
   const int nc = static_cast<int>(wall_contacts_.size());
-  const double dt = settings_.dt;
+  const double dt = spring_dt_;
   const ContactLawParams law{settings_.kn, settings_.kt, settings_.wall_friction,
                              2 * settings_.normal_damping};
   const double frac = settings_.max_overlap_fraction;
@@ -890,6 +893,17 @@ void World::sum_body_forces() {
     for (int k = body_wstart_[b]; k < body_wstart_[b + 1]; ++k) {
       f += wf_[k];
       t += wt_[k];
+    }
+    for (int e = body_bstart_[b]; e < body_bstart_[b + 1]; ++e) {
+      const int entry = body_bentries_[e];
+      const int k = entry >> 1;
+      if (entry & 1) {
+        f += bf_[k];
+        t += btb_[k];
+      } else {
+        f -= bf_[k];
+        t += bta_[k];
+      }
     }
     fc_[b] = f;
     tc_[b] = t;

@@ -14,6 +14,13 @@ struct WorldSettings {
   double wall_friction = 0.3;   // Coulomb coefficient against walls (-)
   double normal_damping = 0.0;  // damping ratio zeta: c_n = 2 zeta sqrt(k_n m_eff) (-)
 
+  // Bond law (paper section 2.1, Eqs. 2.1-2.2, Fig. 3a-c). Yield forces are per
+  // interface (World::add_interface).
+  double kI = 5.5e6;            // mode I (opening) stiffness k_I (N/m)
+  double kII = 5.5e6;           // mode II (sliding) stiffness k_II (N/m)
+  double q = 2;                 // exponent of the yield function (-)
+  bool bonds_breakable = true;  // false: bonds never break (deposition)
+
   // Time integration.
   double dt = 1e-6;                // time step (s)
   double numerical_damping = 0.0;  // Cundall damping of body resultants, [0, 1) (-)

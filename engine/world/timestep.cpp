@@ -1,4 +1,5 @@
-// Stability estimate of the explicit scheme.
+// Stability estimate of the explicit scheme: the contacts' part (the bonds' part
+// and the sum are in bonds.cpp).
 //
 // Velocity Verlet is stable for dt < 2 / omega_max, omega_max the highest natural
 // frequency of the linearised system. For a body with contact springs k_c at
@@ -17,7 +18,7 @@
 
 namespace tube {
 
-double World::critical_time_step() const {
+double World::contact_omega2() const {
   const double k = std::max(settings_.kn, settings_.kt);
   double w2max = 0;
   for (int b = 0; b < body_count(); ++b) {
@@ -28,8 +29,7 @@ double World::critical_time_step() const {
     const double contacts = std::max<double>(static_cast<double>(s.vertices.size()), 6.0);
     w2max = std::max(w2max, 2.0 * k * contacts * mobility);
   }
-  if (w2max <= 0) return std::numeric_limits<double>::infinity();
-  return 2.0 / std::sqrt(w2max);
+  return w2max;
 }
 
 }  // namespace tube

@@ -119,8 +119,9 @@ int World::add_body(int s, double density, const Vec3& position, const Quat& ori
   torque_.push_back(Vec3::Zero());
   fc_.push_back(Vec3::Zero());
   tc_.push_back(Vec3::Zero());
-  // Adding a body invalidates the neighbour list and the forces.
+  // Adding a body invalidates the neighbour list, the bond index and the forces.
   x_ref_.clear();
+  bonds_indexed_ = false;
   forces_ready_ = false;
   return b;
 }
@@ -188,6 +189,12 @@ double World::elastic_energy() const {
     double d2;
     if (edge_closest(c, &pa, &pb, &d2)) spring(radius_[c.i] + radius_[c.j], d2, c.ft);
   }
+  for (const Bond& bd : bonds_) {  // Eq. 2.1 springs of the intact bonds
+    const BondInterface& f = ifaces_[bd.iface];
+    if (!f.intact) continue;
+    const double delta = radius_[f.a] + radius_[f.b] - (wv_[bd.vb] - wv_[bd.va]).norm();
+    e += 0.5 * settings_.kI * delta * delta + 0.5 * bd.fII.squaredNorm() / settings_.kII;
+  }
   for (const WallContact& c : wall_contacts_) {
     if (!c.active) continue;
     Vec3 nrm;
@@ -232,11 +239,15 @@ std::uint64_t World::state_hash() const {
 // ---------------------------------------------------------------------------
 void World::prepare() {
   if (forces_ready_) return;
+  if (!bonds_indexed_) index_bonds();
+  spring_dt_ = 0;  // nothing has moved since the springs were last advanced
   update_features();
-  if (x_ref_.empty() || neighbor_list_stale()) rebuild_neighbor_list();
+  if (x_ref_.empty() || relist_ || neighbor_list_stale()) rebuild_neighbor_list();
   compute_contact_forces();
   compute_wall_forces();
+  compute_bond_forces();
   sum_body_forces();
+  apply_bond_breaks();
   forces_ready_ = true;
 }
 
@@ -266,9 +277,11 @@ void World::step() {
   }
   for (Wall& w : walls_) w.point += dt * w.velocity;
   // Stage 3: contacts and forces at the new positions, half-step velocities.
-  if (!listed || neighbor_list_stale()) rebuild_neighbor_list();
+  if (!listed || relist_ || neighbor_list_stale()) rebuild_neighbor_list();
+  spring_dt_ = dt;  // the springs advance by the drift just made
   compute_contact_forces();
   compute_wall_forces();
+  compute_bond_forces();
   sum_body_forces();
   // Stage 4: second half kick, and the check for non-finite states.
   std::int64_t bad = 0;
@@ -289,6 +302,9 @@ void World::step() {
   }
   ++step_;
   time_ += dt;
+  // Interfaces whose yield function reached 0 under this step's forces break
+  // now: the forces of the step were computed with every bond in place.
+  apply_bond_breaks();
   if (bad > 0) {
     std::ostringstream os;
     os << "non-finite state of body " << first << " (" << bad << " bodies)";

@@ -116,6 +116,47 @@ struct StepStats {
   std::int64_t rebuilds = 0;          // neighbour-list rebuilds so far
 };
 
+// Bonds (paper section 2.1, Fig. 2b, Eqs. 2.1-2.2; DESIGN.md section 2). Two
+// bodies of a cluster are glued at the vertex pairs whose spheres touch; the
+// bonds of one body pair form its interface, which breaks as a whole. A bond is
+// a spring between the two vertex centres: mode I along their line (opening),
+// mode II an incremental spring in the plane normal to it (sliding), both
+// elastic until the yield function phi (Eq. 2.2) reaches 0. While an interface
+// is intact its two bodies are not searched for frictional contacts (the bonds
+// carry all of their interaction); once broken they are an ordinary pair.
+struct Bond {
+  std::int32_t va, vb;     // global vertex indices: of the interface's body a, of body b
+  std::int32_t iface;      // its interface
+  Vec3 fII = Vec3::Zero(); // mode-II spring: tangential force on body b, world frame (N)
+  double fI = 0;           // mode-I force at the last evaluation, > 0 in compression (N)
+  double phi = -1;         // yield function, Eq. 2.2, at the last evaluation (-)
+};
+
+struct BondInterface {
+  std::int32_t a, b;          // bodies, a < b
+  std::int32_t bond0, bond1;  // its bonds: [bond0, bond1) in World::bonds()
+  double fI_star, fII_star;   // yield forces f_I*, f_II* of each of its bonds (N)
+  std::uint8_t intact = 1;
+};
+
+// One interface failure: all its bonds broke at the end of step `step`.
+struct InterfaceBreak {
+  std::int64_t step;  // the step whose forces made phi >= 0 (World::step_count() after it)
+  double time;        // s
+  std::int32_t iface;
+  std::int32_t bond;  // the bond with the largest phi
+  double fI_ratio;    // f_I / f_I* of that bond (> 0 compression, -1 = pure tensile failure)
+  double fII_ratio;   // |f_II| / f_II* of that bond
+};
+
+// Stability estimate (s) and its two parts: omega_max^2 <= omega_bonds^2 +
+// omega_contacts^2 (Weyl's inequality for the sum of the two stiffness matrices).
+struct TimeStepEstimate {
+  double dt = 0;              // 2 / sqrt(omega_bonds^2 + omega_contacts^2) (s)
+  double omega_bonds = 0;     // fastest mode of the bonded clusters, exact (rad/s)
+  double omega_contacts = 0;  // bound on the fastest contact mode (rad/s)
+};
+
 class World {
  public:
   explicit World(const WorldSettings& settings);
@@ -128,10 +169,20 @@ class World {
   int add_body(int shape, double density, const Vec3& position, const Quat& orientation,
                const Vec3& velocity, const Vec3& angular_velocity, bool driven);
   int add_wall(const Wall& wall);
+  // Glues bodies a and b at every vertex pair whose sphere centres are r_a + r_b
+  // apart within rel_tol x (r_a + r_b), at the current positions. fI_star and
+  // fII_star: yield forces of each bond (N, > 0). Returns the interface index,
+  // or -1 when no vertex pair touches. Throws std::invalid_argument on a bad
+  // strength, a body pair already bonded, or a == b.
+  int add_interface(int a, int b, double fI_star, double fII_star, double rel_tol = 1e-6);
+  // Cluster bookkeeping for the records: cluster index and the body's index
+  // within its cluster (-1, -1 = none).
+  void set_cluster(int body, int cluster, int member);
 
   // Stability estimate of the explicit scheme (s): 2 / omega_max, with omega_max
   // bounded from every stiffness that can act on a body (see timestep.cpp).
-  double critical_time_step() const;
+  double critical_time_step() const { return time_step_estimate().dt; }
+  TimeStepEstimate time_step_estimate() const;
 
   // --- stepping --------------------------------------------------------------
   // Computes the contacts and forces of the current state (done by the first
@@ -168,7 +219,7 @@ class World {
 
   double kinetic_energy() const;   // translational + rotational (J)
   double potential_energy() const; // gravity, relative to z = 0 along -gravity (J)
-  // Elastic energy stored in the normal and tangential springs (J).
+  // Elastic energy stored in the contact springs and the intact bonds (J).
   double elastic_energy() const;
   const StepStats& stats() const { return stats_; }
   const Diagnostics& diagnostics() const { return diag_; }
@@ -195,6 +246,23 @@ class World {
 
   // Set a body's translational velocity (e.g. to impose a plate speed).
   void set_velocity(int b, const Vec3& v) { v_[b] = v; }
+
+  // --- bonds ---------------------------------------------------------------------
+  const std::vector<Bond>& bonds() const { return bonds_; }
+  const std::vector<BondInterface>& interfaces() const { return ifaces_; }
+  // Every interface failure so far, in time order (ties by interface index).
+  const std::vector<InterfaceBreak>& breaks() const { return breaks_; }
+  std::int64_t broken_bonds() const { return broken_bonds_; }
+  std::int64_t broken_interfaces() const { return static_cast<std::int64_t>(breaks_.size()); }
+  int cluster(int b) const { return cluster_[b]; }
+  int cluster_member(int b) const { return member_[b]; }
+  int cluster_count() const { return nclusters_; }
+  // Clusters with at least one broken interface.
+  int broken_clusters() const;
+  // Fragments: connected components of the bodies linked by intact interfaces;
+  // fragment_of()[b] numbers them 0.. in order of their lowest body.
+  std::vector<int> fragment_of() const;
+  int fragment_count() const;
   // Neighbour-list skin in use (m); 0 before the first rebuild.
   double skin() const { return skin_; }
 
@@ -205,6 +273,13 @@ class World {
   void compute_contact_forces();
   void compute_wall_forces();
   void sum_body_forces();
+  void compute_bond_forces();
+  // Bound on omega_max^2 of the contact springs (rad^2/s^2), timestep.cpp.
+  double contact_omega2() const;
+  void apply_bond_breaks();  // after every force of the step: phi >= 0 breaks interfaces
+  void index_bonds();        // per-body bond lists and bonded partners
+  // Whether bodies i and j (i < j) share an intact interface.
+  bool bonded(int i, int j) const;
   void update_body_features(int b);
   // Largest displacement of any point of body b since the last rebuild (m).
   double motion_bound(int b) const;
@@ -237,6 +312,10 @@ class World {
   WorldSettings settings_;
   double skin_ = 0;
   bool forces_ready_ = false;  // force_/torque_ belong to the current state
+  // Time over which the incremental (tangential, mode II) springs advance at the
+  // current force evaluation: dt after a drift, 0 when prepare() evaluates a
+  // state that has not moved since the last evaluation (s).
+  double spring_dt_ = 0;
   std::int64_t step_ = 0;
   double time_ = 0;
 
@@ -308,6 +387,19 @@ class World {
   std::vector<Quat> q_ref_;
   std::vector<Vec3> wall_ref_;
   std::vector<double> motion_;  // per body: motion_bound at this step (m)
+
+  // Bonds.
+  std::vector<Bond> bonds_;
+  std::vector<BondInterface> ifaces_;
+  std::vector<InterfaceBreak> breaks_;
+  std::int64_t broken_bonds_ = 0;
+  std::vector<int> cluster_, member_;  // per body, -1 = none
+  int nclusters_ = 0;
+  bool bonds_indexed_ = false;
+  bool relist_ = false;               // an interface broke: rebuild the neighbour list
+  std::vector<Vec3> bf_, bta_, btb_;  // per bond: force on b, torques on a and b
+  std::vector<int> body_bstart_, body_bentries_;  // body -> 2 * bond + side (CSR)
+  std::vector<int> partner_start_, partner_iface_;  // body -> its interfaces (CSR)
 
   StepStats stats_;
   Diagnostics diag_;

@@ -1,0 +1,364 @@
+// Bonds between the sectors of a cluster (paper section 2.1, Fig. 2b and 3a-c).
+//
+// A bond joins the centres pa, pb of two vertex spheres that touched when it was
+// made (|pb - pa| = r_a + r_b). With n = (pb - pa) / |pb - pa|:
+//
+//   mode I  (Eq. 2.1): f_I  = k_I  delta_I,  delta_I = r_a + r_b - |pb - pa|
+//                      (m; > 0 in compression, so f_I > 0 in compression);
+//   mode II (Eq. 2.1): f_II = k_II delta_II, accumulated incrementally:
+//                      f_II <- rotate(f_II) - k_II v_t dt, v_t the sliding
+//                      velocity of b relative to a at the contact point (N);
+//   yield   (Eq. 2.2): phi = -f_I / f_I* + (|f_II| / f_II*)^q - 1.
+//
+// The force on body b is (f_I - c_n v_n) n + f_II, with the normal dashpot of the
+// contact law (c_n = 2 zeta sqrt(k_I m_eff), zeta = normal_damping); phi uses the
+// elastic forces only. When phi >= 0 for one bond of an interface, the whole
+// interface breaks, after every force of the step has been computed, so the
+// result does not depend on the order of the bonds.
+// GCC 12 reports a false "may be used uninitialized" inside Eigen's AVX-512
+// kernels for the dynamic-size eigen solver below; nothing of ours is involved.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numeric>
+#include <sstream>
+#include <stdexcept>
+
+#include "world/world.hpp"
+
+namespace tube {
+
+int World::add_interface(int a, int b, double fI_star, double fII_star, double rel_tol) {
+  if (a < 0 || b < 0 || a >= body_count() || b >= body_count())
+    throw std::out_of_range("add_interface: unknown body");
+  if (a == b) throw std::invalid_argument("add_interface: a body cannot be bonded to itself");
+  if (!(fI_star > 0) || !(fII_star > 0) || !std::isfinite(fI_star) || !std::isfinite(fII_star))
+    throw std::invalid_argument("add_interface: yield forces f_I* and f_II* must be finite and > 0");
+  if (a > b) std::swap(a, b);
+  for (const BondInterface& f : ifaces_)
+    if (f.a == a && f.b == b) throw std::invalid_argument("add_interface: bodies already bonded");
+  update_body_features(a);
+  update_body_features(b);
+  const double rsum = radius_[a] + radius_[b];
+  const double tol = rel_tol * rsum;
+  const int na = static_cast<int>(shapes_[shape_[a]].vertices.size());
+  const int nb = static_cast<int>(shapes_[shape_[b]].vertices.size());
+  BondInterface f;
+  f.a = a;
+  f.b = b;
+  f.bond0 = static_cast<int>(bonds_.size());
+  f.fI_star = fI_star;
+  f.fII_star = fII_star;
+  const int id = static_cast<int>(ifaces_.size());
+  for (int i = 0; i < na; ++i) {
+    for (int j = 0; j < nb; ++j) {
+      const int va = voff_[a] + i, vb = voff_[b] + j;
+      const double d = (wv_[vb] - wv_[va]).norm();
+      if (std::abs(d - rsum) <= tol) {
+        Bond bond;
+        bond.va = va;
+        bond.vb = vb;
+        bond.iface = id;
+        bonds_.push_back(bond);
+      }
+    }
+  }
+  f.bond1 = static_cast<int>(bonds_.size());
+  if (f.bond1 == f.bond0) return -1;
+  ifaces_.push_back(f);
+  bonds_indexed_ = false;
+  x_ref_.clear();  // the pair leaves the contact search
+  forces_ready_ = false;
+  return id;
+}
+
+void World::set_cluster(int body, int cluster, int member) {
+  if (cluster_.size() != static_cast<size_t>(body_count())) {
+    cluster_.resize(body_count(), -1);
+    member_.resize(body_count(), -1);
+  }
+  cluster_.at(body) = cluster;
+  member_.at(body) = member;
+  nclusters_ = std::max(nclusters_, cluster + 1);
+}
+
+void World::index_bonds() {
+  const int n = body_count();
+  if (cluster_.size() != static_cast<size_t>(n)) {
+    cluster_.resize(n, -1);
+    member_.resize(n, -1);
+  }
+  const int nb = static_cast<int>(bonds_.size());
+  bf_.assign(nb, Vec3::Zero());
+  bta_.assign(nb, Vec3::Zero());
+  btb_.assign(nb, Vec3::Zero());
+  body_bstart_.assign(n + 1, 0);
+  for (const Bond& bd : bonds_) {
+    ++body_bstart_[ifaces_[bd.iface].a + 1];
+    ++body_bstart_[ifaces_[bd.iface].b + 1];
+  }
+  for (int b = 0; b < n; ++b) body_bstart_[b + 1] += body_bstart_[b];
+  body_bentries_.resize(body_bstart_[n]);
+  {
+    std::vector<int> fill(body_bstart_.begin(), body_bstart_.end() - 1);
+    for (int k = 0; k < nb; ++k) {
+      const BondInterface& f = ifaces_[bonds_[k].iface];
+      body_bentries_[fill[f.a]++] = 2 * k;
+      body_bentries_[fill[f.b]++] = 2 * k + 1;
+    }
+  }
+  partner_start_.assign(n + 1, 0);
+  for (const BondInterface& f : ifaces_) ++partner_start_[f.a + 1];
+  for (int b = 0; b < n; ++b) partner_start_[b + 1] += partner_start_[b];
+  partner_iface_.resize(partner_start_[n]);
+  {
+    std::vector<int> fill(partner_start_.begin(), partner_start_.end() - 1);
+    for (size_t k = 0; k < ifaces_.size(); ++k) partner_iface_[fill[ifaces_[k].a]++] = static_cast<int>(k);
+  }
+  bonds_indexed_ = true;
+}
+
+bool World::bonded(int i, int j) const {
+  for (int k = partner_start_[i]; k < partner_start_[i + 1]; ++k) {
+    const BondInterface& f = ifaces_[partner_iface_[k]];
+    if (f.b == j) return f.intact != 0;
+  }
+  return false;
+}
+
+void World::compute_bond_forces() {
+  const int nb = static_cast<int>(bonds_.size());
+  if (nb == 0) return;
+  const double kI = settings_.kI, kII = settings_.kII, q = settings_.q, dt = spring_dt_;
+  const double two_zeta = 2 * settings_.normal_damping;
+#pragma omp parallel for schedule(static) if (nb >= settings_.parallel_min)
+  for (int k = 0; k < nb; ++k) {
+    Bond& bd = bonds_[k];
+    const BondInterface& f = ifaces_[bd.iface];
+    if (!f.intact) {
+      bf_[k].setZero();
+      bta_[k].setZero();
+      btb_[k].setZero();
+      continue;
+    }
+    const int a = f.a, b = f.b;
+    const Vec3 d = wv_[bd.vb] - wv_[bd.va];
+    const double dist = d.norm();
+    const Vec3 n = d / dist;  // dist > 0: a zero distance makes it non-finite, caught below
+    const double ra = radius_[a];
+    const double delta_I = radius_[a] + radius_[b] - dist;  // m, > 0 in compression
+    // Contact point: middle of the gap (or overlap) between the two spheres.
+    const Vec3 pc = wv_[bd.va] + (ra - 0.5 * delta_I) * n;
+    const Vec3 aa = pc - x_[a], ab = pc - x_[b];
+    const Vec3 vrel = (v_[b] + omega_[b].cross(ab)) - (v_[a] + omega_[a].cross(aa));
+    const double vn = vrel.dot(n);
+    bd.fI = kI * delta_I;  // Eq. 2.1, mode I (N)
+    // Eq. 2.1, mode II: carry the spring into the current plane, keep its
+    // magnitude, add the increment of the sliding displacement.
+    const double f2_old = bd.fII.squaredNorm();
+    if (f2_old > 0) {
+      bd.fII -= bd.fII.dot(n) * n;
+      const double f2_new = bd.fII.squaredNorm();
+      if (f2_new > 0) bd.fII *= std::sqrt(f2_old / f2_new);
+    }
+    bd.fII -= (kII * dt) * (vrel - vn * n);
+    double cn = 0;
+    if (two_zeta > 0) {
+      const double imass = inv_mass_[a] + inv_mass_[b];
+      cn = two_zeta * std::sqrt(kI * (imass > 0 ? 1.0 / imass : std::min(mass_[a], mass_[b])));
+    }
+    const Vec3 force = (bd.fI - cn * vn) * n + bd.fII;  // on body b (N)
+    // Eq. 2.2: the yield function; NaN (a broken state) counts as failed below.
+    const double s = bd.fII.norm() / f.fII_star;
+    bd.phi = -bd.fI / f.fI_star + (q == 2 ? s * s : std::pow(s, q)) - 1;
+    bf_[k] = force;
+    bta_[k] = aa.cross(-force);
+    btb_[k] = ab.cross(force);
+  }
+}
+
+void World::apply_bond_breaks() {
+  if (!settings_.bonds_breakable) return;
+  for (size_t i = 0; i < ifaces_.size(); ++i) {
+    BondInterface& f = ifaces_[i];
+    if (!f.intact) continue;
+    int worst = -1;
+    double phi_max = -std::numeric_limits<double>::infinity();
+    for (int k = f.bond0; k < f.bond1; ++k) {
+      const double phi = bonds_[k].phi;
+      if (!(phi < 0) && (worst < 0 || !(phi <= phi_max))) {  // NaN: failed
+        worst = k;
+        phi_max = phi;
+      }
+    }
+    if (worst < 0) continue;
+    f.intact = 0;
+    const Bond& bd = bonds_[worst];
+    breaks_.push_back({step_, time_, static_cast<std::int32_t>(i), worst, bd.fI / f.fI_star,
+                       bd.fII.norm() / f.fII_star});
+    for (int k = f.bond0; k < f.bond1; ++k) bonds_[k].fII.setZero();
+    broken_bonds_ += f.bond1 - f.bond0;
+    relist_ = true;  // the pair becomes an ordinary frictional contact
+  }
+}
+
+int World::broken_clusters() const {
+  std::vector<std::uint8_t> broken(nclusters_, 0);
+  for (const BondInterface& f : ifaces_)
+    if (!f.intact && cluster_[f.a] >= 0) broken[cluster_[f.a]] = 1;
+  return static_cast<int>(std::count(broken.begin(), broken.end(), 1));
+}
+
+std::vector<int> World::fragment_of() const {
+  const int n = body_count();
+  std::vector<int> parent(n);
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](int x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  for (const BondInterface& f : ifaces_) {
+    if (!f.intact) continue;
+    const int ra = find(f.a), rb = find(f.b);
+    if (ra != rb) parent[std::max(ra, rb)] = std::min(ra, rb);  // root = lowest body
+  }
+  std::vector<int> label(n, -1), out(n);
+  int next = 0;
+  for (int b = 0; b < n; ++b) {
+    const int r = find(b);
+    if (label[r] < 0) label[r] = next++;
+    out[b] = label[r];
+  }
+  return out;
+}
+
+int World::fragment_count() const {
+  const std::vector<int> f = fragment_of();
+  return f.empty() ? 0 : *std::max_element(f.begin(), f.end()) + 1;
+}
+
+// ---------------------------------------------------------------------------
+// Stability estimate. Velocity Verlet is stable for dt < 2 / omega_max. The
+// stiffness matrix is the sum of the bonds' and the contacts' parts, so
+// omega_max^2 <= omega_b^2 + omega_c^2 (Weyl). omega_b is computed exactly: the
+// largest generalized eigenvalue of (K, M) of each bonded cluster, K from the
+// linearised bonds (k_I along the bond, k_II across it, at the contact point),
+// M the bodies' masses and world inertia tensors; driven bodies are fixed.
+// omega_c is the Gershgorin bound of timestep.cpp (contact_omega2).
+// ---------------------------------------------------------------------------
+namespace {
+
+Mat3 cross_matrix(const Vec3& p) {
+  Mat3 m;
+  m << 0, -p.z(), p.y(), p.z(), 0, -p.x(), -p.y(), p.x(), 0;
+  return m;
+}
+
+}  // namespace
+
+TimeStepEstimate World::time_step_estimate() const {
+  TimeStepEstimate est;
+  const double w2c = contact_omega2();
+  est.omega_contacts = std::sqrt(w2c);
+
+  // Components of the bond graph (all interfaces, intact or not: the estimate is
+  // made at the start).
+  const int n = body_count();
+  std::vector<int> parent(n);
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](int x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  for (const BondInterface& f : ifaces_) {
+    if (!f.intact) continue;
+    const int ra = find(f.a), rb = find(f.b);
+    if (ra != rb) parent[std::max(ra, rb)] = std::min(ra, rb);
+  }
+  std::map<int, std::vector<int>> members;  // root -> bodies, ascending
+  for (int b = 0; b < n; ++b)
+    if (!driven_[b]) members[find(b)].push_back(b);
+  std::vector<std::vector<int>> iface_of(n);
+  for (size_t k = 0; k < ifaces_.size(); ++k)
+    if (ifaces_[k].intact) iface_of[find(ifaces_[k].a)].push_back(static_cast<int>(k));
+
+  // Identical clusters (the shells of a sample) have the same spectrum: cache by
+  // a key of their shapes, bonds and relative orientations.
+  std::map<std::string, double> cache;
+  double w2b = 0;
+  for (const auto& [root, bodies] : members) {
+    if (iface_of[root].empty()) continue;
+    const int m = static_cast<int>(bodies.size());
+    std::map<int, int> local;
+    for (int k = 0; k < m; ++k) local[bodies[k]] = k;
+    std::ostringstream key;
+    key.precision(9);
+    const Quat q0 = q_[bodies[0]];
+    for (int b : bodies) {
+      const Quat rel = q0.conjugate() * q_[b];
+      key << shape_[b] << ':' << mass_[b] << ':' << rel.w() << ',' << rel.x() << ',' << rel.y()
+          << ',' << rel.z() << ';';
+    }
+    for (int fi : iface_of[root]) {
+      for (int k = ifaces_[fi].bond0; k < ifaces_[fi].bond1; ++k)
+        key << bonds_[k].va - voff_[vbody_[bonds_[k].va]] << '/' << local[vbody_[bonds_[k].va]]
+            << '-' << bonds_[k].vb - voff_[vbody_[bonds_[k].vb]] << '/'
+            << local[vbody_[bonds_[k].vb]] << ' ';
+    }
+    const auto hit = cache.find(key.str());
+    if (hit != cache.end()) {
+      w2b = std::max(w2b, hit->second);
+      continue;
+    }
+    const int nd = 6 * m;
+    Eigen::MatrixXd K = Eigen::MatrixXd::Zero(nd, nd), M = Eigen::MatrixXd::Zero(nd, nd);
+    for (int k = 0; k < m; ++k) {
+      const int b = bodies[k];
+      M.block<3, 3>(6 * k, 6 * k) = mass_[b] * Mat3::Identity();
+      const Mat3 R = q_[b].toRotationMatrix();
+      M.block<3, 3>(6 * k + 3, 6 * k + 3) = R * inertia_[b].asDiagonal() * R.transpose();
+    }
+    for (int fi : iface_of[root]) {
+      const BondInterface& f = ifaces_[fi];
+      for (int k = f.bond0; k < f.bond1; ++k) {
+        const Bond& bd = bonds_[k];
+        Vec3 d = wv_[bd.vb] - wv_[bd.va];
+        const double dist = d.norm();
+        const Vec3 nrm = d / dist;
+        const Vec3 pc = wv_[bd.va] + 0.5 * d;
+        const Mat3 Kc = settings_.kI * nrm * nrm.transpose() +
+                        settings_.kII * (Mat3::Identity() - nrm * nrm.transpose());
+        // Relative displacement of the contact point u = J_b q_b - J_a q_a,
+        // J = [I, -[p - x]x]; a driven body has no degrees of freedom.
+        const int bodies_of[2] = {f.a, f.b};
+        Eigen::Matrix<double, 3, 6> J[2];
+        for (int s = 0; s < 2; ++s) {
+          J[s].leftCols<3>() = (s == 0 ? -1.0 : 1.0) * Mat3::Identity();
+          J[s].rightCols<3>() = (s == 0 ? 1.0 : -1.0) * cross_matrix(pc - x_[bodies_of[s]]);
+        }
+        for (int s = 0; s < 2; ++s) {
+          if (driven_[bodies_of[s]]) continue;
+          for (int t = 0; t < 2; ++t) {
+            if (driven_[bodies_of[t]]) continue;
+            const int rs = 6 * local[bodies_of[s]], rt = 6 * local[bodies_of[t]];
+            K.block<6, 6>(rs, rt) += J[s].transpose() * Kc * J[t];
+          }
+        }
+      }
+    }
+    Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> es(K, M, Eigen::EigenvaluesOnly);
+    const double w2 = std::max(0.0, es.eigenvalues().maxCoeff());
+    cache.emplace(key.str(), w2);
+    w2b = std::max(w2b, w2);
+  }
+  est.omega_bonds = std::sqrt(w2b);
+  const double w2 = w2b + w2c;
+  est.dt = w2 > 0 ? 2.0 / std::sqrt(w2) : std::numeric_limits<double>::infinity();
+  return est;
+}
+
+}  // namespace tube
