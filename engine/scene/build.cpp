@@ -6,6 +6,7 @@
 #include <tuple>
 #include <stdexcept>
 
+#include "scene/shells.hpp"
 #include "spec/spec_error.hpp"
 
 namespace tube {
@@ -18,7 +19,10 @@ WorldSettings world_settings(const RunSpec& spec) {
   w.wall_friction = spec.contact.wall_friction;
   w.normal_damping = spec.contact.normal_damping;
   w.numerical_damping = spec.time.numerical_damping;
-  w.gravity = spec.scene.gravity;
+  w.gravity = spec.kind == "radial" ? spec.radial.gravity : spec.scene.gravity;
+  w.kI = spec.bond.kI;
+  w.kII = spec.bond.kII;
+  w.q = spec.bond.q;
   if (spec.time.dt) w.dt = *spec.time.dt;
   return w;
 }
@@ -48,6 +52,68 @@ const char* shape_key(ShapeSpec::Kind k) {
   return "?";
 }
 }  // namespace
+
+namespace {
+// Where a body comes from in the spec: /bodies/i, or /shells/k for a sector of
+// the k-th shell (sectors follow the bodies), or /radial for the radial run.
+std::string body_pointer(const RunSpec& spec, int b) {
+  if (spec.kind == "radial") return "/radial";
+  const int nb = static_cast<int>(spec.scene.bodies.size());
+  if (b < nb) return "/bodies/" + std::to_string(b) + "/position";
+  return "/shells/" + std::to_string((b - nb) / std::max(1, spec.shell.sectors)) + "/position";
+}
+}  // namespace
+
+void check_initial_overlaps(const RunSpec& spec, World& w, std::vector<SpecIssue>& issues) {
+  // Bodies must not start inside each other or a wall (relative tolerance: a
+  // billionth of the rounding radius, so exact touching is allowed).
+  // One error per overlapping pair (its deepest overlap), in pair order.
+  auto overlaps = w.initial_overlaps(1e-9);
+  std::sort(overlaps.begin(), overlaps.end(), [](const World::Overlap& x, const World::Overlap& y) {
+    return std::tie(x.body_a, x.body_b) < std::tie(y.body_a, y.body_b);
+  });
+  size_t reported = 0;
+  for (size_t k = 0; k < overlaps.size();) {
+    const World::Overlap o = overlaps[k];
+    double deepest = o.overlap;
+    for (; k < overlaps.size() && overlaps[k].body_a == o.body_a && overlaps[k].body_b == o.body_b; ++k)
+      deepest = std::max(deepest, overlaps[k].overlap);
+    if (++reported > 20) continue;  // enough to see the pattern
+    std::ostringstream os;
+    if (o.body_b >= 0) {
+      os << "body " << o.body_b << " overlaps body " << o.body_a << " by " << deepest
+         << " m at the start";
+      issues.push_back({body_pointer(spec, o.body_b), os.str()});
+    } else {
+      const int wi = -1 - o.body_b;
+      os << "body " << o.body_a << " overlaps wall '" << w.walls()[wi].name << "' by "
+         << deepest << " m at the start";
+      issues.push_back({body_pointer(spec, o.body_a), os.str()});
+    }
+  }
+  if (reported > 20) {
+    issues.push_back({spec.kind == "radial" ? "/radial" : "/bodies",
+                      std::to_string(reported) + " overlapping pairs in all (20 listed)"});
+  }
+}
+
+void choose_time_step(const RunSpec& spec, BuiltScene& out, std::vector<SpecIssue>& issues) {
+  World& w = *out.world;
+  out.estimate = w.time_step_estimate();
+  out.dt_critical = out.estimate.dt;
+  if (spec.time.dt) {
+    if (*spec.time.dt > out.dt_critical) {
+      std::ostringstream os;
+      os << "time step " << *spec.time.dt << " s is above the stability estimate "
+         << out.dt_critical << " s (2 / omega_max from the stiffnesses and masses)";
+      issues.push_back({"/time/dt", os.str()});
+    }
+  } else {
+    out.dt_from_estimate = true;
+    w.settings().dt = std::isfinite(out.dt_critical) ? kDefaultDtFraction * out.dt_critical
+                                                     : 1e-6;
+  }
+}
 
 BuiltScene build_scene(const RunSpec& spec) {
   BuiltScene out;
@@ -96,49 +162,52 @@ BuiltScene build_scene(const RunSpec& spec) {
   }
   if (!issues.empty()) throw SpecError(issues);
 
-  // Bodies must not start inside each other or a wall (relative tolerance: a
-  // billionth of the rounding radius, so exact touching is allowed).
-  // One error per overlapping pair (its deepest overlap), in pair order.
-  auto overlaps = w.initial_overlaps(1e-9);
-  std::sort(overlaps.begin(), overlaps.end(), [](const World::Overlap& x, const World::Overlap& y) {
-    return std::tie(x.body_a, x.body_b) < std::tie(y.body_a, y.body_b);
-  });
-  size_t reported = 0;
-  for (size_t k = 0; k < overlaps.size();) {
-    const World::Overlap o = overlaps[k];
-    double deepest = o.overlap;
-    for (; k < overlaps.size() && overlaps[k].body_a == o.body_a && overlaps[k].body_b == o.body_b; ++k)
-      deepest = std::max(deepest, overlaps[k].overlap);
-    if (++reported > 20) continue;  // enough to see the pattern
-    std::ostringstream os;
-    if (o.body_b >= 0) {
-      os << "body " << o.body_b << " overlaps body " << o.body_a << " by " << deepest
-         << " m at the start";
-      issues.push_back({"/bodies/" + std::to_string(o.body_b) + "/position", os.str()});
-    } else {
-      const int wi = -1 - o.body_b;
-      os << "body " << o.body_a << " overlaps wall '" << spec.scene.walls[wi].name << "' by "
-         << deepest << " m at the start";
-      issues.push_back({"/bodies/" + std::to_string(o.body_a) + "/position", os.str()});
+  // Clusters: every touching vertex pair of two of its bodies is bonded.
+  StrengthSampler strengths(spec.bond, spec.seed);
+  int cluster = 0;
+  for (size_t c = 0; c < spec.scene.clusters.size(); ++c, ++cluster) {
+    const std::vector<int>& m = spec.scene.clusters[c].bodies;
+    for (size_t k = 0; k < m.size(); ++k) w.set_cluster(m[k], cluster, static_cast<int>(k));
+    std::vector<int> root(m.size());
+    for (size_t k = 0; k < m.size(); ++k) root[k] = static_cast<int>(k);
+    auto find = [&](int x) {
+      while (root[x] != x) x = root[x] = root[root[x]];
+      return x;
+    };
+    for (size_t p = 0; p < m.size(); ++p) {
+      for (size_t q = p + 1; q < m.size(); ++q) {
+        const double fI = strengths.next_fI();
+        if (w.add_interface(m[p], m[q], fI, strengths.fII()) >= 0)
+          root[find(static_cast<int>(q))] = find(static_cast<int>(p));
+      }
+    }
+    for (size_t k = 1; k < m.size(); ++k) {
+      if (find(static_cast<int>(k)) != find(0)) {
+        issues.push_back({"/clusters/" + std::to_string(c) + "/bodies/" + std::to_string(k),
+                          "body " + std::to_string(m[k]) +
+                              " is not glued to the cluster's first body: no chain of vertex "
+                              "pairs whose spheres touch (centre distance r_a + r_b) joins them"});
+      }
     }
   }
-  if (reported > 20) {
-    issues.push_back({"/bodies", std::to_string(reported) + " overlapping pairs in all (20 listed)"});
+  // Whole shells, after the bodies.
+  for (size_t i = 0; i < spec.scene.shells.size(); ++i, ++cluster) {
+    const ShellSpec& sh = spec.scene.shells[i];
+    if (sector_shape < 0) {
+      try {
+        sector_shape = w.add_shape(make_shell_sector(spec.shell));
+      } catch (const std::invalid_argument& e) {
+        issues.push_back({"/shell", e.what()});
+        break;
+      }
+    }
+    add_shell(w, sector_shape, spec.shell.sectors, spec.shell_density, sh.position,
+              sh.orientation, sh.velocity, sh.angular_velocity, cluster, strengths);
   }
+  if (!issues.empty()) throw SpecError(issues);
 
-  out.dt_critical = w.critical_time_step();
-  if (spec.time.dt) {
-    if (*spec.time.dt > out.dt_critical) {
-      std::ostringstream os;
-      os << "time step " << *spec.time.dt << " s is above the stability estimate "
-         << out.dt_critical << " s (2 / omega_max from the stiffnesses and masses)";
-      issues.push_back({"/time/dt", os.str()});
-    }
-  } else {
-    out.dt_from_estimate = true;
-    w.settings().dt = std::isfinite(out.dt_critical) ? kDefaultDtFraction * out.dt_critical
-                                                     : 1e-6;
-  }
+  check_initial_overlaps(spec, w, issues);
+  choose_time_step(spec, out, issues);
   if (!issues.empty()) throw SpecError(issues);
   return out;
 }
