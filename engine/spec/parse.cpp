@@ -7,6 +7,7 @@
 #include <cstring>
 #include <limits>
 #include <map>
+#include <numbers>
 #include <optional>
 #include <set>
 #include <stdexcept>
@@ -24,6 +25,13 @@ using spec_detail::json_pointer;
 // |q| and |n| may differ from 1 by this much (rounding of hand-written values such
 // as 0.7071068); the parsed vector is normalised exactly. (Messages say "1e-6".)
 constexpr double kUnitTolerance = 1e-6;
+
+// Each dimension of a shell sector's core (its inner face's width, its radial depth,
+// its length) must exceed this fraction of the shell's size, max(R_ext, L / 2):
+// a core thinner than that is a degenerate polyhedron that make_shell_sector (or
+// its planarity and convexity checks, tolerance 1e-9 x size) refuses, and it would
+// be no physical shell anyway.
+constexpr double kShellMargin = 1e-6;
 
 std::string fmt(double x) {
   char buf[32];
@@ -196,7 +204,15 @@ class SemanticChecks {
       }
     }
     check_walls();
+    check_clusters();
+    if (const json* shells = child(doc_, "shells"); shells && shells->is_array()) {
+      for (std::size_t i = 0; i < shells->size(); ++i) {
+        const std::string at = "/shells/" + std::to_string(i) + "/orientation";
+        check_unit(child((*shells)[i], "orientation"), 4, at, "a unit quaternion [w, x, y, z]");
+      }
+    }
     check_shell();
+    check_radial();
   }
 
  private:
@@ -314,6 +330,47 @@ class SemanticChecks {
     }
   }
 
+  // Each listed body exists in /bodies, is not driven, and is in no other cluster
+  // (a body listed twice in one cluster is the schema's uniqueItems).
+  void check_clusters() {
+    const json* clusters = child(doc_, "clusters");
+    if (!clusters || !clusters->is_array()) return;
+    const json* bodies = child(doc_, "bodies");
+    const std::size_t n = bodies && bodies->is_array() ? bodies->size() : 0;
+    std::map<std::int64_t, std::string> first_listing;  // body -> pointer
+    for (std::size_t i = 0; i < clusters->size(); ++i) {
+      const json* list = child((*clusters)[i], "bodies");
+      if (!list || !list->is_array()) continue;
+      std::set<std::int64_t> here;
+      for (std::size_t k = 0; k < list->size(); ++k) {
+        const json& index = (*list)[k];
+        if (!index.is_number_integer() || index.get<std::int64_t>() < 0) continue;  // schema
+        const std::int64_t b = index.get<std::int64_t>();
+        const std::string at = "/clusters/" + std::to_string(i) + "/bodies/" + std::to_string(k);
+        if (b >= static_cast<std::int64_t>(n)) {
+          add(at, "body index " + std::to_string(b) + " is out of range: /bodies has " +
+                      std::to_string(n) + " bodies" +
+                      (n > 0 ? " (0.." + std::to_string(n - 1) + ")" : std::string()) +
+                      " (the sectors of /shells are bonded already and cannot be listed)");
+          continue;
+        }
+        if (!here.insert(b).second) continue;
+        if (const auto [it, fresh] = first_listing.emplace(b, at); !fresh) {
+          add(at, "body " + std::to_string(b) + " is already in a cluster (" + it->second +
+                      "): a body belongs to at most one cluster");
+        }
+        const json* driven = child((*bodies)[static_cast<std::size_t>(b)], "driven");
+        if (driven && driven->is_boolean() && driven->get<bool>()) {
+          add(at, "body " + std::to_string(b) + " is driven (/bodies/" + std::to_string(b) +
+                      "/driven): a driven body cannot be bonded into a cluster");
+        }
+      }
+    }
+  }
+
+  // Everything make_shell_sector (engine/geometry/shape.cpp) requires, each at the
+  // pointer of the parameter to change, so that a user never meets a geometry
+  // exception for shell parameters.
   void check_shell() {
     const json* shell = child(doc_, "shell");
     if (!shell) return;
@@ -325,15 +382,98 @@ class SemanticChecks {
     for (const char* key : {"outer_radius", "inner_radius", "length", "rounding_radius"}) {
       if (!clean(std::string("/shell/") + key)) return;
     }
+    const double margin = kShellMargin * std::max(*outer, *length / 2);
+    bool valid = true;
     if (*inner >= *outer) {
       add("/shell/inner_radius", "must be less than outer_radius (" + fmt(*outer) + " m)");
-    } else if (*outer - *inner <= 2 * *r) {
+      valid = false;
+    } else if (*outer - *inner - 2 * *r <= margin) {
       add("/shell/rounding_radius",
           "must be less than half the wall thickness (outer_radius - inner_radius) / 2 = " +
-              fmt((*outer - *inner) / 2) + " m");
+              fmt((*outer - *inner) / 2) + " m (got " + fmt(*r) +
+              " m): the sector's core needs a radial depth");
+      valid = false;
     }
-    if (*length <= 2 * *r) {
-      add("/shell/length", "must be greater than 2 * rounding_radius = " + fmt(2 * *r) + " m");
+    if (*length - 2 * *r <= margin) {
+      add("/shell/length", "must be greater than 2 * rounding_radius = " + fmt(2 * *r) +
+                               " m (got " + fmt(*length) + " m): the sector's core needs a length");
+      valid = false;
+    }
+    const json* sectors = child(*shell, "sectors");
+    if (!valid || !sectors || !sectors->is_number_integer() || !clean("/shell/sectors")) return;
+    const int n = sectors->get<int>();  // 3..360 (schema)
+    if (inner_face_width(*inner, *r, n) <= margin) {
+      // The largest count that fits (the width falls as n grows): below n, and near
+      // pi / asin(r / (inner_radius + r)), where the width is zero.
+      const double zero_at = std::numbers::pi / std::asin(*r / (*inner + *r));
+      int n_max = static_cast<int>(std::min<double>(zero_at + 1, n - 1));
+      while (n_max >= 3 && inner_face_width(*inner, *r, n_max) <= margin) --n_max;
+      const double s = std::sin(std::numbers::pi / n);
+      const bool within_margin = (*inner + *r) * s > *r;
+      add("/shell/sectors",
+          "too many sectors for these radii: the inner core vertices of a sector, offset by "
+          "rounding_radius from each cut plane, meet or cross unless (inner_radius + "
+          "rounding_radius) * sin(pi / sectors) > rounding_radius, and here it is " +
+              fmt((*inner + *r) * s) + (within_margin ? " m, less than 1e-6 x the shell's size above "
+                                                       : " m <= ") +
+              fmt(*r) + " m; " +
+              (n_max >= 3 ? "at most " + std::to_string(n_max) + " sectors fit these radii"
+                          : std::string("no number of sectors (>= 3) fits these radii")) +
+              ", or rounding_radius must be below inner_radius * sin(pi / sectors) / (1 - "
+              "sin(pi / sectors)) = " +
+              fmt(*inner * s / (1 - s)) + " m");
+      return;
+    }
+    // Backstop: the conditions above are make_shell_sector's own; should it still
+    // refuse (a core within rounding of its tolerances), say so at /shell.
+    ShellGeometry g;
+    g.outer_radius = *outer;
+    g.inner_radius = *inner;
+    g.length = *length;
+    g.sectors = n;
+    g.rounding_radius = *r;
+    try {
+      (void)make_shell_sector(g);
+    } catch (const std::exception& e) {
+      add("/shell", std::string("these parameters do not give a valid shell sector: ") + e.what());
+    }
+  }
+
+  // Width of the inner face of a sector's core (m): its two inner vertices sit on the
+  // circle inner_radius + r at the polar angles +-(pi / n - asin(r / (inner_radius + r))),
+  // offset by r from the cut planes; negative when they have crossed.
+  static double inner_face_width(double inner, double r, int n) {
+    const double rho = inner + r;
+    return 2 * rho * std::sin(std::numbers::pi / n - std::asin(r / rho));
+  }
+
+  // The radial run: a named orientation puts the same feature (a cut plane, or a
+  // sector's middle) under both plates, which needs an even number of sectors; and
+  // max_displacement cannot exceed the safety limit that stops every run.
+  void check_radial() {
+    const json* kind = child(doc_, "kind");
+    const json* radial = child(doc_, "radial");
+    if (!kind || *kind != "radial" || !radial) return;
+    const json* shell = child(doc_, "shell");
+    const json* sectors = shell ? child(*shell, "sectors") : nullptr;
+    const json* orientation = child(*radial, "orientation");
+    if (orientation && orientation->is_string() && clean("/radial/orientation") && sectors &&
+        sectors->is_number_integer() && clean("/shell/sectors") &&
+        sectors->get<std::int64_t>() % 2 != 0) {
+      const std::string name = orientation->get<std::string>();
+      add("/radial/orientation",
+          "\"" + name + "\"" + (name == "cut_under_plates" ? " (the default orientation)" : "") +
+              " needs an even number of sectors, to put the same feature under both plates, "
+              "but /shell/sectors is " + std::to_string(sectors->get<std::int64_t>()) +
+              ": give the rotation in degrees instead");
+    }
+    const auto max_disp = number(child(*radial, "max_displacement"));
+    const auto inner = shell ? number(child(*shell, "inner_radius")) : std::nullopt;
+    if (max_disp && inner && clean("/radial/max_displacement") && clean("/shell/inner_radius") &&
+        *max_disp > 2 * *inner) {
+      add("/radial/max_displacement",
+          "must be at most the shell's inner diameter 2 * inner_radius = " + fmt(2 * *inner) +
+              " m (got " + fmt(*max_disp) + " m): the run's safety limit");
     }
   }
 
@@ -347,6 +487,12 @@ class SemanticChecks {
 // ones handled explicitly.
 
 Vec3 vec3(const json& v) { return Vec3(v.at(0).get<double>(), v.at(1).get<double>(), v.at(2).get<double>()); }
+
+Quat unit_quat(const json& q) {
+  return Quat(q.at(0).get<double>(), q.at(1).get<double>(), q.at(2).get<double>(),
+              q.at(3).get<double>())
+      .normalized();
+}
 
 ShapeSpec to_shape(const json& shape) {
   ShapeSpec s;
@@ -374,10 +520,7 @@ BodySpec to_body(const json& b) {
   body.shape = to_shape(b.at("shape"));
   body.density = b.at("density").get<double>();
   body.position = vec3(b.at("position"));
-  const json& q = b.at("orientation");
-  body.orientation = Quat(q.at(0).get<double>(), q.at(1).get<double>(), q.at(2).get<double>(),
-                          q.at(3).get<double>())
-                         .normalized();
+  body.orientation = unit_quat(b.at("orientation"));
   body.velocity = vec3(b.at("velocity"));
   body.angular_velocity = vec3(b.at("angular_velocity"));
   body.driven = b.at("driven").get<bool>();
@@ -441,11 +584,61 @@ void fill_common(const json& r, RunSpec& spec) {
   spec.shell_density = s.at("density").get<double>();
 }
 
+ShellSpec to_shell(const json& s) {
+  ShellSpec shell;
+  shell.position = vec3(s.at("position"));
+  shell.orientation = unit_quat(s.at("orientation"));
+  shell.velocity = vec3(s.at("velocity"));
+  shell.angular_velocity = vec3(s.at("angular_velocity"));
+  return shell;
+}
+
 void fill_scene(const json& r, RunSpec& spec) {
   spec.scene.duration = r.at("duration").get<double>();
   spec.scene.gravity = vec3(r.at("gravity"));
   for (const json& b : r.at("bodies")) spec.scene.bodies.push_back(to_body(b));
   for (const json& w : r.at("walls")) spec.scene.walls.push_back(to_wall(w));
+  for (const json& c : r.at("clusters")) {
+    spec.scene.clusters.push_back({c.at("bodies").get<std::vector<int>>()});
+  }
+  for (const json& s : r.at("shells")) spec.scene.shells.push_back(to_shell(s));
+}
+
+// After fill_common (the named orientations depend on shell.sectors).
+void fill_radial(const json& r, RunSpec& spec) {
+  spec.radial.gravity = vec3(r.at("gravity"));
+  const json& p = r.at("radial");
+  spec.radial.plate_velocity = p.at("plate_velocity").get<double>();
+  if (const auto it = p.find("max_displacement"); it != p.end()) {
+    spec.radial.max_displacement = it->get<double>();
+  }
+  const json& o = p.at("orientation");
+  if (o.is_string()) {
+    spec.radial.orientation = o.get<std::string>();
+    const bool sector = spec.radial.orientation == "sector_under_plates";
+    spec.radial.orientation_angle = sector ? std::numbers::pi / spec.shell.sectors : 0;
+  } else {
+    const double degrees = o.get<double>();
+    spec.radial.orientation = fmt(degrees) + " deg";
+    spec.radial.orientation_angle = degrees * std::numbers::pi / 180;
+  }
+}
+
+// output.history_every when absent: the defaults that depend on other values, so
+// the schema can only describe them (defs.schema.json). A scene: a thousand rows
+// over its duration. A radial run has no duration: rows at a fixed plate travel,
+// a thousandth of max_displacement, else a ten-thousandth of the safety limit (the
+// inner diameter): finer, since that limit lies far beyond the rupture that the
+// force-displacement curve is for.
+double default_history_every(const json& r) {
+  if (r.at("kind") == "radial") {
+    const json& p = r.at("radial");
+    const double travel = p.contains("max_displacement")
+                              ? p.at("max_displacement").get<double>() / 1000
+                              : 2 * r.at("shell").at("inner_radius").get<double>() / 10000;
+    return travel / p.at("plate_velocity").get<double>();
+  }
+  return r.at("duration").get<double>() / 1000;
 }
 
 // Pointers compare token by token, array indices numerically, so issues come out
@@ -508,16 +701,13 @@ RunSpec parse_spec(const json& doc) {
     throw SpecError(std::move(issues));
   }
 
-  // The one default that depends on another value, so the schema can only
-  // describe it: a thousand history rows over the run.
   json& output = resolved["output"];
-  if (!output.contains("history_every")) {
-    output["history_every"] = resolved.at("duration").get<double>() / 1000;
-  }
+  if (!output.contains("history_every")) output["history_every"] = default_history_every(resolved);
 
   RunSpec spec;
   fill_common(resolved, spec);
   if (kind == "scene") fill_scene(resolved, spec);
+  if (kind == "radial") fill_radial(resolved, spec);
   spec.resolved = std::move(resolved);
   return spec;
 }

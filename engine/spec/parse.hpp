@@ -4,9 +4,11 @@
 // run kind, then the document against the kind's JSON Schema (schemas/, embedded in
 // the binary), (3) the schema's defaults applied (the schemas are the single source
 // of defaults), (4) the checks a schema cannot express (unit quaternions and
-// normals, unique wall names, face indices in range, feasible box and shell
-// geometry, finite numbers), (5) the RunSpec filled, with `resolved` holding the
-// document with every default applied. Every problem found is reported at once,
+// normals, unique wall names, face and cluster indices in range, each body in at
+// most one cluster and no driven one, feasible box and shell geometry, a radial
+// run's orientation and travel, finite numbers), (5) the RunSpec filled, with
+// `resolved` holding the document with every default applied (output.history_every
+// too, whose default depends on the kind). Every problem found is reported at once,
 // each with the JSON pointer (RFC 6901) of the offending value.
 #pragma once
 

@@ -115,7 +115,7 @@ const std::vector<KindInfo>& known_kinds() {
   static const std::vector<KindInfo> kinds = {
       {"deposition", false},
       {"oedometer", false},
-      {"radial", false},
+      {"radial", true},
       {"scene", true},
   };
   return kinds;

@@ -161,6 +161,31 @@ std::optional<std::vector<std::string>> key_choice(const json& node) {
   return keys;
 }
 
+// The alternatives of a "one of these values" choice: a oneOf whose branches each
+// describe a value (const, enum or type), as noun phrases ("one of \"a\", \"b\"",
+// "a number"); radial.orientation is a name or a number of degrees.
+std::optional<std::vector<std::string>> value_choice(const json& root, const json& node) {
+  const auto one_of = node.find("oneOf");
+  if (one_of == node.end() || !one_of->is_array() || key_choice(node)) return std::nullopt;
+  std::vector<std::string> forms;
+  for (const json& b : *one_of) {
+    const json& branch = resolve_ref(root, b);
+    if (!branch.is_object() ||
+        !(branch.contains("const") || branch.contains("enum") || branch.contains("type"))) {
+      return std::nullopt;
+    }
+    forms.push_back(expected(root, branch).substr(std::string("must be ").size()));
+  }
+  return forms;
+}
+
+// "a", "a or b", "a, b or c".
+std::string join_or(const std::vector<std::string>& parts) {
+  if (parts.size() < 2) return join(parts, "");
+  return join(std::vector<std::string>(parts.begin(), parts.end() - 1), ", ") + " or " +
+         parts.back();
+}
+
 bool is_required(const json& node, const std::string& key) {
   const auto req = node.find("required");
   if (req == node.end() || !req->is_array()) return false;
@@ -269,7 +294,11 @@ class Translator {
         starts_with(d, "Failed to validate against exactly one child schema")) {
       const auto keys = node ? key_choice(*node) : std::nullopt;
       if (!keys) {
-        push(tokens, "must match exactly one of the allowed forms");
+        if (const auto forms = node ? value_choice(root_, *node) : std::nullopt) {
+          push(tokens, "must be " + join_or(*forms) + got(tokens));
+        } else {
+          push(tokens, "must match exactly one of the allowed forms");
+        }
         return;
       }
       std::vector<std::string> found;
@@ -291,7 +320,18 @@ class Translator {
     if (starts_with(d, "Value type not permitted by 'type' constraint") ||
         starts_with(d, "Failed to match expected value set by 'const'") ||
         starts_with(d, "Failed to match against any enum values")) {
+      // A branch of a choice of values: the oneOf failure names every form at once.
+      if (value_choice(root_, *node)) return;
       push(tokens, expected(root_, *node) + got(tokens));
+      return;
+    }
+
+    if (unsigned first = 0, second = 0;
+        std::sscanf(d.c_str(), "Elements at indexes #%u and #%u", &first, &second) == 2) {
+      // uniqueItems: reported at the later of the two equal items.
+      std::vector<std::string> at = tokens;
+      at.push_back(std::to_string(second));
+      push(at, "repeats item " + std::to_string(first) + got(at) + ": each value may appear once");
       return;
     }
 

@@ -72,15 +72,47 @@ struct WallSpec {
   Vec3 velocity = Vec3::Zero();  // imposed translation velocity (m/s)
 };
 
+// A group of `bodies` (indices into SceneSpec::bodies) glued into one cluster:
+// every vertex pair of two of them whose spheres touch is bonded.
+struct ClusterSpec {
+  std::vector<int> bodies;
+};
+
+// One whole bonded shell of the spec's `shell` geometry; its axis is the local z
+// axis of `orientation`, its centre (the centre of the tube) at `position`.
+struct ShellSpec {
+  Vec3 position = Vec3::Zero();          // centre of the shell, world (m)
+  Quat orientation = Quat::Identity();   // shell frame -> world
+  Vec3 velocity = Vec3::Zero();          // world (m/s)
+  Vec3 angular_velocity = Vec3::Zero();  // world (rad/s), about the shell's centre
+};
+
 struct SceneSpec {
   double duration = 0;                          // simulated time (s)
   Vec3 gravity = Vec3(0, 0, -9.81);             // m/s^2
   std::vector<BodySpec> bodies;
   std::vector<WallSpec> walls;
+  std::vector<ClusterSpec> clusters;
+  std::vector<ShellSpec> shells;                // their sectors come after `bodies`
+};
+
+// Radial compression of one shell between two plates (paper section 2.2, Fig. 4).
+struct RadialSpec {
+  double plate_velocity = 0.01;             // speed of the upper plate, downwards (m/s)
+  std::optional<double> max_displacement;   // plate travel from first contact (m);
+                                            // absent = until the shell is broken and unloaded
+  // Rotation of the shell about its axis (rad): 0 = a cut plane under each plate
+  // ("cut_under_plates"), pi / sectors = a sector's middle under each plate
+  // ("sector_under_plates").
+  double orientation_angle = 0;
+  // The spec's value: "cut_under_plates", "sector_under_plates", or the degrees as
+  // text ("15 deg").
+  std::string orientation = "cut_under_plates";
+  Vec3 gravity = Vec3(0, 0, -9.81);          // m/s^2
 };
 
 struct RunSpec {
-  std::string kind;   // "scene" (more kinds come with later issues)
+  std::string kind;   // "scene", "radial" (more kinds come with later issues)
   std::string name;
   std::uint64_t seed = 42;
   int threads = 0;    // 0 = let the CLI/OMP decide
@@ -90,7 +122,8 @@ struct RunSpec {
   OutputSettings output;
   ShellGeometry shell;
   double shell_density = 2000;  // kg/m^3
-  SceneSpec scene;
+  SceneSpec scene;    // kind "scene"
+  RadialSpec radial;  // kind "radial"
   nlohmann::json resolved;  // the spec with every default applied (what `dem validate` prints)
 };
 

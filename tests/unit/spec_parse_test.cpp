@@ -4,56 +4,18 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
-#include <fstream>
 #include <optional>
 #include <set>
-#include <sstream>
 #include <string>
 
 #include "spec/parse.hpp"
+#include "spec_test_util.hpp"
 
 namespace tube {
 namespace {
 
 using nlohmann::json;
-
-const std::filesystem::path kExamples = std::filesystem::path(TUBE_SOURCE_DIR) / "schemas/examples";
-
-std::string read_file(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  EXPECT_TRUE(in) << "cannot open " << path;
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-// The SpecError that parsing `text` throws (a test failure when it does not).
-std::optional<SpecError> error_of(const std::string& text) {
-  try {
-    parse_spec(text);
-  } catch (const SpecError& e) {
-    return e;
-  }
-  ADD_FAILURE() << "no SpecError for " << text;
-  return std::nullopt;
-}
-
-std::optional<SpecError> error_of(const json& doc) { return error_of(doc.dump()); }
-
-// True when some issue sits exactly at `pointer` and its message contains `words`.
-bool has_issue(const std::optional<SpecError>& e, const std::string& pointer,
-               const std::string& words = "") {
-  if (!e) return false;
-  for (const SpecIssue& issue : e->issues()) {
-    if (issue.pointer == pointer && issue.message.find(words) != std::string::npos) return true;
-  }
-  return false;
-}
-
-std::string dump(const std::optional<SpecError>& e) { return e ? e->what() : "(no error)"; }
-
-#define EXPECT_ISSUE(error, pointer, words) \
-  EXPECT_TRUE(has_issue(error, pointer, words)) << dump(error)
+using namespace spec_test;
 
 json minimal() { return {{"kind", "scene"}, {"duration", 0.5}}; }
 
@@ -336,7 +298,7 @@ TEST(SpecParse, Kind) {
   EXPECT_ISSUE(unknown, "/kind", "unknown kind 'avalanche'");
   EXPECT_ISSUE(unknown, "/kind", "scene");  // names the known kinds
   EXPECT_ISSUE(error_of(json{{"kind", 3}}), "/kind", "must be a string");
-  for (const char* later : {"deposition", "radial", "oedometer"}) {
+  for (const char* later : {"deposition", "oedometer"}) {
     EXPECT_ISSUE(error_of(json{{"kind", later}}), "/kind", "not available yet");
   }
   EXPECT_ISSUE(error_of(std::string("[1, 2]")), "", "JSON object");
@@ -608,13 +570,13 @@ TEST(SpecExamples, InvalidExamplesReportTheirProblem) {
 // --- schemas ---------------------------------------------------------------------
 
 TEST(SpecSchemas, KindsAndServedSchemas) {
-  EXPECT_EQ(run_kinds(), std::vector<std::string>{"scene"});
+  EXPECT_EQ(run_kinds(), (std::vector<std::string>{"radial", "scene"}));
   const json schema = json::parse(schema_text("scene"));
   EXPECT_EQ(schema["$schema"], "http://json-schema.org/draft-07/schema#");
   EXPECT_EQ(schema["properties"]["kind"]["const"], "scene");
   EXPECT_TRUE(schema["definitions"].contains("contact"));  // shared defs inlined
   EXPECT_EQ(schema_text("scene").find("defs.schema.json"), std::string::npos);
-  EXPECT_THROW(schema_text("radial"), std::out_of_range);
+  EXPECT_THROW(schema_text("oedometer"), std::out_of_range);
   EXPECT_THROW(schema_text("nope"), std::out_of_range);
 }
 
