@@ -1,15 +1,18 @@
 // Contact throughput of the engine on a dense packing of shell sectors.
 //
 // Scene: NX x NY x NZ shells (default 6 x 6 x 6 = 216 shells = 2,592 sectors, the
-// size of the reference measurement in issue 2), each shell 12 unbonded sectors
-// of the default geometry, axes along x, stacked in a box of 6 plane walls with
-// the shells pressed into each other and into the walls by `squeeze` (m), under
-// gravity and friction. After a warm-up the same state is stepped with 1 and
-// with 2 threads; the figures printed are steps per second, active interactions
-// (sub-element contacts that overlap) per second and ns per active interaction
-// per step, and the speed-up. The two runs must end in the same bits.
+// reference measurement of issue 2), each shell 12 sectors of the default
+// geometry bonded by 48 bonds of the paper's law (--unbonded: loose sectors),
+// axes along x, stacked in a box of 6 plane walls with the shells pressed into
+// each other and into the walls by `squeeze` (m), under gravity and friction.
+// After a warm-up the same state is stepped with 1 and with 2 threads; the
+// figures printed are steps per second, active interactions per second and ns
+// per active interaction per step, and the speed-up. Active interactions, as in
+// the reference code's count: sub-element contacts that overlap plus intact
+// bonds (both are evaluated every step). The two runs must end in the same bits.
 //
 // Usage: contact_bench [NX NY NZ] [--steps N] [--warmup N] [--squeeze M] [--only THREADS]
+//                      [--unbonded]
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -25,6 +28,10 @@ using namespace tube;
 
 namespace {
 
+std::int64_t intact_bonds(const World& w) {
+  return static_cast<std::int64_t>(w.bonds().size()) - w.broken_bonds();
+}
+
 struct Figures {
   double steps_per_s, contacts, ns_per_contact;
   std::uint64_t hash;
@@ -38,7 +45,7 @@ Figures measure(World w, int threads, int steps) {
   const auto t0 = std::chrono::steady_clock::now();
   for (int s = 0; s < steps; ++s) {
     w.step();
-    contact_steps += static_cast<double>(w.stats().active_contacts);
+    contact_steps += static_cast<double>(w.stats().active_contacts + intact_bonds(w));
   }
   const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (w.diagnostics().any()) {
@@ -56,6 +63,7 @@ int main(int argc, char** argv) {
   int steps = 2000, warmup = 500;
   double squeeze = 2e-6;
   int only = 0;  // measure only this thread count (for profiling)
+  bool bonded = true;
   int pos = 0;
   for (int k = 1; k < argc; ++k) {
     if (!std::strcmp(argv[k], "--steps") && k + 1 < argc) {
@@ -64,12 +72,14 @@ int main(int argc, char** argv) {
       warmup = std::atoi(argv[++k]);
     } else if (!std::strcmp(argv[k], "--only") && k + 1 < argc) {
       only = std::atoi(argv[++k]);
+    } else if (!std::strcmp(argv[k], "--unbonded")) {
+      bonded = false;
     } else if (!std::strcmp(argv[k], "--squeeze") && k + 1 < argc) {
       squeeze = std::atof(argv[++k]);
     } else if (pos < 3) {
       n[pos++] = std::atoi(argv[k]);
     } else {
-      std::fprintf(stderr, "usage: contact_bench [NX NY NZ] [--steps N] [--warmup N] [--squeeze M]\n");
+      std::fprintf(stderr, "usage: contact_bench [NX NY NZ] [--steps N] [--warmup N] [--squeeze M] [--only T] [--unbonded]\n");
       return 2;
     }
   }
@@ -81,6 +91,7 @@ int main(int argc, char** argv) {
   const ShellGeometry g;
   const Shape sector = make_shell_sector(g);
   const int sh = w.add_shape(sector);
+  StrengthSampler strengths(BondSettings{}, 42);  // the paper's f_I*, f_II*
   const double D = 2 * g.outer_radius - squeeze, L = g.length - squeeze;
   // Shell axis along world x: local z -> world x.
   const Quat axis_x(Eigen::AngleAxisd(M_PI / 2, Vec3::UnitY()));
@@ -91,8 +102,13 @@ int main(int argc, char** argv) {
         // interfaces do not line up from shell to shell.
         const Quat spin(Eigen::AngleAxisd(0.37 * (i + 3 * j + 7 * k), Vec3::UnitZ()));
         const Vec3 c((i + 0.5) * L, (j + 0.5) * D, (k + 0.5) * D);
-        for (const Pose& p : shell_sector_poses(sector, g.sectors, c, axis_x * spin))
-          w.add_body(sh, 2000, p.position, p.orientation, Vec3::Zero(), Vec3::Zero(), false);
+        if (bonded) {
+          add_shell(w, sh, g.sectors, 2000, c, axis_x * spin, Vec3::Zero(), Vec3::Zero(),
+                    w.cluster_count(), strengths);
+        } else {
+          for (const Pose& p : shell_sector_poses(sector, g.sectors, c, axis_x * spin))
+            w.add_body(sh, 2000, p.position, p.orientation, Vec3::Zero(), Vec3::Zero(), false);
+        }
       }
   const Vec3 hi(n[0] * L, n[1] * D, n[2] * D);
   auto plane = [&](const char* name, Vec3 point, Vec3 normal) {
@@ -113,9 +129,11 @@ int main(int argc, char** argv) {
               n[0] * n[1] * n[2], w.body_count(), s.dt, w.critical_time_step());
   omp_set_num_threads(only > 0 ? only : 2);
   w.run(warmup);
-  std::printf("after %d warm-up steps: %lld body pairs, %lld active contacts, skin %.3g m\n",
+  std::printf("after %d warm-up steps: %lld body pairs, %lld active contacts, %lld intact bonds, "
+              "skin %.3g m\n",
               warmup, static_cast<long long>(w.stats().listed_pairs),
-              static_cast<long long>(w.stats().active_contacts), w.skin());
+              static_cast<long long>(w.stats().active_contacts),
+              static_cast<long long>(intact_bonds(w)), w.skin());
 
   {
     const ContactCounts c = w.contact_counts();

@@ -348,6 +348,22 @@ void ResultWriter::write_bond_breaks(const std::vector<BondBreak>& breaks) {
   g.write("fII_ratio", fII);
 }
 
+void ResultWriter::write_bonds(const BondTable& b) {
+  const std::size_t m = b.interface.size();
+  for (std::size_t len : {b.body_a.size(), b.body_b.size(), b.vertex_a.size(), b.vertex_b.size(),
+                          b.fI_star.size(), b.fII_star.size()}) {
+    if (len != m) throw std::invalid_argument("write_bonds: columns of different lengths");
+  }
+  const h5::Group g = file().root().create_group("bonds");
+  g.write("interface", b.interface);
+  g.write("body_a", b.body_a);
+  g.write("body_b", b.body_b);
+  g.write("vertex_a", b.vertex_a);
+  g.write("vertex_b", b.vertex_b);
+  g.write("fI_star", b.fI_star);
+  g.write("fII_star", b.fII_star);
+}
+
 void ResultWriter::write_summary(const nlohmann::json& summary) {
   file().root().set_attribute("summary", json_text(summary));
 }
@@ -514,6 +530,22 @@ std::vector<BondBreak> ResultReader::bond_breaks() const {
     out[i] = {time[i], step[i], cluster[i], sector_a[i], sector_b[i], fI[i], fII[i]};
   }
   return out;
+}
+
+BondTable ResultReader::bonds() const {
+  const h5::Group& root = file_->root();
+  BondTable t;
+  if (!root.contains("bonds")) return t;
+  const h5::Group g = root.open_group("bonds");
+  t.interface = read_column<std::int32_t>(g, "interface");
+  const std::size_t n = t.interface.size();
+  t.body_a = read_column<std::int32_t>(g, "body_a", n);
+  t.body_b = read_column<std::int32_t>(g, "body_b", n);
+  t.vertex_a = read_column<std::int32_t>(g, "vertex_a", n);
+  t.vertex_b = read_column<std::int32_t>(g, "vertex_b", n);
+  t.fI_star = read_column<double>(g, "fI_star", n);
+  t.fII_star = read_column<double>(g, "fII_star", n);
+  return t;
 }
 
 std::optional<nlohmann::json> ResultReader::summary() const {

@@ -29,7 +29,13 @@
 //       cluster            (N) int64, as /bodies/cluster at that time
 //       bond_state         (M) int8, only when the run has bonds (meaning of the values
 //                          is the bond law's: see engine/law)
-//   /events/bond_breaks/   datasets of length B (zero-length when none broke):
+//   /bonds/                (M) one row per bond, in World order (the order of
+//                          bond_state): interface (int32), body_a, body_b (int32),
+//                          vertex_a, vertex_b (int32, core vertex indices of each body's
+//                          shape), fI_star, fII_star (float64, yield forces of the
+//                          bond, N; per interface, so equal within one)
+//   /events/bond_breaks/   one row per broken interface (its 4 bonds break together);
+//                          datasets of length B (zero-length when none broke):
 //       time (float64, s), step (int64), cluster (int64), sector_a, sector_b (int32,
 //       the two sectors' indices within the cluster), fI_ratio (f_I / f_I*),
 //       fII_ratio (|f_II| / f_II*) (float64)
@@ -105,6 +111,12 @@ struct BondBreak {
   double fII_ratio = 0;  // |f_II| / f_II* at failure (mode II)
 };
 
+// The bonds of a run (M rows), see /bonds above.
+struct BondTable {
+  std::vector<std::int32_t> interface, body_a, body_b, vertex_a, vertex_b;
+  std::vector<double> fI_star, fII_star;  // N
+};
+
 struct History {
   std::vector<std::string> names;            // column names, in order
   std::vector<std::vector<double>> columns;  // one per name, same length
@@ -146,6 +158,7 @@ class ResultWriter {
   void write_snapshot(int index, const Snapshot& snapshot);
   void write_final(const Snapshot& state);
   void write_bond_breaks(const std::vector<BondBreak>& breaks);
+  void write_bonds(const BondTable& bonds);
   void write_summary(const nlohmann::json& summary);
 
   // Closes the file, fsyncs it, renames it over `path` (atomic on POSIX: readers see
@@ -193,6 +206,7 @@ class ResultReader {
   Snapshot final_state() const;
 
   std::vector<BondBreak> bond_breaks() const;  // empty when the group is absent
+  BondTable bonds() const;                      // empty when the group is absent
 
   std::optional<nlohmann::json> summary() const;
 

@@ -2,19 +2,39 @@
 
 namespace tube {
 
+void add_common_columns(std::vector<std::string>& names, std::vector<std::string>& units) {
+  for (const auto& [name, unit] : std::vector<std::pair<const char*, const char*>>{
+           {"step", ""},
+           {"time", "s"},
+           {"kinetic_energy", "J"},
+           {"contacts", ""},
+           {"bonds_broken_fraction", ""},
+           {"clusters_broken_fraction", ""},
+           {"fragments", ""}}) {
+    names.emplace_back(name);
+    units.emplace_back(unit);
+  }
+}
+
+void add_common_values(const World& world, std::vector<double>& r) {
+  r.push_back(static_cast<double>(world.step_count()));
+  r.push_back(world.time());
+  r.push_back(world.kinetic_energy());
+  r.push_back(static_cast<double>(world.stats().active_contacts));
+  const double nb = static_cast<double>(world.bonds().size());
+  r.push_back(nb > 0 ? static_cast<double>(world.broken_bonds()) / nb : 0.0);
+  const int nc = world.cluster_count();
+  r.push_back(nc > 0 ? static_cast<double>(world.broken_clusters()) / nc : 0.0);
+  r.push_back(static_cast<double>(world.fragment_count()));
+}
+
 SceneHistory::SceneHistory(const World& world, std::vector<int> driven_bodies)
     : driven_(std::move(driven_bodies)) {
+  add_common_columns(names_, units_);
   auto add = [&](std::string name, std::string unit) {
     names_.push_back(std::move(name));
     units_.push_back(std::move(unit));
   };
-  add("step", "");
-  add("time", "s");
-  add("kinetic_energy", "J");
-  add("contacts", "");
-  add("bonds_broken_fraction", "");
-  add("clusters_broken_fraction", "");
-  add("fragments", "");
   for (const Wall& w : world.walls()) {
     for (const char* c : {"fx", "fy", "fz"}) add("wall_" + w.name + "_" + c, "N");
   }
@@ -26,14 +46,7 @@ SceneHistory::SceneHistory(const World& world, std::vector<int> driven_bodies)
 std::vector<double> SceneHistory::row(const World& world) const {
   std::vector<double> r;
   r.reserve(names_.size());
-  r.push_back(static_cast<double>(world.step_count()));
-  r.push_back(world.time());
-  r.push_back(world.kinetic_energy());
-  r.push_back(static_cast<double>(world.stats().active_contacts));
-  // No bonds in a plain scene yet: nothing broken, every body its own fragment.
-  r.push_back(0.0);
-  r.push_back(0.0);
-  r.push_back(static_cast<double>(world.body_count()));
+  add_common_values(world, r);
   for (const Wall& w : world.walls()) {
     for (int k = 0; k < 3; ++k) r.push_back(w.force[k]);
   }

@@ -1,4 +1,4 @@
-// History observer: computes one row of the run history from the World
+// History observers: compute one row of the run history from the World
 // (DESIGN.md section 7 names the columns). Observers compute; sinks write.
 #pragma once
 
@@ -9,12 +9,19 @@
 
 namespace tube {
 
+// The columns of every run: step, time, kinetic_energy (J), contacts (active),
+// bonds_broken_fraction (broken / all bonds, 0 without bonds),
+// clusters_broken_fraction (clusters with a broken interface / all clusters),
+// fragments (connected components of the intact-bond graph, unbonded bodies
+// counting one each).
+void add_common_columns(std::vector<std::string>& names, std::vector<std::string>& units);
+void add_common_values(const World& world, std::vector<double>& row);
+
 class SceneHistory {
  public:
-  // Columns: step, time, kinetic_energy, contacts, bonds_broken_fraction,
-  // clusters_broken_fraction, fragments; then wall_<name>_fx/_fy/_fz for every
-  // wall (force the bodies exert on it, N) and body_<i>_fx/_fy/_fz for every
-  // driven body (contact force on it, N).
+  // The common columns, then wall_<name>_fx/_fy/_fz for every wall (force the
+  // bodies exert on it, N) and body_<i>_fx/_fy/_fz for every driven body
+  // (contact force on it, N).
   SceneHistory(const World& world, std::vector<int> driven_bodies);
 
   const std::vector<std::string>& names() const { return names_; }

@@ -12,6 +12,7 @@
 
 #include "io/ndjson.hpp"
 #include "scene/build.hpp"
+#include "scene/radial.hpp"
 #include "scene/run.hpp"
 #include "spec/parse.hpp"
 #include "spec/spec_error.hpp"
@@ -26,7 +27,7 @@ constexpr int kExitInvalid = 3;
 
 const char* kUsage =
     "usage:\n"
-    "  dem run SPEC.json --out DIR [--threads N] [--run-id ID]\n"
+    "  dem run SPEC.json --out DIR [--threads N] [--run-id ID] [--parallel-min N]\n"
     "  dem validate SPEC.json\n"
     "  dem version\n"
     "SPEC.json may be '-' for standard input.\n";
@@ -81,7 +82,7 @@ int dem_main(int argc, char** argv) {
   if (cmd != "run" && cmd != "validate") return usage("unknown command '" + cmd + "'");
 
   std::string spec_path, out_dir, run_id = "local";
-  int threads = 0;
+  int threads = 0, parallel_min = 0;
   for (size_t k = 1; k < args.size(); ++k) {
     const std::string& a = args[k];
     auto value = [&](const char* name) -> const std::string* {
@@ -101,6 +102,14 @@ int dem_main(int argc, char** argv) {
       if (v->empty() || *end != '\0' || t < 1 || t > 256)
         return usage("--threads must be a whole number from 1 to 256");
       threads = static_cast<int>(t);
+    } else if (a == "--parallel-min" && cmd == "run") {
+      const std::string* v = value("--parallel-min");
+      if (!v) return usage("--parallel-min needs a number");
+      char* end = nullptr;
+      const long t = std::strtol(v->c_str(), &end, 10);
+      if (v->empty() || *end != '\0' || t < 1 || t > 1000000000)
+        return usage("--parallel-min must be a whole number from 1 to 1000000000");
+      parallel_min = static_cast<int>(t);
     } else if (a == "--run-id" && cmd == "run") {
       const std::string* v = value("--run-id");
       if (!v) return usage("--run-id needs a value");
@@ -130,8 +139,9 @@ int dem_main(int argc, char** argv) {
 
   if (cmd == "validate") {
     try {
-      if (spec.kind == "scene") {
-        const BuiltScene scene = build_scene(spec);
+      if (spec.kind == "scene" || spec.kind == "radial") {
+        const BuiltScene scene =
+            spec.kind == "scene" ? build_scene(spec) : std::move(build_radial(spec).scene);
         std::cerr << "dem: valid; " << scene.world->body_count() << " bodies, time step "
                   << scene.world->settings().dt << " s"
                   << (scene.dt_from_estimate ? " (default)" : "") << ", stability estimate "
@@ -149,6 +159,7 @@ int dem_main(int argc, char** argv) {
   RunOptions opt;
   opt.out_dir = out_dir;
   opt.run_id = run_id;
+  opt.parallel_min = parallel_min;
   try {
     run_spec(spec, opt);
   } catch (const SpecError& e) {

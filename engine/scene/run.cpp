@@ -11,6 +11,8 @@
 #include "io/result_file.hpp"
 #include "observe/history.hpp"
 #include "scene/build.hpp"
+#include "scene/driver.hpp"
+#include "scene/radial.hpp"
 #include "spec/spec_error.hpp"
 
 #ifndef TUBE_VERSION
@@ -41,10 +43,71 @@ Snapshot take_snapshot(const World& w) {
     s.orientation.push_back(w.body_orientation(b));
     s.velocity.push_back(w.velocity(b));
     s.angular_velocity.push_back(w.angular_velocity(b));
-    s.cluster.push_back(-1);
+    s.cluster.push_back(w.cluster(b));
+  }
+  if (!w.bonds().empty()) {
+    std::vector<std::int8_t> state;
+    state.reserve(w.bonds().size());
+    for (const Bond& bd : w.bonds()) state.push_back(w.interfaces()[bd.iface].intact ? 1 : 0);
+    s.bond_state = std::move(state);
   }
   return s;
 }
+
+BondTable bond_table(const World& w) {
+  BondTable t;
+  for (const Bond& bd : w.bonds()) {
+    const BondInterface& f = w.interfaces()[bd.iface];
+    t.interface.push_back(bd.iface);
+    t.body_a.push_back(f.a);
+    t.body_b.push_back(f.b);
+    t.vertex_a.push_back(bd.va - w.first_vertex(f.a));
+    t.vertex_b.push_back(bd.vb - w.first_vertex(f.b));
+    t.fI_star.push_back(f.fI_star);
+    t.fII_star.push_back(f.fII_star);
+  }
+  return t;
+}
+
+BondBreak break_record(const World& w, const InterfaceBreak& e) {
+  const BondInterface& f = w.interfaces()[e.iface];
+  return {e.time, e.step, w.cluster(f.a), w.cluster_member(f.a), w.cluster_member(f.b),
+          e.fI_ratio, e.fII_ratio};
+}
+
+// The plain scene: explicit bodies, walls, shells; runs for `duration`.
+class SceneDriver : public RunDriver {
+ public:
+  SceneDriver(const RunSpec& spec, const World& w, const std::vector<int>& driven)
+      : hist_(w, driven),
+        total_(std::max<std::int64_t>(
+            1, static_cast<std::int64_t>(std::ceil(spec.scene.duration / w.settings().dt - 1e-9)))) {}
+  const std::vector<std::string>& names() const override { return hist_.names(); }
+  const std::vector<std::string>& units() const override { return hist_.units(); }
+  std::vector<double> row(const World& w) const override { return hist_.row(w); }
+  void observe(const World&) override {}
+  bool finished(const World& w) const override { return w.step_count() >= total_; }
+  double fraction(const World& w) const override {
+    return static_cast<double>(w.step_count()) / static_cast<double>(total_);
+  }
+  void summarize(const World& w, nlohmann::json& s) const override {
+    nlohmann::json walls = nlohmann::json::object();
+    for (const Wall& wl : w.walls()) walls[wl.name] = {wl.force.x(), wl.force.y(), wl.force.z()};
+    s["wall_forces"] = walls;
+    s["fragments"] = w.fragment_count();
+    s["broken_interfaces"] = w.broken_interfaces();
+  }
+  std::string describe(const World& w) const override {
+    std::ostringstream os;
+    os << "scene with " << w.body_count() << " bodies, " << w.walls().size() << " walls, "
+       << w.bonds().size() << " bonds";
+    return os.str();
+  }
+
+ private:
+  SceneHistory hist_;
+  std::int64_t total_;
+};
 
 BodyTable body_table(const World& w) {
   BodyTable t;
@@ -56,7 +119,7 @@ BodyTable body_table(const World& w) {
     t.mass.push_back(w.mass(b));
     t.volume.push_back(w.volume(b));
     t.inertia.push_back(w.principal_inertia(b));
-    t.cluster.push_back(-1);
+    t.cluster.push_back(w.cluster(b));
     t.shape.push_back(w.body_shape(b));
   }
   return t;
@@ -82,84 +145,115 @@ std::string failure_message(const World& w) {
 }  // namespace
 
 nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
-  if (spec.kind != "scene") throw RunFailed("run kind '" + spec.kind + "' is not available in this engine version");
-  BuiltScene scene = build_scene(spec);
+  BuiltScene scene;
+  std::unique_ptr<RunDriver> driver;
+  if (spec.kind == "scene") {
+    scene = build_scene(spec);
+    driver = std::make_unique<SceneDriver>(spec, *scene.world, scene.driven_bodies);
+  } else if (spec.kind == "radial") {
+    RadialScene r = build_radial(spec);
+    scene = std::move(r.scene);
+    driver = std::move(r.driver);
+  } else {
+    throw RunFailed("run kind '" + spec.kind + "' is not available in this engine version");
+  }
   World& w = *scene.world;
+  if (opt.parallel_min > 0) w.settings().parallel_min = opt.parallel_min;
   const double dt = w.settings().dt;
   std::ostream& log = *opt.log;
   NdjsonSink sink(*opt.ndjson);
 
-  log << "tube-dem " << engine_version() << ": scene with " << w.body_count() << " bodies, "
-      << w.walls().size() << " walls, " << omp_get_max_threads() << " threads\n"
+  log << "tube-dem " << engine_version() << ": " << driver->describe(w) << ", "
+      << omp_get_max_threads() << " threads\n"
       << "time step " << dt << " s" << (scene.dt_from_estimate ? " (default: " : " (")
-      << dt / scene.dt_critical << " x the stability estimate " << scene.dt_critical << " s)\n";
+      << dt / scene.dt_critical << " x the stability estimate " << scene.dt_critical
+      << " s; fastest bonded mode " << scene.estimate.omega_bonds
+      << " rad/s, contact bound " << scene.estimate.omega_contacts << " rad/s)\n";
 
-  const std::int64_t total = std::max<std::int64_t>(
-      1, static_cast<std::int64_t>(std::ceil(spec.scene.duration / dt - 1e-9)));
   const std::int64_t hist_every = steps_between(spec.output.history_every, dt);
   const std::int64_t snap_every =
       spec.output.snapshot_every > 0 ? steps_between(spec.output.snapshot_every, dt) : 0;
 
-  SceneHistory hist(w, scene.driven_bodies);
-  std::vector<std::vector<double>> columns(hist.names().size());
+  std::vector<std::vector<double>> columns(driver->names().size());
   auto record = [&]() {
-    const std::vector<double> row = hist.row(w);
+    const std::vector<double> row = driver->row(w);
     for (size_t k = 0; k < row.size(); ++k) columns[k].push_back(row[k]);
-    sink.history(hist.names(), row);
+    sink.history(driver->names(), row);
   };
 
   std::filesystem::create_directories(opt.out_dir);
   const std::string path = (std::filesystem::path(opt.out_dir) / "result.h5").string();
   ResultWriter out(path);
   std::vector<Snapshot> snapshots;
+  std::vector<BondBreak> breaks;
 
   const auto t0 = Clock::now();
   auto last_progress = t0;
   double contact_steps = 0;  // sum over steps of the active contacts
   w.prepare();  // contacts and forces of the initial state: history row 0
+  driver->observe(w);
   for (;;) {
     if (w.diagnostics().any()) {
       const std::string msg = failure_message(w);
       sink.error(msg, {{"step", w.diagnostics().first_step}, {"time", w.diagnostics().first_time}});
       throw RunFailed(msg);
     }
+    // Interface failures of the last step: one event each, in order.
+    for (size_t k = breaks.size(); k < w.breaks().size(); ++k) {
+      const BondBreak b = break_record(w, w.breaks()[k]);
+      breaks.push_back(b);
+      sink.event({{"event", "bond_break"},
+                  {"step", b.step},
+                  {"time", b.time},
+                  {"cluster", b.cluster},
+                  {"sector_a", b.sector_a},
+                  {"sector_b", b.sector_b},
+                  {"fI_ratio", b.fI_ratio},
+                  {"fII_ratio", b.fII_ratio},
+                  {"bonds_broken", w.broken_bonds()}});
+    }
     const std::int64_t s = w.step_count();
-    if (s % hist_every == 0 || s == total) record();
+    const bool done = driver->finished(w);
+    if (s % hist_every == 0 || done) record();
     if (snap_every > 0 && s % snap_every == 0) snapshots.push_back(take_snapshot(w));
     const auto now = Clock::now();
-    if (now - last_progress >= std::chrono::duration<double>(opt.progress_interval_s) || s == total) {
+    if (now - last_progress >= std::chrono::duration<double>(opt.progress_interval_s) || done) {
       last_progress = now;
       const double elapsed = std::chrono::duration<double>(now - t0).count();
       const double rate = elapsed > 0 ? static_cast<double>(s) / elapsed : 0;
-      const double eta = rate > 0 ? static_cast<double>(total - s) / rate : NAN;
-      sink.progress(static_cast<double>(s) / static_cast<double>(total), s, w.time(), eta, rate);
+      const double frac = driver->fraction(w);
+      const double eta = frac > 0 && elapsed > 0 ? elapsed * (1 - frac) / frac : NAN;
+      sink.progress(frac, s, w.time(), eta, rate);
     }
-    if (s >= total) break;
+    if (done) break;
     w.step();
+    driver->observe(w);
     contact_steps += static_cast<double>(w.stats().active_contacts);
   }
   const double wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  const double steps = static_cast<double>(std::max<std::int64_t>(1, w.step_count()));
 
   nlohmann::json summary = {
       {"kind", spec.kind},
       {"bodies", w.body_count()},
+      {"bonds", w.bonds().size()},
       {"steps", w.step_count()},
       {"time", w.time()},
       {"dt", dt},
       {"dt_critical", scene.dt_critical},
+      {"omega_bonds", scene.estimate.omega_bonds},
+      {"omega_contacts_bound", scene.estimate.omega_contacts},
       {"threads", omp_get_max_threads()},
       {"wall_time_s", wall_s},
-      {"steps_per_second", static_cast<double>(w.step_count()) / wall_s},
-      {"mean_active_contacts", contact_steps / static_cast<double>(w.step_count())},
+      {"steps_per_second", steps / wall_s},
+      {"mean_active_contacts", contact_steps / steps},
       {"active_contacts_per_second", contact_steps / wall_s},
       {"ns_per_active_contact_step", contact_steps > 0 ? wall_s * 1e9 / contact_steps : 0.0},
       {"neighbor_rebuilds", w.stats().rebuilds},
       {"neighbor_skin", w.skin()},
       {"kinetic_energy", w.kinetic_energy()},
   };
-  nlohmann::json walls = nlohmann::json::object();
-  for (const Wall& wl : w.walls()) walls[wl.name] = {wl.force.x(), wl.force.y(), wl.force.z()};
-  summary["wall_forces"] = walls;
+  driver->summarize(w, summary);
 
   RootInfo root;
   root.run_id = opt.run_id;
@@ -168,10 +262,11 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
   root.spec = spec.resolved;
   out.write_root(root);
   out.write_bodies(body_table(w));
-  out.write_history(hist.names(), columns, hist.units());
+  out.write_history(driver->names(), columns, driver->units());
   for (size_t k = 0; k < snapshots.size(); ++k) out.write_snapshot(static_cast<int>(k), snapshots[k]);
   out.write_final(take_snapshot(w));
-  out.write_bond_breaks({});
+  if (!w.bonds().empty()) out.write_bonds(bond_table(w));
+  out.write_bond_breaks(breaks);
   out.write_summary(summary);
   out.commit();
 

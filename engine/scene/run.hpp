@@ -18,6 +18,9 @@ struct RunOptions {
   std::ostream* ndjson = &std::cout;  // one JSON object per line
   std::ostream* log = &std::cerr;     // human messages
   double progress_interval_s = 1.0;   // wall-clock seconds between progress lines
+  // Loops over fewer items run on one thread (WorldSettings::parallel_min);
+  // 0 = the engine's default. Results never depend on it.
+  int parallel_min = 0;
 };
 
 // A run that could not finish: the physics went wrong (non-finite values,

@@ -207,6 +207,7 @@ class World {
   double volume(int b) const { return shapes_[shape_[b]].volume; }
   Vec3 principal_inertia(int b) const { return inertia_[b]; }
   int body_shape(int b) const { return shape_[b]; }
+  int first_vertex(int b) const { return voff_[b]; }  // global index of b's vertex 0
   bool driven(int b) const { return driven_[b]; }
   const Shape& shape(int s) const { return shapes_[s]; }
   int shape_count() const { return static_cast<int>(shapes_.size()); }

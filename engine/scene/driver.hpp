@@ -1,0 +1,33 @@
+// What one run kind adds to the common run loop of run.cpp: its history
+// columns, when it is finished, and its summary. The loop steps the World,
+// records history and snapshots, reports bond breaks and writes the results.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "world/world.hpp"
+
+namespace tube {
+
+class RunDriver {
+ public:
+  virtual ~RunDriver() = default;
+  // History columns (common ones first, see observe/history.hpp) and units.
+  virtual const std::vector<std::string>& names() const = 0;
+  virtual const std::vector<std::string>& units() const = 0;
+  virtual std::vector<double> row(const World& w) const = 0;
+  // Called after every step (and once before the first).
+  virtual void observe(const World& w) = 0;
+  virtual bool finished(const World& w) const = 0;
+  // Progress in [0, 1] for the progress lines (an estimate for open-ended runs).
+  virtual double fraction(const World& w) const = 0;
+  // Adds the kind's results to the summary.
+  virtual void summarize(const World& w, nlohmann::json& summary) const = 0;
+  // One line for the log: what is being run.
+  virtual std::string describe(const World& w) const = 0;
+};
+
+}  // namespace tube
