@@ -5,7 +5,8 @@
 // geometry bonded by 48 bonds of the paper's law (--unbonded: loose sectors),
 // axes along x, stacked in a box of 6 plane walls with the shells pressed into
 // each other and into the walls by `squeeze` (m), under gravity and friction.
-// After a warm-up the same state is stepped with 1 and with 2 threads; the
+// After a warm-up the same state is stepped with 1 and with 2 threads, in
+// alternating blocks of 50 steps (both see the same noisy machine); the
 // figures printed are steps per second, active interactions per second and ns
 // per active interaction per step, and the speed-up. Active interactions, as in
 // the reference code's count: sub-element contacts that overlap plus intact
@@ -13,6 +14,8 @@
 //
 // Usage: contact_bench [NX NY NZ] [--steps N] [--warmup N] [--squeeze M] [--only THREADS]
 //                      [--unbonded]
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -54,6 +57,46 @@ Figures measure(World w, int threads, int steps) {
   }
   return {steps / el, contact_steps / steps, el * 1e9 / contact_steps, w.state_hash(),
           w.stats().rebuilds - r0};
+}
+
+// The same state stepped with 1 and with 2 threads in alternating blocks of
+// `block` steps, so that both see the same machine (a shared, noisy one): the
+// speed-up is a ratio taken within one run.
+std::array<Figures, 2> measure_interleaved(const World& w0, int steps, int block) {
+  World w[2] = {w0, w0};
+  for (World& x : w) x.settings().profile = true;
+  double elapsed[2] = {0, 0}, contact_steps[2] = {0, 0};
+  const std::int64_t r0 = w0.stats().rebuilds;
+  for (int done = 0; done < steps; done += block) {
+    const int n = std::min(block, steps - done);
+    for (int t = 0; t < 2; ++t) {
+      omp_set_num_threads(t + 1);
+      const auto t0 = std::chrono::steady_clock::now();
+      for (int s = 0; s < n; ++s) {
+        w[t].step();
+        contact_steps[t] += static_cast<double>(w[t].stats().active_contacts + intact_bonds(w[t]));
+      }
+      elapsed[t] += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    }
+  }
+  for (int t = 0; t < 2; ++t) {
+    const StepProfile& p = w[t].profile();
+    const double us = 1e6 / static_cast<double>(std::max<std::int64_t>(1, p.steps));
+    std::printf("  %d thread(s), us per step: drift %.0f, neighbour %.0f, contacts %.0f, walls %.0f, "
+                "bonds %.0f, sums %.0f, kick %.0f, breaks %.0f\n",
+                t + 1, p.drift * us, p.neighbor * us, p.contacts * us, p.walls * us, p.bonds * us,
+                p.sums * us, p.kick * us, p.breaks * us);
+  }
+  std::array<Figures, 2> out;
+  for (int t = 0; t < 2; ++t) {
+    if (w[t].diagnostics().any()) {
+      std::fprintf(stderr, "bench scene failed: %s\n", w[t].diagnostics().first_what.c_str());
+      std::exit(1);
+    }
+    out[t] = {steps / elapsed[t], contact_steps[t] / steps, elapsed[t] * 1e9 / contact_steps[t],
+              w[t].state_hash(), w[t].stats().rebuilds - r0};
+  }
+  return out;
 }
 
 }  // namespace
@@ -165,8 +208,7 @@ int main(int argc, char** argv) {
                 only, f.steps_per_s, f.contacts, f.ns_per_contact);
     return 0;
   }
-  const Figures f1 = measure(w, 1, steps);
-  const Figures f2 = measure(w, 2, steps);
+  const auto [f1, f2] = measure_interleaved(w, steps, 50);
   for (const auto& [t, f] : {std::pair{1, f1}, std::pair{2, f2}}) {
     std::printf("threads %d: %.1f steps/s, %.0f active interactions, %.3g interactions/s, "
                 "%.1f ns per active interaction per step, %lld rebuilds\n",

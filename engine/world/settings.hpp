@@ -40,6 +40,9 @@ struct WorldSettings {
   // barrier) exceeds the work. Results do not depend on it: every loop gives the
   // same bits whatever the thread count (tests set it to 1 to prove that).
   int parallel_min = 256;
+
+  // Time the phases of each step (World::profile()); off by default.
+  bool profile = false;
 };
 
 }  // namespace tube

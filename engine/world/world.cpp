@@ -8,6 +8,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <omp.h>
+
 #include "collision/distance.hpp"
 #include "law/contact_law.hpp"
 #include "world/rotation.hpp"
@@ -254,6 +256,15 @@ void World::prepare() {
 void World::step() {
   const double dt = settings_.dt;
   prepare();  // the first half kick needs the forces of the current state
+  // Phase clock (settings_.profile): seconds per phase, summed over steps.
+  const bool prof = settings_.profile;
+  double tp = prof ? omp_get_wtime() : 0;
+  auto lap = [&](double StepProfile::*phase) {
+    if (!prof) return;
+    const double now = omp_get_wtime();
+    profile_.*phase += now - tp;
+    tp = now;
+  };
   const int n = body_count();
   const bool listed = !x_ref_.empty();
   if (motion_.size() != static_cast<size_t>(n)) motion_.assign(n, 0.0);
@@ -276,13 +287,19 @@ void World::step() {
     if (listed) motion_[b] = motion_bound(b);
   }
   for (Wall& w : walls_) w.point += dt * w.velocity;
+  lap(&StepProfile::drift);
   // Stage 3: contacts and forces at the new positions, half-step velocities.
   if (!listed || relist_ || neighbor_list_stale()) rebuild_neighbor_list();
+  lap(&StepProfile::neighbor);
   spring_dt_ = dt;  // the springs advance by the drift just made
   compute_contact_forces();
+  lap(&StepProfile::contacts);
   compute_wall_forces();
+  lap(&StepProfile::walls);
   compute_bond_forces();
+  lap(&StepProfile::bonds);
   sum_body_forces();
+  lap(&StepProfile::sums);
   // Stage 4: second half kick, and the check for non-finite states.
   std::int64_t bad = 0;
   int first = std::numeric_limits<int>::max();
@@ -300,11 +317,14 @@ void World::step() {
       first = std::min(first, b);
     }
   }
+  lap(&StepProfile::kick);
   ++step_;
   time_ += dt;
   // Interfaces whose yield function reached 0 under this step's forces break
   // now: the forces of the step were computed with every bond in place.
   apply_bond_breaks();
+  lap(&StepProfile::breaks);
+  if (prof) ++profile_.steps;
   if (bad > 0) {
     std::ostringstream os;
     os << "non-finite state of body " << first << " (" << bad << " bodies)";

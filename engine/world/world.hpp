@@ -109,6 +109,20 @@ struct Diagnostics {
   bool any() const { return non_finite + excessive_overlaps + lost_contacts > 0; }
 };
 
+// Wall-clock seconds spent in each phase of World::step, summed over the steps
+// taken while WorldSettings::profile was on (for benchmarks).
+struct StepProfile {
+  double drift = 0;     // half kick, drift, world features, motion bounds
+  double neighbor = 0;  // staleness test and list rebuilds
+  double contacts = 0;  // body-body contact forces
+  double walls = 0;     // wall contact forces
+  double bonds = 0;     // bond forces
+  double sums = 0;      // per-body sums, damping
+  double kick = 0;      // second half kick, finite check
+  double breaks = 0;    // interface failures
+  std::int64_t steps = 0;
+};
+
 struct StepStats {
   std::int64_t listed_pairs = 0;      // body pairs in the neighbour list
   std::int64_t listed_contacts = 0;   // vertex + edge + wall contacts listed
@@ -223,6 +237,7 @@ class World {
   // Elastic energy stored in the contact springs and the intact bonds (J).
   double elastic_energy() const;
   const StepStats& stats() const { return stats_; }
+  const StepProfile& profile() const { return profile_; }
   const Diagnostics& diagnostics() const { return diag_; }
   const std::vector<VertexContact>& vertex_contacts() const { return vcon_; }
   const std::vector<EdgeContact>& edge_contacts() const { return econ_; }
@@ -403,6 +418,7 @@ class World {
   std::vector<int> partner_start_, partner_iface_;  // body -> its interfaces (CSR)
 
   StepStats stats_;
+  StepProfile profile_;
   Diagnostics diag_;
 };
 
