@@ -41,14 +41,15 @@ TEST(SpecRadial, KindAloneIsACompleteSpec) {
   EXPECT_EQ(r["shell"]["rounding_radius"], 0.5e-3);
   EXPECT_EQ(r["shell"]["density"], 2000);
   EXPECT_EQ(r["contact"]["kn"], 5.5e6);
-  EXPECT_EQ(r["contact"]["normal_damping"], 0);
+  // Experiment kinds damp by default (defs contact_experiment, time_experiment).
+  EXPECT_EQ(r["contact"]["normal_damping"], 0.1);
   EXPECT_EQ(r["bond"]["kI"], 5.5e6);
   EXPECT_EQ(r["bond"]["kII"], 5.5e6);
   EXPECT_EQ(r["bond"]["fI"], 85);
   EXPECT_EQ(r["bond"]["fII"], 50);
   EXPECT_EQ(r["bond"]["q"], 2);
   EXPECT_FALSE(r["time"].contains("dt"));  // absent = the engine's estimate
-  EXPECT_EQ(r["time"]["numerical_damping"], 0);
+  EXPECT_EQ(r["time"]["numerical_damping"], 0.1);
   EXPECT_EQ(r["output"]["snapshot_every"], 0);
   // No duration: a row per inner diameter / 10000 of plate travel,
   // 2 x 6.1 mm / 10000 / 0.01 m/s = 1.22e-4 s.
