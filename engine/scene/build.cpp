@@ -19,7 +19,10 @@ WorldSettings world_settings(const RunSpec& spec) {
   w.wall_friction = spec.contact.wall_friction;
   w.normal_damping = spec.contact.normal_damping;
   w.numerical_damping = spec.time.numerical_damping;
-  w.gravity = spec.kind == "radial" ? spec.radial.gravity : spec.scene.gravity;
+  w.gravity = spec.kind == "radial"       ? spec.radial.gravity
+              : spec.kind == "deposition" ? spec.deposition.gravity
+              : spec.kind == "oedometer"  ? spec.oedometer.gravity
+                                          : spec.scene.gravity;
   w.kI = spec.bond.kI;
   w.kII = spec.bond.kII;
   w.q = spec.bond.q;

@@ -13,6 +13,7 @@
 #include "io/ndjson.hpp"
 #include "scene/build.hpp"
 #include "scene/radial.hpp"
+#include "scene/sample.hpp"
 #include "scene/run.hpp"
 #include "spec/parse.hpp"
 #include "spec/spec_error.hpp"
@@ -139,9 +140,16 @@ int dem_main(int argc, char** argv) {
 
   if (cmd == "validate") {
     try {
-      if (spec.kind == "scene" || spec.kind == "radial") {
-        const BuiltScene scene =
-            spec.kind == "scene" ? build_scene(spec) : std::move(build_radial(spec).scene);
+      // Build what is cheap to build (not an inline deposition: that is a run).
+      const bool inline_sample = spec.kind == "oedometer" &&
+                                 spec.oedometer.source != OedometerSpec::Source::file;
+      if (!inline_sample) {
+        std::ostringstream quiet;
+        const BuiltScene scene = spec.kind == "scene"    ? build_scene(spec)
+                                 : spec.kind == "radial" ? std::move(build_radial(spec).scene)
+                                 : spec.kind == "deposition"
+                                     ? std::move(build_deposition(spec).scene)
+                                     : std::move(build_oedometer(spec, quiet).scene);
         std::cerr << "dem: valid; " << scene.world->body_count() << " bodies, time step "
                   << scene.world->settings().dt << " s"
                   << (scene.dt_from_estimate ? " (default)" : "") << ", stability estimate "

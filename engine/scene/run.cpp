@@ -13,6 +13,7 @@
 #include "scene/build.hpp"
 #include "scene/driver.hpp"
 #include "scene/radial.hpp"
+#include "scene/sample.hpp"
 #include "spec/spec_error.hpp"
 
 #ifndef TUBE_VERSION
@@ -152,6 +153,10 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
     driver = std::make_unique<SceneDriver>(spec, *scene.world, scene.driven_bodies);
   } else if (spec.kind == "radial") {
     RadialScene r = build_radial(spec);
+    scene = std::move(r.scene);
+    driver = std::move(r.driver);
+  } else if (spec.kind == "deposition" || spec.kind == "oedometer") {
+    SampleScene r = spec.kind == "deposition" ? build_deposition(spec) : build_oedometer(spec, *opt.log);
     scene = std::move(r.scene);
     driver = std::move(r.driver);
   } else {

@@ -1,6 +1,7 @@
 #include "spec/parse.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -195,7 +196,10 @@ void find_unrepresentable(const json& value, std::vector<std::string>& tokens,
 
 class SemanticChecks {
  public:
-  SemanticChecks(const json& doc, std::vector<SpecIssue>& issues) : doc_(doc), issues_(issues) {}
+  // given: the document as the user wrote it (before defaults), for checks on
+  // what was given explicitly.
+  SemanticChecks(const json& doc, std::vector<SpecIssue>& issues, const json* given = nullptr)
+      : doc_(doc), issues_(issues), given_(given) {}
 
   void run() {
     if (const json* bodies = child(doc_, "bodies"); bodies && bodies->is_array()) {
@@ -213,6 +217,7 @@ class SemanticChecks {
     }
     check_shell();
     check_radial();
+    check_deposition();
   }
 
  private:
@@ -450,6 +455,31 @@ class SemanticChecks {
   // The radial run: a named orientation puts the same feature (a cut plane, or a
   // sector's middle) under both plates, which needs an even number of sectors; and
   // max_displacement cannot exceed the safety limit that stops every run.
+  // A preset sets mould_diameter and clusters: giving them too is ambiguous
+  // (looked up in the document as given: the defaults fill both keys).
+  void check_deposition() {
+    const json* kind = child(doc_, "kind");
+    if (!kind || !kind->is_string()) return;
+    const json* group = nullptr;
+    std::string at;
+    if (*kind == "deposition") {
+      group = child(doc_, "deposition");
+      at = "/deposition";
+    } else if (*kind == "oedometer") {
+      const json* o = child(doc_, "oedometer");
+      const json* sample = o ? child(*o, "sample") : nullptr;
+      group = sample ? child(*sample, "deposition") : nullptr;
+      at = "/oedometer/sample/deposition";
+    }
+    if (!group || !child(*group, "preset")) return;
+    for (const char* key : {"clusters", "mould_diameter"}) {
+      if (given_ && given_->contains(json::json_pointer(at + "/" + key))) {
+        add(at + "/" + key, std::string("cannot be given with a preset, which sets it (remove ") +
+                                key + " or preset)");
+      }
+    }
+  }
+
   void check_radial() {
     const json* kind = child(doc_, "kind");
     const json* radial = child(doc_, "radial");
@@ -479,6 +509,7 @@ class SemanticChecks {
 
   const json& doc_;
   std::vector<SpecIssue>& issues_;
+  const json* given_;
 };
 
 // ---------------------------------------------------------------------------
@@ -624,6 +655,54 @@ void fill_radial(const json& r, RunSpec& spec) {
   }
 }
 
+// Table 1 of the paper: mould diameter (m) and number of shells of samples 1..6.
+constexpr std::array<std::pair<double, int>, 6> kPresets{{
+    {0.35, 1926}, {0.35, 1579}, {0.35, 1105}, {0.35, 790}, {0.25, 1047}, {0.11, 203}}};
+
+DepositionSpec to_deposition(const json& d, const Vec3& gravity) {
+  DepositionSpec out;
+  if (const auto it = d.find("preset"); it != d.end()) {
+    out.preset = it->get<int>();
+    out.mould_diameter = kPresets[*out.preset - 1].first;
+    out.clusters = kPresets[*out.preset - 1].second;
+  } else {
+    out.mould_diameter = d.at("mould_diameter").get<double>();
+    out.clusters = d.at("clusters").get<int>();
+  }
+  out.friction = d.at("friction").get<double>();
+  out.initial_speed = d.at("initial_speed").get<double>();
+  out.rest_kinetic_energy = d.at("rest_kinetic_energy").get<double>();
+  out.rest_time = d.at("rest_time").get<double>();
+  out.max_time = d.at("max_time").get<double>();
+  out.grid_gap = d.at("grid_gap").get<double>();
+  out.gravity = gravity;
+  return out;
+}
+
+void fill_deposition(const json& r, RunSpec& spec) {
+  spec.deposition = to_deposition(r.at("deposition"), vec3(r.at("gravity")));
+}
+
+void fill_oedometer(const json& r, RunSpec& spec) {
+  const json& o = r.at("oedometer");
+  OedometerSpec& out = spec.oedometer;
+  const json& sample = o.at("sample");
+  if (sample.contains("file")) {
+    out.source = OedometerSpec::Source::file;
+    out.sample_file = sample.at("file").get<std::string>();
+  } else if (sample.contains("run")) {
+    out.source = OedometerSpec::Source::run;
+    out.sample_run = sample.at("run").get<std::string>();
+  } else {
+    out.source = OedometerSpec::Source::deposition;
+    out.deposition = to_deposition(sample.at("deposition"), vec3(r.at("gravity")));
+  }
+  out.plate_velocity = o.at("plate_velocity").get<double>();
+  out.max_strain = o.at("max_strain").get<double>();
+  out.friction = o.at("friction").get<double>();
+  out.gravity = vec3(r.at("gravity"));
+}
+
 // output.history_every when absent: the defaults that depend on other values, so
 // the schema can only describe them (defs.schema.json). A scene: a thousand rows
 // over its duration. A radial run has no duration: rows at a fixed plate travel,
@@ -631,6 +710,9 @@ void fill_radial(const json& r, RunSpec& spec) {
 // inner diameter): finer, since that limit lies far beyond the rupture that the
 // force-displacement curve is for.
 double default_history_every(const json& r) {
+  // Deposition and oedometer: their length is not known before they run; a row
+  // every millisecond (an oedometer to 60 % takes ~1.2 s at 0.05 m/s on sample 6).
+  if (r.at("kind") == "deposition" || r.at("kind") == "oedometer") return 1e-3;
   if (r.at("kind") == "radial") {
     const json& p = r.at("radial");
     const double travel = p.contains("max_displacement")
@@ -692,7 +774,7 @@ RunSpec parse_spec(const json& doc) {
     // "-inf must be > 0" adds nothing to "must be a finite number".
     if (!unrepresentable.count(issue.pointer)) issues.push_back(std::move(issue));
   }
-  SemanticChecks(resolved, issues).run();
+  SemanticChecks(resolved, issues, &doc).run();
 
   if (!issues.empty()) {
     std::stable_sort(issues.begin(), issues.end(), [](const SpecIssue& a, const SpecIssue& b) {
@@ -708,6 +790,8 @@ RunSpec parse_spec(const json& doc) {
   fill_common(resolved, spec);
   if (kind == "scene") fill_scene(resolved, spec);
   if (kind == "radial") fill_radial(resolved, spec);
+  if (kind == "deposition") fill_deposition(resolved, spec);
+  if (kind == "oedometer") fill_oedometer(resolved, spec);
   spec.resolved = std::move(resolved);
   return spec;
 }

@@ -113,8 +113,8 @@ const json* default_of(const json& root, const json& node) {
 
 const std::vector<KindInfo>& known_kinds() {
   static const std::vector<KindInfo> kinds = {
-      {"deposition", false},
-      {"oedometer", false},
+      {"deposition", true},
+      {"oedometer", true},
       {"radial", true},
       {"scene", true},
   };
@@ -181,8 +181,10 @@ void apply_defaults(const json& root, const json& node, json& value) {
     if (props == schema.end()) return;
     for (const auto& [key, sub] : props->items()) {
       if (!value.contains(key)) {
+        // "default": null next to a $ref: no default here, even if the
+        // referenced definition has one (oedometer.sample.deposition).
         const json* def = default_of(root, sub);
-        if (def == nullptr) continue;
+        if (def == nullptr || def->is_null()) continue;
         value[key] = *def;
       }
       apply_defaults(root, sub, value[key]);

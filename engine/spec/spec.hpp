@@ -111,8 +111,34 @@ struct RadialSpec {
   Vec3 gravity = Vec3(0, 0, -9.81);          // m/s^2
 };
 
+// Gravity deposition of a sample into a cylindrical mould (paper section 3.1).
+struct DepositionSpec {
+  std::optional<int> preset;        // Table 1 sample number (1..6), when one was named
+  int clusters = 203;               // shells
+  double mould_diameter = 0.11;     // m
+  double friction = 0.08;           // Coulomb coefficient between shells (-)
+  double initial_speed = 1;         // m/s, random direction per shell
+  double rest_kinetic_energy = 1e-5;  // rest threshold, fraction of N m_shell g R_ext (-)
+  double rest_time = 0.01;          // s the kinetic energy must stay below it
+  double max_time = 5;              // s
+  double grid_gap = 0.001;          // m
+  Vec3 gravity = Vec3(0, 0, -9.81); // m/s^2
+};
+
+// Oedometric compression of a deposited sample (paper sections 3.2, 3.3).
+struct OedometerSpec {
+  enum class Source { file, run, deposition } source = Source::deposition;
+  std::string sample_file;          // Source::file
+  std::string sample_run;           // Source::run (the server resolves it to a file)
+  DepositionSpec deposition;        // Source::deposition (inline)
+  double plate_velocity = 0.05;     // m/s
+  double max_strain = 0.6;          // Hencky (-)
+  double friction = 0.3;            // Coulomb coefficient between shells (-)
+  Vec3 gravity = Vec3(0, 0, -9.81); // m/s^2
+};
+
 struct RunSpec {
-  std::string kind;   // "scene", "radial" (more kinds come with later issues)
+  std::string kind;   // "scene", "radial", "deposition", "oedometer"
   std::string name;
   std::uint64_t seed = 42;
   int threads = 0;    // 0 = let the CLI/OMP decide
@@ -124,6 +150,8 @@ struct RunSpec {
   double shell_density = 2000;  // kg/m^3
   SceneSpec scene;    // kind "scene"
   RadialSpec radial;  // kind "radial"
+  DepositionSpec deposition;  // kind "deposition"
+  OedometerSpec oedometer;    // kind "oedometer"
   nlohmann::json resolved;  // the spec with every default applied (what `dem validate` prints)
 };
 

@@ -76,6 +76,42 @@ int World::add_interface(int a, int b, double fI_star, double fII_star, double r
   return id;
 }
 
+int World::add_interface_at(int a, int b, const std::vector<std::pair<int, int>>& vertex_pairs,
+                            double fI_star, double fII_star) {
+  if (a < 0 || b < 0 || a >= body_count() || b >= body_count() || a == b)
+    throw std::invalid_argument("add_interface_at: bad body pair");
+  if (!(fI_star > 0) || !(fII_star > 0) || !std::isfinite(fI_star) || !std::isfinite(fII_star))
+    throw std::invalid_argument("add_interface_at: yield forces f_I* and f_II* must be finite and > 0");
+  if (vertex_pairs.empty()) throw std::invalid_argument("add_interface_at: no vertex pairs");
+  bool swap = a > b;
+  if (swap) std::swap(a, b);
+  const int na = static_cast<int>(shapes_[shape_[a]].vertices.size());
+  const int nb = static_cast<int>(shapes_[shape_[b]].vertices.size());
+  BondInterface f;
+  f.a = a;
+  f.b = b;
+  f.bond0 = static_cast<int>(bonds_.size());
+  f.fI_star = fI_star;
+  f.fII_star = fII_star;
+  const int id = static_cast<int>(ifaces_.size());
+  for (auto [i, j] : vertex_pairs) {
+    if (swap) std::swap(i, j);
+    if (i < 0 || i >= na || j < 0 || j >= nb)
+      throw std::invalid_argument("add_interface_at: vertex index out of range");
+    Bond bond;
+    bond.va = voff_[a] + i;
+    bond.vb = voff_[b] + j;
+    bond.iface = id;
+    bonds_.push_back(bond);
+  }
+  f.bond1 = static_cast<int>(bonds_.size());
+  ifaces_.push_back(f);
+  bonds_indexed_ = false;
+  x_ref_.clear();
+  forces_ready_ = false;
+  return id;
+}
+
 void World::set_cluster(int body, int cluster, int member) {
   if (cluster_.size() != static_cast<size_t>(body_count())) {
     cluster_.resize(body_count(), -1);
@@ -322,14 +358,24 @@ TimeStepEstimate World::time_step_estimate() const {
       const Mat3 R = q_[b].toRotationMatrix();
       M.block<3, 3>(6 * k + 3, 6 * k + 3) = R * inertia_[b].asDiagonal() * R.transpose();
     }
+    // World vertex positions from the state itself (the feature arrays may not
+    // be up to date before the first step).
+    auto vertex = [&](int g) {
+      const int b = vbody_[g];
+      return Vec3(x_[b] + q_[b] * shapes_[shape_[b]].vertices[g - voff_[b]]);
+    };
     for (int fi : iface_of[root]) {
       const BondInterface& f = ifaces_[fi];
       for (int k = f.bond0; k < f.bond1; ++k) {
         const Bond& bd = bonds_[k];
-        Vec3 d = wv_[bd.vb] - wv_[bd.va];
+        const Vec3 pa = vertex(bd.va);
+        Vec3 d = vertex(bd.vb) - pa;
         const double dist = d.norm();
+        if (!(dist > 0) || !std::isfinite(dist))
+          throw std::logic_error("time-step estimate: bond " + std::to_string(k) +
+                                 " joins two coincident vertices");
         const Vec3 nrm = d / dist;
-        const Vec3 pc = wv_[bd.va] + 0.5 * d;
+        const Vec3 pc = pa + 0.5 * d;
         const Mat3 Kc = settings_.kI * nrm * nrm.transpose() +
                         settings_.kII * (Mat3::Identity() - nrm * nrm.transpose());
         // Relative displacement of the contact point u = J_b q_b - J_a q_a,
@@ -351,8 +397,10 @@ TimeStepEstimate World::time_step_estimate() const {
       }
     }
     Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> es(K, M, Eigen::EigenvaluesOnly);
-    const double w2 = std::max(0.0, es.eigenvalues().maxCoeff());
-    cache.emplace(key.str(), w2);
+    const double w2 = es.eigenvalues().maxCoeff();
+    if (es.info() != Eigen::Success || !std::isfinite(w2))
+      throw std::logic_error("time-step estimate: the bonded-cluster eigenvalue problem failed");
+    cache.emplace(key.str(), std::max(0.0, w2));
     w2b = std::max(w2b, w2);
   }
   est.omega_bonds = std::sqrt(w2b);

@@ -207,6 +207,31 @@ double World::elastic_energy() const {
   return e;
 }
 
+double World::max_overlap() const {
+  double worst = 0;
+  for (const VertexContact& c : vcon_) {
+    if (!c.active) continue;
+    Vec3 pb;
+    double d2;
+    FeatureKind kind;
+    int feature;
+    if (closest_point(c, &pb, &d2, &kind, &feature))
+      worst = std::max(worst, radius_[c.i] + radius_[c.j] - std::sqrt(d2));
+  }
+  for (const EdgeContact& c : econ_) {
+    if (!c.active) continue;
+    Vec3 pa, pb;
+    double d2;
+    if (edge_closest(c, &pa, &pb, &d2)) worst = std::max(worst, radius_[c.i] + radius_[c.j] - std::sqrt(d2));
+  }
+  for (const WallContact& c : wall_contacts_) {
+    if (!c.active) continue;
+    Vec3 nrm;
+    worst = std::max(worst, wall_overlap(c, &nrm));
+  }
+  return worst;
+}
+
 std::uint64_t World::state_hash() const {
   // FNV-1a over the raw bits of the state.
   std::uint64_t h = 1469598103934665603ull;

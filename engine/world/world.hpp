@@ -189,6 +189,11 @@ class World {
   // or -1 when no vertex pair touches. Throws std::invalid_argument on a bad
   // strength, a body pair already bonded, or a == b.
   int add_interface(int a, int b, double fI_star, double fII_star, double rel_tol = 1e-6);
+  // Glues bodies a and b at the given vertex pairs (indices into each body's
+  // shape vertices), whatever their current distance: a bonded sample read back
+  // from a file. The bonds' reference length stays r_a + r_b.
+  int add_interface_at(int a, int b, const std::vector<std::pair<int, int>>& vertex_pairs,
+                       double fI_star, double fII_star);
   // Cluster bookkeeping for the records: cluster index and the body's index
   // within its cluster (-1, -1 = none).
   void set_cluster(int body, int cluster, int member);
@@ -236,6 +241,8 @@ class World {
   double potential_energy() const; // gravity, relative to z = 0 along -gravity (J)
   // Elastic energy stored in the contact springs and the intact bonds (J).
   double elastic_energy() const;
+  // Deepest overlap of any active contact, body-body or wall (m; 0 when none).
+  double max_overlap() const;
   const StepStats& stats() const { return stats_; }
   const StepProfile& profile() const { return profile_; }
   const Diagnostics& diagnostics() const { return diag_; }
@@ -250,6 +257,20 @@ class World {
   // 64-bit hash of every body's position, orientation and velocities (bitwise):
   // the determinism tests compare it across thread counts.
   std::uint64_t state_hash() const;
+
+  // --- checkpoints (world/checkpoint.cpp) ---------------------------------------
+  // save_state: every member that can change after setup (bodies' state, walls'
+  // motion and reactions, the neighbour list with its contact history, bonds,
+  // breaks, counters, diagnostics and the settings except parallel_min and
+  // profile) as a versioned binary blob. load_state restores it into a world
+  // set up by the same code (same shapes, bodies, walls and interfaces, in the
+  // same order): stepping on gives the same bits as the world that was saved.
+  // The blob carries the world's counts and a hash of its structure; a blob of
+  // another world, another version or corrupt bytes throws std::runtime_error,
+  // and the world is left as it was.
+  std::string save_state() const;
+  void load_state(const std::string& blob);
+  friend struct WorldCheckpoint;  // checkpoint.cpp: the one field list of both directions
 
   // Update the features and the neighbour list for the current state without
   // stepping, and list every pair of overlapping rounded features (overlap larger

@@ -298,8 +298,9 @@ TEST(SpecParse, Kind) {
   EXPECT_ISSUE(unknown, "/kind", "unknown kind 'avalanche'");
   EXPECT_ISSUE(unknown, "/kind", "scene");  // names the known kinds
   EXPECT_ISSUE(error_of(json{{"kind", 3}}), "/kind", "must be a string");
-  for (const char* later : {"deposition", "oedometer"}) {
-    EXPECT_ISSUE(error_of(json{{"kind", later}}), "/kind", "not available yet");
+  // Every kind of DESIGN.md section 4 is available: the kind alone is a complete spec.
+  for (const char* kind : {"deposition", "oedometer", "radial"}) {
+    EXPECT_NO_THROW(parse_spec(json{{"kind", kind}})) << kind;
   }
   EXPECT_ISSUE(error_of(std::string("[1, 2]")), "", "JSON object");
 }
@@ -570,13 +571,13 @@ TEST(SpecExamples, InvalidExamplesReportTheirProblem) {
 // --- schemas ---------------------------------------------------------------------
 
 TEST(SpecSchemas, KindsAndServedSchemas) {
-  EXPECT_EQ(run_kinds(), (std::vector<std::string>{"radial", "scene"}));
+  EXPECT_EQ(run_kinds(), (std::vector<std::string>{"deposition", "oedometer", "radial", "scene"}));
   const json schema = json::parse(schema_text("scene"));
   EXPECT_EQ(schema["$schema"], "http://json-schema.org/draft-07/schema#");
   EXPECT_EQ(schema["properties"]["kind"]["const"], "scene");
   EXPECT_TRUE(schema["definitions"].contains("contact"));  // shared defs inlined
   EXPECT_EQ(schema_text("scene").find("defs.schema.json"), std::string::npos);
-  EXPECT_THROW(schema_text("oedometer"), std::out_of_range);
+  EXPECT_EQ(json::parse(schema_text("oedometer"))["properties"]["kind"]["const"], "oedometer");
   EXPECT_THROW(schema_text("nope"), std::out_of_range);
 }
 

@@ -1,0 +1,475 @@
+#include "scene/sample.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <random>
+#include <sstream>
+
+#include "io/result_file.hpp"
+#include "observe/history.hpp"
+#include "scene/shells.hpp"
+#include "spec/parse.hpp"
+
+namespace tube {
+
+namespace {
+
+constexpr int kBottom = 0, kMould = 1, kTop = 2;  // wall indices
+
+// Uniform double in [0, 1) from the top 53 bits: the same on every platform
+// (std::uniform_real_distribution is not specified bit for bit).
+double uniform(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
+
+// Uniformly random rotation (Shoemake 1992).
+Quat random_rotation(std::mt19937_64& rng) {
+  const double u1 = uniform(rng), u2 = 2 * M_PI * uniform(rng), u3 = 2 * M_PI * uniform(rng);
+  const double a = std::sqrt(1 - u1), b = std::sqrt(u1);
+  return Quat(a * std::sin(u2), a * std::cos(u2), b * std::sin(u3), b * std::cos(u3)).normalized();
+}
+
+// Uniformly random unit vector.
+Vec3 random_direction(std::mt19937_64& rng) {
+  const double z = 2 * uniform(rng) - 1, phi = 2 * M_PI * uniform(rng);
+  const double s = std::sqrt(std::max(0.0, 1 - z * z));
+  return Vec3(s * std::cos(phi), s * std::sin(phi), z);
+}
+
+// Volumes of a sample in the mould (DESIGN.md section 2, paper Eqs. 3.1, 3.2):
+//   e  = (V_tot - V_s) / V_s,
+//   e* = (V_tot - V_s - V*) / (V_s + V*),  V* = sum over intact clusters of
+//        (pi R_ext^2 L - V_s,cluster), the hollow of the tubes still closed.
+struct SampleVolumes {
+  double mould_radius = 0;    // m
+  double envelope = 0;        // pi R_ext^2 L of one shell (m^3)
+  double solid = 0;           // V_s: all bodies (m^3)
+  std::vector<double> cluster_solid;  // V_s of each cluster (m^3)
+
+  SampleVolumes(const World& w, double mould_diameter, const ShellGeometry& g)
+      : mould_radius(0.5 * mould_diameter),
+        envelope(M_PI * g.outer_radius * g.outer_radius * g.length),
+        cluster_solid(w.cluster_count(), 0.0) {
+    for (int b = 0; b < w.body_count(); ++b) {
+      solid += w.volume(b);
+      if (w.cluster(b) >= 0) cluster_solid[w.cluster(b)] += w.volume(b);
+    }
+  }
+  double area() const { return M_PI * mould_radius * mould_radius; }
+  // V* of the clusters with no broken interface (m^3).
+  double hollow(const World& w) const {
+    std::vector<std::uint8_t> broken(cluster_solid.size(), 0);
+    for (const BondInterface& f : w.interfaces())
+      if (!f.intact && w.cluster(f.a) >= 0) broken[w.cluster(f.a)] = 1;
+    double v = 0;
+    for (size_t c = 0; c < cluster_solid.size(); ++c)
+      if (!broken[c]) v += envelope - cluster_solid[c];
+    return v;
+  }
+  double e(double height) const { return (area() * height - solid) / solid; }
+  double e_star(const World& w, double height) const {
+    const double vstar = hollow(w);
+    return (area() * height - solid - vstar) / (solid + vstar);
+  }
+};
+
+// Top of the packing: the highest point of any body's skin (m).
+double packing_top(const World& w) {
+  double top = -std::numeric_limits<double>::infinity();
+  for (int b = 0; b < w.body_count(); ++b) {
+    const Mat3 R = w.body_orientation(b).toRotationMatrix();
+    const Shape& s = w.shape(w.body_shape(b));
+    for (const Vec3& v : s.vertices) top = std::max(top, (w.position(b) + R * v).z() + s.radius);
+  }
+  return top;
+}
+
+void add_mould(World& w, double diameter) {
+  Wall bottom;
+  bottom.name = "bottom";
+  bottom.point = Vec3::Zero();
+  bottom.normal = Vec3::UnitZ();
+  w.add_wall(bottom);
+  Wall mould;
+  mould.kind = Wall::Kind::cylinder;
+  mould.name = "mould";
+  mould.point = Vec3::Zero();
+  mould.axis = Vec3::UnitZ();
+  mould.radius = 0.5 * diameter;
+  w.add_wall(mould);
+}
+
+// --- deposition -------------------------------------------------------------
+
+class DepositionDriver : public RunDriver {
+ public:
+  DepositionDriver(const RunSpec& spec, const DepositionSpec& d, const World& w)
+      : spec_(spec), d_(d), vol_(w, d.mould_diameter, spec.shell) {
+    add_common_columns(names_, units_);
+    for (const auto& [n, u] : std::vector<std::pair<const char*, const char*>>{
+             {"packing_height", "m"}, {"number_density", "1/m^3"}, {"void_ratio", ""},
+             {"void_ratio_star", ""}}) {
+      names_.emplace_back(n);
+      units_.emplace_back(u);
+    }
+    double cluster_mass = 0;
+    for (int b = 0; b < w.body_count(); ++b) cluster_mass += w.mass(b);
+    cluster_mass /= std::max(1, w.cluster_count());
+    threshold_ = d.rest_kinetic_energy * w.cluster_count() * cluster_mass *
+                 std::max(1e-12, d.gravity.norm()) * spec.shell.outer_radius;
+  }
+  const std::vector<std::string>& names() const override { return names_; }
+  const std::vector<std::string>& units() const override { return units_; }
+  std::vector<double> row(const World& w) const override {
+    max_overlap_ = std::max(max_overlap_, w.max_overlap());
+    std::vector<double> r;
+    add_common_values(w, r);
+    const double h = packing_top(w);
+    r.push_back(h);
+    r.push_back(w.cluster_count() / (vol_.area() * h));
+    r.push_back(vol_.e(h));
+    r.push_back(vol_.e_star(w, h));
+    return r;
+  }
+  void observe(const World& w) override {
+    const double ke = w.kinetic_energy();
+    if (ke < threshold_) {
+      if (rest_since_ < 0) rest_since_ = w.time();
+    } else {
+      rest_since_ = -1;
+    }
+  }
+  bool at_rest(const World& w) const { return rest_since_ >= 0 && w.time() - rest_since_ >= d_.rest_time; }
+  bool finished(const World& w) const override { return at_rest(w) || w.time() >= d_.max_time; }
+  double fraction(const World& w) const override { return std::min(1.0, w.time() / d_.max_time); }
+  void summarize(const World& w, nlohmann::json& s) const override {
+    const double h = packing_top(w);
+    s["shells"] = w.cluster_count();
+    s["sectors"] = w.body_count();
+    s["mould_diameter"] = d_.mould_diameter;
+    if (d_.preset) s["preset"] = *d_.preset;
+    s["packing_height"] = h;
+    s["number_density"] = w.cluster_count() / (vol_.area() * h);
+    s["void_ratio"] = vol_.e(h);
+    s["void_ratio_star"] = vol_.e_star(w, h);
+    s["at_rest"] = at_rest(w);
+    s["rest_threshold_J"] = threshold_;
+    s["max_overlap_at_rows"] = std::max(max_overlap_, w.max_overlap());  // m
+    s["broken_interfaces"] = w.broken_interfaces();
+  }
+  std::string describe(const World& w) const override {
+    std::ostringstream os;
+    os << "deposition of " << w.cluster_count() << " shells (" << w.body_count()
+       << " sectors) into a mould of diameter " << d_.mould_diameter << " m, friction "
+       << d_.friction;
+    return os.str();
+  }
+
+ private:
+  const RunSpec& spec_;
+  DepositionSpec d_;
+  SampleVolumes vol_;
+  std::vector<std::string> names_, units_;
+  double threshold_ = 0;
+  double rest_since_ = -1;
+  mutable double max_overlap_ = 0;  // deepest contact overlap seen at history rows (m)
+};
+
+// Places the shells of a deposition into `w` (which holds no bodies yet).
+void place_shells(const RunSpec& spec, const DepositionSpec& d, World& w, const std::string& at) {
+  int sector = -1;
+  try {
+    sector = w.add_shape(make_shell_sector(spec.shell));
+  } catch (const std::invalid_argument& e) {
+    throw SpecError(std::vector<SpecIssue>{{"/shell", e.what()}});
+  }
+  const ShellGeometry& g = spec.shell;
+  const double rb = std::hypot(g.outer_radius, 0.5 * g.length);  // bounding sphere of a shell
+  const double a = 2 * rb + d.grid_gap;
+  const double reach = 0.5 * d.mould_diameter - rb - d.grid_gap;  // centres within this radius
+  std::vector<Vec3> layer;
+  const int m = reach > 0 ? static_cast<int>(std::floor(reach / a)) : -1;
+  for (int i = -m; i <= m; ++i)
+    for (int j = -m; j <= m; ++j)
+      if (std::hypot(i * a, j * a) <= reach) layer.emplace_back(i * a, j * a, 0);
+  if (layer.empty()) {
+    std::ostringstream os;
+    os << "no shell fits in the mould: a shell's bounding sphere has radius " << rb
+       << " m, so the mould needs a diameter of at least " << 2 * (rb + d.grid_gap) << " m";
+    throw SpecError(std::vector<SpecIssue>{{at + "/mould_diameter", os.str()}});
+  }
+  std::mt19937_64 rng(spec.seed);
+  StrengthSampler strengths(spec.bond, spec.seed ^ 0x5bd1e995ull);
+  for (int k = 0; k < d.clusters; ++k) {
+    const int level = k / static_cast<int>(layer.size());
+    const Vec3 c = layer[k % layer.size()] + Vec3(0, 0, d.grid_gap + rb + level * a);
+    const Quat q = random_rotation(rng);
+    const Vec3 v = d.initial_speed * random_direction(rng);
+    add_shell(w, sector, g.sectors, spec.shell_density, c, q, v, Vec3::Zero(), k, strengths);
+  }
+}
+
+WorldSettings deposition_settings(const RunSpec& spec, const DepositionSpec& d) {
+  WorldSettings ws = world_settings(spec);
+  ws.gravity = d.gravity;
+  ws.friction = d.friction;
+  ws.bonds_breakable = false;  // the paper raises f* so that nothing breaks (section 3.1)
+  if (!spec.time.dt) ws.dt = 1.0;
+  return ws;
+}
+
+// --- oedometer --------------------------------------------------------------
+
+class OedometerDriver : public RunDriver {
+ public:
+  OedometerDriver(const RunSpec& spec, const World& w, double mould_diameter,
+                  nlohmann::json deposition)
+      : spec_(spec), vol_(w, mould_diameter, spec.shell), deposition_(std::move(deposition)) {
+    add_common_columns(names_, units_);
+    for (const auto& [n, u] : std::vector<std::pair<const char*, const char*>>{
+             {"axial_strain", ""}, {"axial_stress", "Pa"}, {"bottom_stress", "Pa"},
+             {"sample_height", "m"}, {"void_ratio", ""}, {"void_ratio_star", ""},
+             {"inertial_number", ""}}) {
+      names_.emplace_back(n);
+      units_.emplace_back(u);
+    }
+    h0_ = height(w);
+    e0_ = vol_.e(h0_);
+    double shell_solid = 0;
+    for (double v : vol_.cluster_solid) shell_solid += v;
+    shell_solid /= std::max<size_t>(1, vol_.cluster_solid.size());
+    E0_ = vol_.envelope / shell_solid - 1;
+  }
+  double height(const World& w) const {
+    return w.walls()[kTop].point.z() - w.walls()[kBottom].point.z();
+  }
+  double strain(const World& w) const { return std::log(h0_ / height(w)); }  // Hencky
+  double stress(const World& w) const { return w.walls()[kTop].force.z() / vol_.area(); }
+  const std::vector<std::string>& names() const override { return names_; }
+  const std::vector<std::string>& units() const override { return units_; }
+  std::vector<double> row(const World& w) const override {
+    std::vector<double> r;
+    add_common_values(w, r);
+    const double h = height(w), p = stress(w);
+    r.push_back(strain(w));
+    r.push_back(p);
+    r.push_back(-w.walls()[kBottom].force.z() / vol_.area());
+    r.push_back(h);
+    r.push_back(vol_.e(h));
+    r.push_back(vol_.e_star(w, h));
+    // I = eps_dot a sqrt(rho / P), eps_dot = v / h (Hencky rate), a = 0.02 m.
+    const double rate = spec_.oedometer.plate_velocity / h;
+    r.push_back(p > 0 ? rate * 0.02 * std::sqrt(spec_.shell_density / p)
+                      : std::numeric_limits<double>::quiet_NaN());
+    return r;
+  }
+  void observe(const World& w) override {
+    if (w.step_count() % 50 != 0) return;
+    const double eps = strain(w);
+    const double d = w.cluster_count() > 0
+                         ? static_cast<double>(w.broken_clusters()) / w.cluster_count()
+                         : 0.0;
+    curve_.push_back({eps, d});
+    // Eq. 3.3 of the paper from the measured d, against the simulated e*.
+    const double h = height(w);
+    const double e = (1 + e0_) / std::exp(eps) - 1;
+    const double estar = (e - (1 - d) * E0_) / (1 + (1 - d) * E0_);
+    max_dev_eq33_ = std::max(max_dev_eq33_, std::abs(estar - vol_.e_star(w, h)));
+    max_dev_e_ = std::max(max_dev_e_, std::abs(e - vol_.e(h)));
+  }
+  bool finished(const World& w) const override {
+    return strain(w) >= spec_.oedometer.max_strain;
+  }
+  double fraction(const World& w) const override {
+    return std::clamp(strain(w) / spec_.oedometer.max_strain, 0.0, 1.0);
+  }
+  // Least-squares slope of d against eps_a on [0.15, 0.40] (the paper: 2).
+  double breakage_rate() const {
+    double n = 0, sx = 0, sy = 0, sxx = 0, sxy = 0;
+    for (const auto& [x, y] : curve_) {
+      if (x < 0.15 || x > 0.40) continue;
+      n += 1;
+      sx += x;
+      sy += y;
+      sxx += x * x;
+      sxy += x * y;
+    }
+    if (n < 3) return std::numeric_limits<double>::quiet_NaN();
+    return (n * sxy - sx * sy) / (n * sxx - sx * sx);
+  }
+  void summarize(const World& w, nlohmann::json& s) const override {
+    const double h = height(w);
+    s["shells"] = w.cluster_count();
+    s["initial_height"] = h0_;
+    s["e0"] = e0_;
+    s["E0"] = E0_;
+    s["final_strain"] = strain(w);
+    s["final_stress"] = stress(w);
+    s["final_bottom_stress"] = -w.walls()[kBottom].force.z() / vol_.area();
+    s["breakage_rate"] = breakage_rate();
+    s["clusters_broken_fraction"] =
+        w.cluster_count() > 0 ? static_cast<double>(w.broken_clusters()) / w.cluster_count() : 0.0;
+    s["bonds_broken_fraction"] =
+        w.bonds().empty() ? 0.0 : static_cast<double>(w.broken_bonds()) / w.bonds().size();
+    s["void_ratio"] = vol_.e(h);
+    s["void_ratio_star"] = vol_.e_star(w, h);
+    const double d = w.cluster_count() > 0
+                         ? static_cast<double>(w.broken_clusters()) / w.cluster_count()
+                         : 0.0;
+    const double e = (1 + e0_) / std::exp(strain(w)) - 1;
+    s["void_ratio_star_eq33"] = (e - (1 - d) * E0_) / (1 + (1 - d) * E0_);
+    s["max_deviation_e_star_eq33"] = max_dev_eq33_;
+    s["max_deviation_e_hencky"] = max_dev_e_;
+    if (!deposition_.is_null()) s["deposition"] = deposition_;
+  }
+  std::string describe(const World& w) const override {
+    std::ostringstream os;
+    os << "oedometer: " << w.cluster_count() << " shells, h0 = " << h0_ << " m, plate at "
+       << spec_.oedometer.plate_velocity << " m/s to eps_a = " << spec_.oedometer.max_strain
+       << ", friction " << spec_.oedometer.friction;
+    return os.str();
+  }
+
+ private:
+  const RunSpec& spec_;
+  SampleVolumes vol_;
+  nlohmann::json deposition_;
+  std::vector<std::string> names_, units_;
+  double h0_ = 0, e0_ = 0, E0_ = 0;
+  double max_dev_eq33_ = 0, max_dev_e_ = 0;
+  std::vector<std::pair<double, double>> curve_;  // (eps_a, d)
+};
+
+// Rebuilds a deposited sample from its result.h5 into `w` (no bodies yet).
+double load_sample(const RunSpec& spec, const std::string& path, World& w) {
+  const std::string at = "/oedometer/sample/file";
+  std::unique_ptr<ResultReader> file;
+  try {
+    file = std::make_unique<ResultReader>(path);
+  } catch (const std::exception& e) {
+    throw SpecError(std::vector<SpecIssue>{{at, e.what()}});
+  }
+  const RootInfo root = file->root();
+  if (root.kind != "deposition") {
+    throw SpecError(std::vector<SpecIssue>{
+        {at, "'" + path + "' is the result of a '" + root.kind + "' run, not of a deposition"}});
+  }
+  RunSpec dep;
+  try {
+    dep = parse_spec(root.spec);
+  } catch (const SpecError& e) {
+    throw SpecError(std::vector<SpecIssue>{
+        {at, "the spec stored in '" + path + "' is not valid for this engine version: " + e.what()}});
+  }
+  const ShellGeometry& a = dep.shell;
+  const ShellGeometry& b = spec.shell;
+  if (a.outer_radius != b.outer_radius || a.inner_radius != b.inner_radius ||
+      a.length != b.length || a.sectors != b.sectors || a.rounding_radius != b.rounding_radius ||
+      dep.shell_density != spec.shell_density) {
+    throw SpecError(std::vector<SpecIssue>{
+        {"/shell", "the sample in '" + path + "' was deposited with the shell " +
+                       dep.resolved.at("shell").dump() + ": give the same `shell` group"}});
+  }
+  const Snapshot fin = file->final_state();
+  const BondTable bonds = file->bonds();
+  const int sector = w.add_shape(make_shell_sector(spec.shell));
+  const Quat l2b = w.shape(sector).local_to_body;
+  std::map<std::int64_t, int> members;
+  for (size_t b = 0; b < fin.position.size(); ++b) {
+    const int id = w.add_body(sector, spec.shell_density, fin.position[b], fin.orientation[b] * l2b,
+                              fin.velocity[b], fin.angular_velocity[b], false);
+    w.set_cluster(id, static_cast<int>(fin.cluster[b]), members[fin.cluster[b]]++);
+  }
+  // Bonds: the same vertex pairs, the strengths of this spec's bond group.
+  StrengthSampler strengths(spec.bond, spec.seed ^ 0x5bd1e995ull);
+  for (size_t k = 0; k < bonds.interface.size();) {
+    size_t end = k;
+    std::vector<std::pair<int, int>> pairs;
+    bool intact = true;
+    for (; end < bonds.interface.size() && bonds.interface[end] == bonds.interface[k]; ++end) {
+      pairs.emplace_back(bonds.vertex_a[end], bonds.vertex_b[end]);
+      if (fin.bond_state && (*fin.bond_state)[end] == 0) intact = false;
+    }
+    const double fI = strengths.next_fI();
+    if (intact) w.add_interface_at(bonds.body_a[k], bonds.body_b[k], pairs, fI, strengths.fII());
+    k = end;
+  }
+  return dep.deposition.mould_diameter;
+}
+
+}  // namespace
+
+SampleScene build_deposition(const RunSpec& spec) {
+  SampleScene out;
+  const DepositionSpec& d = spec.deposition;
+  out.scene.world = std::make_unique<World>(deposition_settings(spec, d));
+  World& w = *out.scene.world;
+  place_shells(spec, d, w, "/deposition");
+  add_mould(w, d.mould_diameter);
+  std::vector<SpecIssue> issues;
+  check_initial_overlaps(spec, w, issues);
+  choose_time_step(spec, out.scene, issues);
+  if (!issues.empty()) throw SpecError(issues);
+  out.driver = std::make_unique<DepositionDriver>(spec, d, w);
+  return out;
+}
+
+SampleScene build_oedometer(const RunSpec& spec, std::ostream& log) {
+  SampleScene out;
+  const OedometerSpec& o = spec.oedometer;
+  std::vector<SpecIssue> issues;
+  double diameter = 0;
+  nlohmann::json deposition_summary;
+  if (o.source == OedometerSpec::Source::run) {
+    throw SpecError(std::vector<SpecIssue>{
+        {"/oedometer/sample/run",
+         "a sample given by run id needs the server (it resolves the id to the run's "
+         "result.h5); on the command line give {\"file\": \"<path>/result.h5\"}"}});
+  }
+  if (o.source == OedometerSpec::Source::deposition) {
+    // Deposit inline, in the same world, then compress it.
+    out.scene.world = std::make_unique<World>(deposition_settings(spec, o.deposition));
+    World& w = *out.scene.world;
+    place_shells(spec, o.deposition, w, "/oedometer/sample/deposition");
+    add_mould(w, o.deposition.mould_diameter);
+    check_initial_overlaps(spec, w, issues);
+    choose_time_step(spec, out.scene, issues);
+    if (!issues.empty()) throw SpecError(issues);
+    DepositionDriver dep(spec, o.deposition, w);
+    log << "inline " << dep.describe(w) << "\n";
+    w.prepare();
+    dep.observe(w);
+    while (!dep.finished(w)) {
+      w.step();
+      dep.observe(w);
+      if (w.diagnostics().any()) break;  // the run loop reports it
+    }
+    dep.summarize(w, deposition_summary);
+    log << "inline deposition done at t = " << w.time() << " s: " << deposition_summary.dump() << "\n";
+    diameter = o.deposition.mould_diameter;
+  } else {
+    WorldSettings ws = world_settings(spec);
+    if (!spec.time.dt) ws.dt = 1.0;
+    out.scene.world = std::make_unique<World>(ws);
+    diameter = load_sample(spec, o.sample_file, *out.scene.world);
+    add_mould(*out.scene.world, diameter);
+  }
+  World& w = *out.scene.world;
+  w.settings().friction = o.friction;
+  w.settings().bonds_breakable = true;
+  Wall top;
+  top.name = "top";
+  top.point = Vec3(0, 0, packing_top(w));
+  top.normal = -Vec3::UnitZ();
+  top.velocity = Vec3(0, 0, -o.plate_velocity);
+  w.add_wall(top);
+  if (o.source == OedometerSpec::Source::file) {
+    // No overlap check: a packed sample rests on its contacts' overlaps.
+    choose_time_step(spec, out.scene, issues);
+    if (!issues.empty()) throw SpecError(issues);
+  }
+  out.driver = std::make_unique<OedometerDriver>(spec, w, diameter, deposition_summary);
+  return out;
+}
+
+}  // namespace tube

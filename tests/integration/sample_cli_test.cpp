@@ -1,0 +1,170 @@
+// The deposition and oedometer runs through the real `dem` binary, on a sample
+// small enough for a test (a few shells in a narrow mould): the deposition
+// settles without deep overlaps or breaks, its result is a sample the
+// oedometer reads back, the compression breaks bonds and raises the stress,
+// and the void ratio follows the plate (e = (1 + e0) exp(-eps_a) - 1).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+
+#include "cli_util.hpp"
+#include "io/result_file.hpp"
+
+namespace tube::cli_test {
+namespace {
+
+fs::path write_spec(const TempDir& dir, const std::string& name, const nlohmann::json& spec) {
+  const fs::path p = dir / name;
+  std::ofstream(p) << spec.dump();
+  return p;
+}
+
+nlohmann::json summary_of(const CliResult& r) {
+  for (const auto& rec : ndjson_records(r.out))
+    if (rec["type"] == "summary") return rec;
+  ADD_FAILURE() << "no summary line\n" << r.describe();
+  return {};
+}
+
+std::vector<nlohmann::json> history_of(const CliResult& r) {
+  std::vector<nlohmann::json> out;
+  for (const auto& rec : ndjson_records(r.out))
+    if (rec["type"] == "history") out.push_back(rec);
+  return out;
+}
+
+// Three shells stacked in a mould one shell wide, dropped from their grid
+// places with a slow random velocity; the rest threshold is raised so the test
+// ends as soon as they lie still.
+const nlohmann::json kDeposition = {
+    {"kind", "deposition"},
+    {"deposition",
+     {{"clusters", 3}, {"mould_diameter", 0.05}, {"initial_speed", 0.1}, {"max_time", 0.25},
+      {"rest_kinetic_energy", 1e-3}, {"rest_time", 0.005}}},
+    {"output", {{"history_every", 0.005}}}};
+
+class SampleRuns : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new TempDir;
+    const fs::path spec = write_spec(*dir_, "deposition.json", kDeposition);
+    deposition_ = new CliResult(
+        run_dem({"run", spec.string(), "--out", (dir_->path() / "dep").string(), "--threads", "1"}, *dir_));
+  }
+  static void TearDownTestSuite() {
+    delete deposition_;
+    delete dir_;
+  }
+  static TempDir* dir_;
+  static CliResult* deposition_;
+};
+TempDir* SampleRuns::dir_ = nullptr;
+CliResult* SampleRuns::deposition_ = nullptr;
+
+TEST_F(SampleRuns, DepositionSettlesWithoutDeepOverlapsOrBreaks) {
+  ASSERT_EQ(deposition_->exit_code, 0) << deposition_->describe();
+  const nlohmann::json s = summary_of(*deposition_);
+  EXPECT_EQ(s["shells"], 3);
+  EXPECT_EQ(s["sectors"], 36);
+  EXPECT_EQ(s["broken_interfaces"], 0);
+  EXPECT_TRUE(s["at_rest"].get<bool>()) << s.dump(2);
+  // Deepest overlap at the recorded rows: well below the rounding radius.
+  EXPECT_LT(s["max_overlap_at_rows"].get<double>(), 0.05 * 0.5e-3);
+  // Three shells of 17 mm length stacked: the packing is one to three shell
+  // diameters high, and e, e*, n agree with each other for an intact sample:
+  // e = 1 / (n V_s) - 1, e* = 1 / (n pi R_ext^2 L) - 1 (V_s per shell).
+  const double h = s["packing_height"].get<double>(), n = s["number_density"].get<double>();
+  EXPECT_GT(h, 0.017);
+  EXPECT_LT(h, 0.06);
+  const double vs = 12 * 1.48321e-7, env = M_PI * 8.5e-3 * 8.5e-3 * 17e-3;
+  EXPECT_NEAR(s["void_ratio"].get<double>(), 1 / (n * vs) - 1, 1e-4 * (1 / (n * vs)));
+  EXPECT_NEAR(s["void_ratio_star"].get<double>(), 1 / (n * env) - 1, 1e-4 * (1 / (n * env)));
+  // History: the contract columns of a deposition.
+  const auto rows = history_of(*deposition_);
+  ASSERT_GT(rows.size(), 3u);
+  for (const char* c : {"step", "time", "kinetic_energy", "contacts", "bonds_broken_fraction",
+                        "clusters_broken_fraction", "fragments", "packing_height",
+                        "number_density", "void_ratio", "void_ratio_star"}) {
+    EXPECT_TRUE(rows.back().contains(c)) << c;
+  }
+  EXPECT_EQ(rows.back()["fragments"], 3);
+  // The file holds the sample: 36 bodies, 144 bonds all intact.
+  const ResultReader file((dir_->path() / "dep" / "result.h5").string());
+  EXPECT_EQ(file.root().kind, "deposition");
+  EXPECT_EQ(file.bonds().interface.size(), 144u);
+  const Snapshot fin = file.final_state();
+  ASSERT_TRUE(fin.bond_state.has_value());
+  EXPECT_EQ(std::count(fin.bond_state->begin(), fin.bond_state->end(), 1), 144);
+}
+
+TEST_F(SampleRuns, OedometerFromTheDepositedSampleBreaksBondsAndFollowsThePlate) {
+  ASSERT_EQ(deposition_->exit_code, 0) << deposition_->describe();
+  const nlohmann::json spec = {
+      {"kind", "oedometer"},
+      {"oedometer",
+       {{"sample", {{"file", (dir_->path() / "dep" / "result.h5").string()}}},
+        {"plate_velocity", 0.5},
+        {"max_strain", 0.3}}},
+      {"output", {{"history_every", 2e-4}}}};
+  const fs::path p = write_spec(*dir_, "oedometer.json", spec);
+  const CliResult r = run_dem({"run", p.string(), "--out", (dir_->path() / "oed").string(), "--threads", "1"}, *dir_);
+  ASSERT_EQ(r.exit_code, 0) << r.describe();
+  const nlohmann::json s = summary_of(r);
+  EXPECT_GE(s["final_strain"].get<double>(), 0.3);
+  // The bonded ring is in the time-step estimate (bonds read back from the file).
+  EXPECT_NEAR(s["omega_bonds"].get<double>(), 8.82e5, 0.01 * 8.82e5);
+  EXPECT_GT(s["bonds_broken_fraction"].get<double>(), 0.0);
+  // e follows the plate exactly: e = (1 + e0) exp(-eps_a) - 1.
+  EXPECT_LT(s["max_deviation_e_hencky"].get<double>(), 1e-9);
+  const auto rows = history_of(r);
+  ASSERT_GT(rows.size(), 10u);
+  const double e0 = s["e0"].get<double>();
+  double peak = 0;
+  for (const auto& row : rows) {
+    const double eps = row["axial_strain"].get<double>();
+    EXPECT_NEAR(row["void_ratio"].get<double>(), (1 + e0) * std::exp(-eps) - 1, 1e-3);
+    if (row["axial_stress"].is_number()) peak = std::max(peak, row["axial_stress"].get<double>());
+    // e* <= e: the closed hollows of intact shells are not counted as voids.
+    EXPECT_LE(row["void_ratio_star"].get<double>(), row["void_ratio"].get<double>() + 1e-12);
+  }
+  EXPECT_GT(peak, 0.0);  // the plate met the sample and loaded it
+  for (const char* c : {"axial_strain", "axial_stress", "bottom_stress", "sample_height",
+                        "void_ratio", "void_ratio_star", "inertial_number"}) {
+    EXPECT_TRUE(rows.back().contains(c)) << c;
+  }
+  // Every break is an event and a row of /events/bond_breaks.
+  int events = 0;
+  for (const auto& rec : ndjson_records(r.out)) events += rec["type"] == "event";
+  const ResultReader file((dir_->path() / "oed" / "result.h5").string());
+  EXPECT_EQ(static_cast<int>(file.bond_breaks().size()), events);
+  EXPECT_GT(events, 0);
+}
+
+TEST(SampleSpecs, BadSamplesAreSpecErrorsWithThePointer) {
+  TempDir dir;
+  auto oedometer = [&](const nlohmann::json& sample) {
+    const fs::path p = write_spec(dir, "bad.json",
+                                  {{"kind", "oedometer"}, {"oedometer", {{"sample", sample}}}});
+    return run_dem({"run", p.string(), "--out", (dir.path() / "bad").string()}, dir);
+  };
+  const CliResult missing = oedometer({{"file", (dir.path() / "nope.h5").string()}});
+  EXPECT_EQ(missing.exit_code, 3) << missing.describe();
+  EXPECT_NE(missing.out.find("/oedometer/sample/file"), std::string::npos) << missing.describe();
+  const CliResult run = oedometer({{"run", "abc"}});
+  EXPECT_EQ(run.exit_code, 3) << run.describe();
+  EXPECT_NE(run.out.find("/oedometer/sample/run"), std::string::npos) << run.describe();
+  const CliResult two = oedometer({{"run", "abc"}, {"file", "x"}});
+  EXPECT_EQ(two.exit_code, 3) << two.describe();
+  EXPECT_NE(two.out.find("/oedometer/sample"), std::string::npos) << two.describe();
+  // A preset fixes the sample: clusters as well is ambiguous.
+  const fs::path p = write_spec(dir, "preset.json",
+                                {{"kind", "deposition"}, {"deposition", {{"preset", 6}, {"clusters", 5}}}});
+  const CliResult preset = run_dem({"validate", p.string()}, dir);
+  EXPECT_EQ(preset.exit_code, 3);
+  EXPECT_NE(preset.out.find("/deposition/clusters"), std::string::npos) << preset.describe();
+}
+
+}  // namespace
+}  // namespace tube::cli_test
