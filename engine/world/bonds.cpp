@@ -113,10 +113,6 @@ int World::add_interface_at(int a, int b, const std::vector<std::pair<int, int>>
 }
 
 void World::set_cluster(int body, int cluster, int member) {
-  if (cluster_.size() != static_cast<size_t>(body_count())) {
-    cluster_.resize(body_count(), -1);
-    member_.resize(body_count(), -1);
-  }
   cluster_.at(body) = cluster;
   member_.at(body) = member;
   nclusters_ = std::max(nclusters_, cluster + 1);
@@ -124,10 +120,6 @@ void World::set_cluster(int body, int cluster, int member) {
 
 void World::index_bonds() {
   const int n = body_count();
-  if (cluster_.size() != static_cast<size_t>(n)) {
-    cluster_.resize(n, -1);
-    member_.resize(n, -1);
-  }
   const int nb = static_cast<int>(bonds_.size());
   bf_.assign(nb, Vec3::Zero());
   bta_.assign(nb, Vec3::Zero());

@@ -121,6 +121,8 @@ int World::add_body(int s, double density, const Vec3& position, const Quat& ori
   torque_.push_back(Vec3::Zero());
   fc_.push_back(Vec3::Zero());
   tc_.push_back(Vec3::Zero());
+  cluster_.push_back(-1);  // no cluster until set_cluster
+  member_.push_back(-1);
   // Adding a body invalidates the neighbour list, the bond index and the forces.
   x_ref_.clear();
   bonds_indexed_ = false;

@@ -1,0 +1,598 @@
+// World checkpoints: World::save_state / World::load_state, bit-exact.
+//
+// A run killed and resumed from a checkpoint must give the same bits as one
+// that never stopped, so the blob holds every member that can change after
+// setup and can influence a later step or output; what the setup code (the
+// scene builder) recreates identically is structure and is not saved, only
+// verified. One field list (WorldCheckpoint::state) serves both directions, so
+// the writer and the reader cannot drift apart.
+//
+// Saved (mutable):
+//   settings_ except parallel_min and profile  runs change friction, dt,
+//                       bonds_breakable... mid-run; parallel_min and profile are
+//                       machine tuning and never change results (kept as the
+//                       loading world has them)
+//   step_, time_, skin_, forces_ready_, spring_dt_
+//   x_, q_, v_, L_, omega_ (refreshed from L_ each step; imposed for driven
+//                       bodies), force_, torque_ (the first half kick of the next
+//                       step uses them: forces_ready_), fc_, tc_
+//   wv_, ew_, fw_       world features: recomputed before every use today, but
+//                       restored so nothing depends on that
+//   walls_              point, velocity (drivers move walls), force, and
+//                       normal/axis/radius (writable through World::wall());
+//                       kind and name are saved and must match
+//   the neighbour list  pairs_ (incl. sep_face/live coherence hints), vcon_
+//                       (incl. the last_face hint), econ_, cand_, wall_contacts_,
+//                       pf_, pta_, ptb_, wf_, wt_, body_pstart_, body_pentries_,
+//                       body_wstart_, x_ref_, q_ref_, wall_ref_, motion_: a
+//                       rebuild at another moment would list other candidates and
+//                       stale-test against other references, so the list is
+//                       restored as it was, contact history (ft, active) included
+//   bonds_ (fII, fI, phi; va/vb/iface must match), ifaces_ (intact, fI_star,
+//                       fII_star; a/b/bond0/bond1 must match), breaks_,
+//                       broken_bonds_, cluster_, member_, nclusters_,
+//                       bonds_indexed_, relist_, bf_, bta_, btb_, body_bstart_,
+//                       body_bentries_, partner_start_, partner_iface_
+//   stats_, diag_ (first_what included)
+//
+// Not saved (structural: read-only after setup, recreated identically by the
+// same builder code, covered by the counts and the structure hash below):
+//   shapes_, shape_rot_mobility_ (from the shapes), shape_, mass_, inv_mass_,
+//   inertia_, inv_inertia_, driven_, radius_, bound_, voff_, eoff_, foff_,
+//   vbody_, vnbr_start_, vnbr_, edge_, ewl2_, fstart_, fcount_, fidx_, eface_.
+// Not saved (no influence on results):
+//   profile_            wall-clock phase timings of this process
+//   the thread_local edge-geometry scratch of compute_contact_forces.
+//
+// Blob layout (version kWorldStateVersion; integers little-endian, doubles as
+// their IEEE bits, vectors as a u64 count then the elements field by field,
+// strings as a u64 length then bytes; no padding, so equal states give equal
+// blobs):
+//   "TUBEWRLD", u32 version,
+//   u64 counts: bodies, shapes, vertices, edges, faces, walls, bonds, interfaces,
+//   u64 structure hash,
+//   tagged groups "settings", "clock", "bodies", "features", "walls", "list",
+//   "bonds", "counters", "end" (each tag a string, checked when read).
+//
+// Eigen's fixed-size types declare copy constructors, so Vec3, Quat and the
+// contact structs holding them are NOT trivially copyable: everything is written
+// field by field (which also keeps padding bytes out of the blob).
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <concepts>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+#include "world/world.hpp"
+
+namespace tube {
+
+// A new member of these types must be classified above (saved, or structural)
+// before this file compiles again: update the field list, then the size. The
+// sizes are those of GCC/libstdc++ on x86-64, the platform CI builds on.
+#if defined(__GLIBCXX__) && defined(__x86_64__)
+static_assert(sizeof(World) == 1904, "World changed: classify its new member in checkpoint.cpp");
+static_assert(sizeof(WorldSettings) == 136, "WorldSettings changed: update checkpoint.cpp");
+static_assert(sizeof(Wall) == 168, "Wall changed: update checkpoint.cpp");
+static_assert(sizeof(VertexContact) == 56, "VertexContact changed: update checkpoint.cpp");
+static_assert(sizeof(EdgeContact) == 48, "EdgeContact changed: update checkpoint.cpp");
+static_assert(sizeof(BodyPair) == 32, "BodyPair changed: update checkpoint.cpp");
+static_assert(sizeof(WallContact) == 40, "WallContact changed: update checkpoint.cpp");
+static_assert(sizeof(Bond) == 56, "Bond changed: update checkpoint.cpp");
+static_assert(sizeof(BondInterface) == 40, "BondInterface changed: update checkpoint.cpp");
+static_assert(sizeof(InterfaceBreak) == 40, "InterfaceBreak changed: update checkpoint.cpp");
+static_assert(sizeof(Diagnostics) == 72, "Diagnostics changed: update checkpoint.cpp");
+static_assert(sizeof(StepStats) == 32, "StepStats changed: update checkpoint.cpp");
+#endif
+
+namespace {
+
+constexpr char kWorldStateMagic[8] = {'T', 'U', 'B', 'E', 'W', 'R', 'L', 'D'};
+constexpr std::uint32_t kWorldStateVersion = 1;
+
+[[noreturn]] void bad_blob(const std::string& what) {
+  throw std::runtime_error("world state: " + what);
+}
+
+// --- the two directions of one field list -------------------------------------
+
+template <class T>
+concept Integer = std::is_integral_v<T> && !std::same_as<T, bool>;
+template <class T>
+concept Enum = std::is_enum_v<T>;
+template <class T>
+concept Record = std::is_class_v<T>;  // a struct with a field list below
+// S is T, or const T (the saving direction).
+template <class S, class T>
+concept Is = std::same_as<std::remove_const_t<S>, T>;
+
+// Appends values to a byte string.
+class Saver {
+ public:
+  std::string bytes;
+
+  template <Integer T>
+  void io(const T& v) {
+    const std::uint64_t u = static_cast<std::make_unsigned_t<T>>(v);
+    for (std::size_t k = 0; k < sizeof(T); ++k)
+      bytes.push_back(static_cast<char>((u >> (8 * k)) & 0xff));
+  }
+  void io(const bool& v) { io(static_cast<std::uint8_t>(v ? 1 : 0)); }
+  void io(const double& v) { io(std::bit_cast<std::uint64_t>(v)); }
+  template <Enum E>
+  void io(const E& v) {
+    io(static_cast<std::underlying_type_t<E>>(v));
+  }
+  void io(const Vec3& v) {
+    for (int k = 0; k < 3; ++k) io(v[k]);
+  }
+  void io(const Quat& q) {
+    io(q.w());
+    io(q.x());
+    io(q.y());
+    io(q.z());
+  }
+  void io(const std::string& s) {
+    io(static_cast<std::uint64_t>(s.size()));
+    bytes += s;
+  }
+  template <class T>
+  void io(const std::vector<T>& v) {
+    io(static_cast<std::uint64_t>(v.size()));
+    for (const T& e : v) io(e);
+  }
+  template <Record T>
+  void io(const T& s) {
+    fields(*this, s);
+  }
+  // The element count of a vector whose elements the caller writes.
+  template <class T>
+  void size(const std::vector<T>& v) {
+    io(static_cast<std::uint64_t>(v.size()));
+  }
+  void tag(const char* name) { io(std::string(name)); }
+};
+
+// Reads values back, never past the end; a count larger than the bytes left is
+// an error, and vectors grow only as their elements are read, so a corrupt
+// count cannot allocate more than about the blob's size.
+class Loader {
+ public:
+  Loader(const std::string& b, std::size_t start) : bytes_(b), at_(start) {}
+
+  template <Integer T>
+  void io(T& v) {
+    need(sizeof(T));
+    std::uint64_t u = 0;
+    for (std::size_t k = 0; k < sizeof(T); ++k)
+      u |= static_cast<std::uint64_t>(static_cast<unsigned char>(bytes_[at_ + k])) << (8 * k);
+    at_ += sizeof(T);
+    v = static_cast<T>(static_cast<std::make_unsigned_t<T>>(u));
+  }
+  void io(bool& v) {
+    std::uint8_t u = 0;
+    io(u);
+    if (u > 1) bad_blob("corrupt flag in '" + group_ + "'");
+    v = u == 1;
+  }
+  void io(double& v) {
+    std::uint64_t u = 0;
+    io(u);
+    v = std::bit_cast<double>(u);
+  }
+  template <Enum E>
+  void io(E& v) {
+    std::underlying_type_t<E> u{};
+    io(u);
+    v = static_cast<E>(u);
+  }
+  void io(Vec3& v) {
+    for (int k = 0; k < 3; ++k) io(v[k]);
+  }
+  void io(Quat& q) {
+    double w = 0, x = 0, y = 0, z = 0;
+    io(w);
+    io(x);
+    io(y);
+    io(z);
+    q = Quat(w, x, y, z);
+  }
+  void io(std::string& s) {
+    const std::size_t n = count();
+    s.assign(bytes_, at_, n);
+    at_ += n;
+  }
+  template <class T>
+  void io(std::vector<T>& v) {
+    const std::size_t n = count();
+    v.clear();
+    // No more reserved than the bytes left can hold: a corrupt count fails at
+    // the end of the data instead of allocating it.
+    v.reserve(std::min(n, left() / sizeof(T)));
+    for (std::size_t k = 0; k < n; ++k) {
+      T e{};
+      io(e);
+      v.push_back(std::move(e));
+    }
+  }
+  template <Record T>
+  void io(T& s) {
+    fields(*this, s);
+  }
+  // For elements of plain doubles, sizeof(T) bytes each (checked in state()).
+  template <class T>
+  void size(std::vector<T>& v) {
+    const std::size_t n = count();
+    if (n > left() / sizeof(T)) bad_blob("truncated blob (in group '" + group_ + "')");
+    v.resize(n);
+  }
+  void tag(const char* name) {
+    std::string t;
+    io(t);
+    if (t != name)
+      bad_blob("corrupt blob: expected group '" + std::string(name) + "' after '" + group_ + "'");
+    group_ = name;
+  }
+  bool at_end() const { return at_ == bytes_.size(); }
+
+ private:
+  std::size_t left() const { return bytes_.size() - at_; }
+  void need(std::size_t n) const {
+    if (left() < n) bad_blob("truncated blob (in group '" + group_ + "')");
+  }
+  std::size_t count() {
+    std::uint64_t n = 0;
+    io(n);
+    if (n > left())
+      bad_blob("truncated or corrupt blob: a length of " + std::to_string(n) + " with " +
+               std::to_string(left()) + " bytes left (in group '" + group_ + "')");
+    return static_cast<std::size_t>(n);
+  }
+
+  const std::string& bytes_;
+  std::size_t at_ = 0;
+  std::string group_ = "header";
+};
+
+// Field lists of the public structs: S is the struct, const for saving.
+template <class Ar, Is<VertexContact> S>
+void fields(Ar& ar, S& c) {
+  ar.io(c.vertex), ar.io(c.i), ar.io(c.j), ar.io(c.cand);
+  ar.io(c.nface), ar.io(c.nedge), ar.io(c.nvert);
+  ar.io(c.active), ar.io(c.kind), ar.io(c.last_face), ar.io(c.ft);
+}
+template <class Ar, Is<EdgeContact> S>
+void fields(Ar& ar, S& c) {
+  ar.io(c.ea), ar.io(c.eb), ar.io(c.i), ar.io(c.j), ar.io(c.active), ar.io(c.ft);
+}
+template <class Ar, Is<BodyPair> S>
+void fields(Ar& ar, S& p) {
+  ar.io(p.a), ar.io(p.b), ar.io(p.v0), ar.io(p.v1), ar.io(p.e0), ar.io(p.e1);
+  ar.io(p.sep_face), ar.io(p.live);
+}
+template <class Ar, Is<WallContact> S>
+void fields(Ar& ar, S& c) {
+  ar.io(c.body), ar.io(c.vertex), ar.io(c.wall), ar.io(c.active), ar.io(c.ft);
+}
+template <class Ar, Is<Wall> S>
+void fields(Ar& ar, S& w) {
+  ar.io(w.kind), ar.io(w.name), ar.io(w.point), ar.io(w.normal), ar.io(w.axis);
+  ar.io(w.radius), ar.io(w.velocity), ar.io(w.force);
+}
+template <class Ar, Is<Bond> S>
+void fields(Ar& ar, S& b) {
+  ar.io(b.va), ar.io(b.vb), ar.io(b.iface), ar.io(b.fII), ar.io(b.fI), ar.io(b.phi);
+}
+template <class Ar, Is<BondInterface> S>
+void fields(Ar& ar, S& f) {
+  ar.io(f.a), ar.io(f.b), ar.io(f.bond0), ar.io(f.bond1), ar.io(f.fI_star), ar.io(f.fII_star);
+  ar.io(f.intact);
+}
+template <class Ar, Is<InterfaceBreak> S>
+void fields(Ar& ar, S& b) {
+  ar.io(b.step), ar.io(b.time), ar.io(b.iface), ar.io(b.bond), ar.io(b.fI_ratio),
+      ar.io(b.fII_ratio);
+}
+
+// FNV-1a 64 over the structure a checkpoint must agree on.
+class StructureHash {
+ public:
+  template <std::integral T>
+  void add(T v) {
+    auto u = static_cast<std::uint64_t>(v);
+    for (int k = 0; k < 8; ++k) byte((u >> (8 * k)) & 0xff);
+  }
+  void add(double d) { add(std::bit_cast<std::uint64_t>(d)); }
+  void add(const Vec3& v) {
+    for (int k = 0; k < 3; ++k) add(v[k]);
+  }
+  void add(const std::string& s) {
+    add(s.size());
+    for (char c : s) byte(static_cast<unsigned char>(c));
+  }
+  std::uint64_t value() const { return h_; }
+
+ private:
+  void byte(std::uint64_t b) {
+    h_ ^= b;
+    h_ *= 1099511628211ull;
+  }
+  std::uint64_t h_ = 1469598103934665603ull;
+};
+
+}  // namespace
+
+// Friend of World (declared in world.hpp): the field list and the checks.
+struct WorldCheckpoint {
+  // The counts stored in the header, in order.
+  static std::vector<std::uint64_t> counts(const World& w) {
+    return {static_cast<std::uint64_t>(w.body_count()),
+            static_cast<std::uint64_t>(w.shapes_.size()),
+            w.wv_.size(),
+            w.ew_.size(),
+            w.fw_.size(),
+            w.walls_.size(),
+            w.bonds_.size(),
+            w.ifaces_.size()};
+  }
+
+  static std::uint64_t structure_hash(const World& w) {
+    StructureHash h;
+    for (const Shape& s : w.shapes_) {
+      h.add(s.kind);
+      h.add(s.radius);
+      h.add(s.vertices.size());
+      for (const Vec3& v : s.vertices) h.add(v);
+      h.add(s.edges.size());
+      for (const auto& e : s.edges) h.add(e[0]), h.add(e[1]);
+      h.add(s.faces.size());
+      for (const auto& f : s.faces) {
+        h.add(f.size());
+        for (int k : f) h.add(k);
+      }
+      h.add(s.volume);
+      h.add(s.principal_inertia);
+    }
+    for (int b = 0; b < w.body_count(); ++b) {
+      h.add(w.shape_[b]);
+      h.add(w.mass_[b]);
+      h.add(w.driven_[b]);
+    }
+    for (const Wall& wl : w.walls_) {
+      h.add(static_cast<int>(wl.kind));
+      h.add(wl.name);
+    }
+    for (const Bond& b : w.bonds_) h.add(b.va), h.add(b.vb), h.add(b.iface);
+    for (const BondInterface& f : w.ifaces_) h.add(f.a), h.add(f.b), h.add(f.bond0), h.add(f.bond1);
+    return h.value();
+  }
+
+  // Every saved member, in blob order. W = const World when saving.
+  template <class Ar, class W>
+  static void state(Ar& ar, W& w) {
+    ar.tag("settings");
+    auto& s = w.settings_;
+    ar.io(s.kn), ar.io(s.kt), ar.io(s.friction), ar.io(s.wall_friction), ar.io(s.normal_damping);
+    ar.io(s.kI), ar.io(s.kII), ar.io(s.q), ar.io(s.bonds_breakable);
+    ar.io(s.dt), ar.io(s.numerical_damping), ar.io(s.gravity);
+    ar.io(s.neighbor_skin), ar.io(s.max_overlap_fraction);
+    // s.parallel_min, s.profile: machine tuning, not saved.
+
+    ar.tag("clock");
+    ar.io(w.step_), ar.io(w.time_), ar.io(w.skin_), ar.io(w.forces_ready_), ar.io(w.spring_dt_);
+
+    ar.tag("bodies");
+    ar.io(w.x_), ar.io(w.q_), ar.io(w.v_), ar.io(w.L_), ar.io(w.omega_);
+    ar.io(w.force_), ar.io(w.torque_), ar.io(w.fc_), ar.io(w.tc_);
+
+    ar.tag("features");
+    ar.io(w.wv_);
+    // World's private element types, written here field by field.
+    static_assert(sizeof(World::EdgeWorld) == 6 * sizeof(double) &&
+                  sizeof(World::FaceWorld) == 4 * sizeof(double));
+    ar.size(w.ew_);
+    for (auto& e : w.ew_) ar.io(e.a0), ar.io(e.d);
+    ar.size(w.fw_);
+    for (auto& f : w.fw_) ar.io(f.n), ar.io(f.d);
+
+    ar.tag("walls");
+    ar.io(w.walls_);
+
+    ar.tag("list");
+    ar.io(w.pairs_), ar.io(w.vcon_), ar.io(w.econ_), ar.io(w.cand_), ar.io(w.wall_contacts_);
+    ar.io(w.pf_), ar.io(w.pta_), ar.io(w.ptb_), ar.io(w.wf_), ar.io(w.wt_);
+    ar.io(w.body_pstart_), ar.io(w.body_pentries_), ar.io(w.body_wstart_);
+    ar.io(w.x_ref_), ar.io(w.q_ref_), ar.io(w.wall_ref_), ar.io(w.motion_);
+
+    ar.tag("bonds");
+    ar.io(w.bonds_), ar.io(w.ifaces_), ar.io(w.breaks_), ar.io(w.broken_bonds_);
+    ar.io(w.cluster_), ar.io(w.member_), ar.io(w.nclusters_);
+    ar.io(w.bonds_indexed_), ar.io(w.relist_);
+    ar.io(w.bf_), ar.io(w.bta_), ar.io(w.btb_);
+    ar.io(w.body_bstart_), ar.io(w.body_bentries_), ar.io(w.partner_start_),
+        ar.io(w.partner_iface_);
+
+    ar.tag("counters");
+    auto& st = w.stats_;
+    ar.io(st.listed_pairs), ar.io(st.listed_contacts), ar.io(st.active_contacts),
+        ar.io(st.rebuilds);
+    auto& d = w.diag_;
+    ar.io(d.non_finite), ar.io(d.excessive_overlaps), ar.io(d.lost_contacts);
+    ar.io(d.first_step), ar.io(d.first_time), ar.io(d.first_what);
+
+    ar.tag("end");
+  }
+
+  // The loaded state `n` against the world it replaces (`w`: same structure).
+  // Indices are checked because the step trusts them; a failure means a corrupt
+  // blob or one from another build.
+  static void check(const World& n, const World& w) {
+    const std::size_t nb = static_cast<std::size_t>(w.body_count()), nv = w.wv_.size();
+    const std::size_t ne = w.ew_.size(), nf = w.fw_.size(), nw = w.walls_.size();
+    const std::size_t nbond = w.bonds_.size(), nif = w.ifaces_.size();
+    auto require = [](bool ok, const std::string& what) {
+      if (!ok) bad_blob("inconsistent state: " + what);
+    };
+    auto in = [](std::int64_t i, std::size_t n) {
+      return i >= 0 && static_cast<std::size_t>(i) < n;
+    };
+    auto sized = [&](std::size_t got, std::size_t want, const char* what) {
+      require(got == want, std::string(what) + " has " + std::to_string(got) +
+                               " entries, expected " + std::to_string(want));
+    };
+    auto empty_or = [&](std::size_t got, std::size_t want, const char* what) {
+      if (got != 0) sized(got, want, what);
+    };
+    // CSR offsets: empty, or n + 1 non-decreasing offsets from 0 to `entries`.
+    auto csr = [&](const std::vector<int>& start, std::size_t entries, const char* what) {
+      if (start.empty()) return;
+      sized(start.size(), nb + 1, what);
+      require(start.front() == 0 && static_cast<std::size_t>(start.back()) == entries,
+              std::string(what) + " does not cover its entries");
+      for (std::size_t b = 0; b < nb; ++b)
+        require(start[b] <= start[b + 1], std::string(what) + " decreases");
+    };
+
+    require(n.settings_.dt > 0 && std::isfinite(n.settings_.dt), "time step not > 0");
+    for (auto* v : {&n.x_, &n.v_, &n.L_, &n.omega_, &n.force_, &n.torque_, &n.fc_, &n.tc_})
+      sized(v->size(), nb, "a per-body vector");
+    sized(n.q_.size(), nb, "orientations");
+    sized(n.wv_.size(), nv, "vertex positions");
+    sized(n.ew_.size(), ne, "edge features");
+    sized(n.fw_.size(), nf, "face features");
+    sized(n.walls_.size(), nw, "walls");
+    for (std::size_t k = 0; k < nw; ++k)
+      require(n.walls_[k].kind == w.walls_[k].kind && n.walls_[k].name == w.walls_[k].name,
+              "wall " + std::to_string(k) + " is '" + n.walls_[k].name + "' in the blob, '" +
+                  w.walls_[k].name + "' in this world");
+
+    // Neighbour list.
+    const std::size_t np = n.pairs_.size(), nvc = n.vcon_.size(), nec = n.econ_.size();
+    const std::size_t nwc = n.wall_contacts_.size(), ncand = n.cand_.size();
+    for (const BodyPair& p : n.pairs_)
+      require(in(p.a, nb) && in(p.b, nb) && p.a < p.b && 0 <= p.v0 && p.v0 <= p.v1 &&
+                  static_cast<std::size_t>(p.v1) <= nvc && 0 <= p.e0 && p.e0 <= p.e1 &&
+                  static_cast<std::size_t>(p.e1) <= nec && (p.sep_face == -1 || in(p.sep_face, nf)),
+              "body pair out of range");
+    for (const VertexContact& c : n.vcon_) {
+      require(in(c.vertex, nv) && in(c.i, nb) && in(c.j, nb) && c.cand >= 0 &&
+                  static_cast<std::size_t>(c.cand) + c.nface + c.nedge + c.nvert <= ncand &&
+                  static_cast<int>(c.kind) <= 2,
+              "vertex contact out of range");
+      const std::int32_t* f = n.cand_.data() + c.cand;
+      for (int k = 0; k < c.nface; ++k) require(in(f[k], nf), "candidate face out of range");
+      for (int k = c.nface; k < c.nface + c.nedge; ++k)
+        require(in(f[k], ne), "candidate edge out of range");
+      for (int k = c.nface + c.nedge; k < c.nface + c.nedge + c.nvert; ++k)
+        require(in(f[k], nv), "candidate vertex out of range");
+    }
+    for (const EdgeContact& c : n.econ_)
+      require(in(c.ea, ne) && in(c.eb, ne) && in(c.i, nb) && in(c.j, nb),
+              "edge contact out of range");
+    for (const WallContact& c : n.wall_contacts_)
+      require(in(c.body, nb) && in(c.vertex, nv) && in(c.wall, nw), "wall contact out of range");
+    for (auto* v : {&n.pf_, &n.pta_, &n.ptb_}) sized(v->size(), np, "a per-pair result");
+    sized(n.wf_.size(), nwc, "wall contact forces");
+    sized(n.wt_.size(), nwc, "wall contact torques");
+    csr(n.body_pstart_, n.body_pentries_.size(), "body -> pairs");
+    for (int e : n.body_pentries_)
+      require(e >= 0 && static_cast<std::size_t>(e >> 1) < np, "pair entry out of range");
+    csr(n.body_wstart_, nwc, "body -> wall contacts");
+    empty_or(n.x_ref_.size(), nb, "reference positions");
+    empty_or(n.q_ref_.size(), nb, "reference orientations");
+    empty_or(n.motion_.size(), nb, "motions");
+    if (!n.x_ref_.empty()) {  // a list is in place: the step uses all of it
+      sized(n.q_ref_.size(), nb, "reference orientations");
+      sized(n.wall_ref_.size(), nw, "reference wall points");
+      sized(n.body_pstart_.size(), nb + 1, "body -> pairs");
+      sized(n.body_wstart_.size(), nb + 1, "body -> wall contacts");
+    }
+
+    // Bonds: the structural fields must be this world's.
+    sized(n.bonds_.size(), nbond, "bonds");
+    sized(n.ifaces_.size(), nif, "interfaces");
+    for (std::size_t k = 0; k < nbond; ++k)
+      require(n.bonds_[k].va == w.bonds_[k].va && n.bonds_[k].vb == w.bonds_[k].vb &&
+                  n.bonds_[k].iface == w.bonds_[k].iface,
+              "bond " + std::to_string(k) + " joins other vertices");
+    for (std::size_t k = 0; k < nif; ++k) {
+      const BondInterface &a = n.ifaces_[k], &b = w.ifaces_[k];
+      require(a.a == b.a && a.b == b.b && a.bond0 == b.bond0 && a.bond1 == b.bond1 && a.intact <= 1,
+              "interface " + std::to_string(k) + " joins other bodies");
+    }
+    for (const InterfaceBreak& b : n.breaks_)
+      require(in(b.iface, nif) && in(b.bond, nbond), "interface break out of range");
+    // set_cluster sizes these to the bodies present at its call; index_bonds
+    // pads them to every body.
+    require(n.cluster_.size() <= nb, "more cluster entries than bodies");
+    sized(n.member_.size(), n.cluster_.size(), "cluster members");
+    require(n.nclusters_ >= 0, "negative cluster count");
+    for (int c : n.cluster_) require(c >= -1 && c < n.nclusters_, "cluster index out of range");
+    for (auto* v : {&n.bf_, &n.bta_, &n.btb_}) empty_or(v->size(), nbond, "a per-bond result");
+    csr(n.body_bstart_, n.body_bentries_.size(), "body -> bonds");
+    for (int e : n.body_bentries_)
+      require(e >= 0 && static_cast<std::size_t>(e >> 1) < nbond, "bond entry out of range");
+    csr(n.partner_start_, n.partner_iface_.size(), "body -> interfaces");
+    for (int k : n.partner_iface_) require(in(k, nif), "interface entry out of range");
+    if (n.bonds_indexed_) {
+      for (auto* v : {&n.bf_, &n.bta_, &n.btb_}) sized(v->size(), nbond, "a per-bond result");
+      sized(n.body_bstart_.size(), nb + 1, "body -> bonds");
+      sized(n.partner_start_.size(), nb + 1, "body -> interfaces");
+      sized(n.cluster_.size(), nb, "clusters");
+    }
+  }
+};
+
+std::string World::save_state() const {
+  Saver out;
+  out.bytes.append(kWorldStateMagic, sizeof kWorldStateMagic);
+  out.io(kWorldStateVersion);
+  for (std::uint64_t c : WorldCheckpoint::counts(*this)) out.io(c);
+  out.io(WorldCheckpoint::structure_hash(*this));
+  WorldCheckpoint::state(out, *this);
+  return std::move(out.bytes);
+}
+
+void World::load_state(const std::string& blob) {
+  if (blob.size() < sizeof kWorldStateMagic ||
+      blob.compare(0, sizeof kWorldStateMagic, kWorldStateMagic, sizeof kWorldStateMagic) != 0)
+    bad_blob("not a tube-dem world state (no TUBEWRLD magic)");
+  Loader in(blob, sizeof kWorldStateMagic);
+  std::uint32_t version = 0;
+  in.io(version);
+  if (version != kWorldStateVersion)
+    bad_blob("version " + std::to_string(version) + " not supported (this build reads " +
+             std::to_string(kWorldStateVersion) + ")");
+  static const char* const kNames[] = {"bodies", "shapes", "vertices", "edges",
+                                       "faces",  "walls",  "bonds",    "interfaces"};
+  const std::vector<std::uint64_t> mine = WorldCheckpoint::counts(*this);
+  std::string mismatch;
+  for (std::size_t k = 0; k < mine.size(); ++k) {
+    std::uint64_t theirs = 0;
+    in.io(theirs);
+    if (theirs != mine[k])
+      mismatch += std::string(mismatch.empty() ? "" : ", ") + std::to_string(theirs) + " " +
+                  kNames[k] + " (this world: " + std::to_string(mine[k]) + ")";
+  }
+  if (!mismatch.empty())
+    throw std::runtime_error("world state does not match this world: the saved world has " +
+                             mismatch);
+  std::uint64_t hash = 0;
+  in.io(hash);
+  if (hash != WorldCheckpoint::structure_hash(*this))
+    throw std::runtime_error(
+        "world state does not match this world: same counts, but other shapes, masses, driven "
+        "bodies, wall names or bonds");
+  // Read into a copy, so that a failure leaves this world as it was.
+  World next = *this;
+  WorldCheckpoint::state(in, next);
+  if (!in.at_end()) bad_blob("unexpected bytes after the end");
+  WorldCheckpoint::check(next, *this);
+  *this = std::move(next);
+}
+
+}  // namespace tube
