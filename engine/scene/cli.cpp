@@ -1,5 +1,6 @@
 #include "scene/cli.hpp"
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -29,6 +30,7 @@ constexpr int kExitInvalid = 3;
 const char* kUsage =
     "usage:\n"
     "  dem run SPEC.json --out DIR [--threads N] [--run-id ID] [--parallel-min N]\n"
+    "          [--checkpoint-every SECONDS (default 600, 0 = none)] [--resume]\n"
     "  dem validate SPEC.json\n"
     "  dem version\n"
     "SPEC.json may be '-' for standard input.\n";
@@ -84,6 +86,8 @@ int dem_main(int argc, char** argv) {
 
   std::string spec_path, out_dir, run_id = "local";
   int threads = 0, parallel_min = 0;
+  bool resume = false;
+  double checkpoint_every = 600;
   for (size_t k = 1; k < args.size(); ++k) {
     const std::string& a = args[k];
     auto value = [&](const char* name) -> const std::string* {
@@ -111,6 +115,16 @@ int dem_main(int argc, char** argv) {
       if (v->empty() || *end != '\0' || t < 1 || t > 1000000000)
         return usage("--parallel-min must be a whole number from 1 to 1000000000");
       parallel_min = static_cast<int>(t);
+    } else if (a == "--resume" && cmd == "run") {
+      resume = true;
+    } else if (a == "--checkpoint-every" && cmd == "run") {
+      const std::string* v = value("--checkpoint-every");
+      if (!v) return usage("--checkpoint-every needs a number of seconds");
+      char* end = nullptr;
+      const double t = std::strtod(v->c_str(), &end);
+      if (v->empty() || *end != '\0' || !(t >= 0) || !std::isfinite(t))
+        return usage("--checkpoint-every must be a number of seconds >= 0 (0 = no checkpoints)");
+      checkpoint_every = t;
     } else if (a == "--run-id" && cmd == "run") {
       const std::string* v = value("--run-id");
       if (!v) return usage("--run-id needs a value");
@@ -168,6 +182,8 @@ int dem_main(int argc, char** argv) {
   opt.out_dir = out_dir;
   opt.run_id = run_id;
   opt.parallel_min = parallel_min;
+  opt.resume = resume;
+  opt.checkpoint_every_s = checkpoint_every;
   try {
     run_spec(spec, opt);
   } catch (const SpecError& e) {

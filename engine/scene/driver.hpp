@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "io/blob.hpp"
 #include "world/world.hpp"
 
 namespace tube {
@@ -28,6 +29,10 @@ class RunDriver {
   virtual void summarize(const World& w, nlohmann::json& summary) const = 0;
   // One line for the log: what is being run.
   virtual std::string describe(const World& w) const = 0;
+  // Checkpoints: the driver's own mutable state, bit for bit (the World saves
+  // its own). load() is called on a driver built from the same spec.
+  virtual void save(BlobWriter& out) const = 0;
+  virtual void load(BlobReader& in) = 0;
 };
 
 }  // namespace tube

@@ -1,6 +1,7 @@
 #include "scene/radial.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -133,6 +134,31 @@ class RadialDriver : public RunDriver {
                           : "unloaded";
   }
 
+  void save(BlobWriter& o) const override {
+    o.put(first_contact_);
+    o.put(contact_travel_);
+    o.put(peak_);
+    o.put(peak_displacement_);
+    o.put(after_peak_);
+    o.put(peak_step_);
+    o.put(first_break_displacement_);
+    o.put(last_event_travel_);
+    o.put(breaks_seen_);
+    o.put_vector(curve_);
+  }
+  void load(BlobReader& in) override {
+    first_contact_ = in.get<bool>();
+    contact_travel_ = in.get<double>();
+    peak_ = in.get<double>();
+    peak_displacement_ = in.get<double>();
+    after_peak_ = in.get<double>();
+    peak_step_ = in.get<std::int64_t>();
+    first_break_displacement_ = in.get<double>();
+    last_event_travel_ = in.get<double>();
+    breaks_seen_ = in.get<std::int64_t>();
+    curve_ = in.get_vector<std::array<double, 2>>();
+  }
+
   std::string describe(const World& w) const override {
     std::ostringstream os;
     os << "radial compression of one " << shell_.size() << "-sector shell, plate at "
@@ -154,7 +180,7 @@ class RadialDriver : public RunDriver {
   double first_break_displacement_ = 0;
   double last_event_travel_ = 0;
   std::int64_t breaks_seen_ = 0;
-  std::vector<std::pair<double, double>> curve_;  // (displacement, force) before breaking
+  std::vector<std::array<double, 2>> curve_;  // (displacement, force) before breaking
 };
 
 }  // namespace

@@ -3,10 +3,13 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <sstream>
 
 #include <omp.h>
 
+#include "io/blob.hpp"
+#include "io/checkpoint_file.hpp"
 #include "io/ndjson.hpp"
 #include "io/result_file.hpp"
 #include "observe/history.hpp"
@@ -76,6 +79,51 @@ BondBreak break_record(const World& w, const InterfaceBreak& e) {
           e.fI_ratio, e.fII_ratio};
 }
 
+// --- checkpoints of the run loop ---------------------------------------------
+// Sections of out_dir/checkpoint: "spec" (the resolved spec, which must match on
+// resume), "engine" (the version, likewise), "world" (World::save_state),
+// "driver" (RunDriver::save), "loop" (history so far, snapshots, breaks,
+// counters).
+
+void put_vec3s(BlobWriter& o, const std::vector<Vec3>& v) {
+  std::vector<double> flat;
+  flat.reserve(3 * v.size());
+  for (const Vec3& x : v) flat.insert(flat.end(), {x.x(), x.y(), x.z()});
+  o.put_vector(flat);
+}
+std::vector<Vec3> get_vec3s(BlobReader& in) {
+  const std::vector<double> flat = in.get_vector<double>();
+  std::vector<Vec3> v;
+  for (size_t k = 0; k + 2 < flat.size(); k += 3) v.emplace_back(flat[k], flat[k + 1], flat[k + 2]);
+  return v;
+}
+void put_snapshot(BlobWriter& o, const Snapshot& s) {
+  o.put(s.time);
+  o.put(s.step);
+  put_vec3s(o, s.position);
+  std::vector<double> q;
+  for (const Quat& x : s.orientation) q.insert(q.end(), {x.w(), x.x(), x.y(), x.z()});
+  o.put_vector(q);
+  put_vec3s(o, s.velocity);
+  put_vec3s(o, s.angular_velocity);
+  o.put_vector(s.cluster);
+  o.put<std::uint8_t>(s.bond_state ? 1 : 0);
+  if (s.bond_state) o.put_vector(*s.bond_state);
+}
+Snapshot get_snapshot(BlobReader& in) {
+  Snapshot s;
+  s.time = in.get<double>();
+  s.step = in.get<std::int64_t>();
+  s.position = get_vec3s(in);
+  const std::vector<double> q = in.get_vector<double>();
+  for (size_t k = 0; k + 3 < q.size(); k += 4) s.orientation.emplace_back(q[k], q[k + 1], q[k + 2], q[k + 3]);
+  s.velocity = get_vec3s(in);
+  s.angular_velocity = get_vec3s(in);
+  s.cluster = in.get_vector<std::int64_t>();
+  if (in.get<std::uint8_t>()) s.bond_state = in.get_vector<std::int8_t>();
+  return s;
+}
+
 // The plain scene: explicit bodies, walls, shells; runs for `duration`.
 class SceneDriver : public RunDriver {
  public:
@@ -98,6 +146,8 @@ class SceneDriver : public RunDriver {
     s["fragments"] = w.fragment_count();
     s["broken_interfaces"] = w.broken_interfaces();
   }
+  void save(BlobWriter&) const override {}  // nothing mutable: the World holds it all
+  void load(BlobReader&) override {}
   std::string describe(const World& w) const override {
     std::ostringstream os;
     os << "scene with " << w.body_count() << " bodies, " << w.walls().size() << " walls, "
@@ -194,10 +244,92 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
 
   const auto t0 = Clock::now();
   auto last_progress = t0;
+  auto last_checkpoint = t0;
   double contact_steps = 0;  // sum over steps of the active contacts
-  w.prepare();  // contacts and forces of the initial state: history row 0
-  driver->observe(w);
+  double earlier_wall_s = 0; // wall time of the run's earlier segments (resumed runs)
+  const std::string ckpt_path = (std::filesystem::path(opt.out_dir) / "checkpoint").string();
+  const std::string spec_text = spec.resolved.dump();
+  auto save_checkpoint = [&]() {
+    BlobWriter loop;
+    loop.put<std::uint64_t>(columns.size());
+    for (const auto& c : columns) loop.put_vector(c);
+    loop.put<std::uint64_t>(snapshots.size());
+    for (const Snapshot& sn : snapshots) put_snapshot(loop, sn);
+    loop.put<std::uint64_t>(breaks.size());
+    for (const BondBreak& b : breaks) {
+      loop.put(b.time);
+      loop.put(b.step);
+      loop.put(b.cluster);
+      loop.put(b.sector_a);
+      loop.put(b.sector_b);
+      loop.put(b.fI_ratio);
+      loop.put(b.fII_ratio);
+    }
+    loop.put(contact_steps);
+    loop.put(earlier_wall_s + std::chrono::duration<double>(Clock::now() - t0).count());
+    BlobWriter drv;
+    driver->save(drv);
+    write_checkpoint_file(ckpt_path, {{"spec", spec_text},
+                                      {"engine", engine_version()},
+                                      {"world", w.save_state()},
+                                      {"driver", drv.bytes()},
+                                      {"loop", loop.bytes()}});
+  };
+  if (opt.resume) {
+    if (!std::filesystem::exists(ckpt_path)) {
+      throw RunFailed("--resume: no checkpoint in " + opt.out_dir + " (the run wrote none yet, or it finished)");
+    }
+    std::map<std::string, std::string> sec;
+    for (auto& [name, bytes] : read_checkpoint_file(ckpt_path)) sec[name] = std::move(bytes);
+    for (const char* name : {"spec", "engine", "world", "driver", "loop"}) {
+      if (!sec.count(name)) throw RunFailed("checkpoint " + ckpt_path + ": no '" + name + "' section");
+    }
+    if (sec["spec"] != spec_text) {
+      throw RunFailed("checkpoint " + ckpt_path + " belongs to another spec: resume with the spec the run was started with");
+    }
+    if (sec["engine"] != engine_version()) {
+      throw RunFailed("checkpoint " + ckpt_path + " was written by engine " + sec["engine"] +
+                      ", this is " + engine_version() + ": a resumed run would not give the same bits");
+    }
+    w.load_state(sec["world"]);
+    BlobReader drv(sec["driver"], "checkpoint " + ckpt_path + " (driver)");
+    driver->load(drv);
+    BlobReader loop(sec["loop"], "checkpoint " + ckpt_path + " (loop)");
+    const auto ncol = loop.get<std::uint64_t>();
+    if (ncol != columns.size()) throw RunFailed("checkpoint " + ckpt_path + ": history columns differ");
+    for (auto& c : columns) c = loop.get_vector<double>();
+    const auto nsnap = loop.get<std::uint64_t>();
+    for (std::uint64_t k = 0; k < nsnap; ++k) snapshots.push_back(get_snapshot(loop));
+    const auto nbreak = loop.get<std::uint64_t>();
+    for (std::uint64_t k = 0; k < nbreak; ++k) {
+      BondBreak b;
+      b.time = loop.get<double>();
+      b.step = loop.get<std::int64_t>();
+      b.cluster = loop.get<std::int64_t>();
+      b.sector_a = loop.get<std::int32_t>();
+      b.sector_b = loop.get<std::int32_t>();
+      b.fI_ratio = loop.get<double>();
+      b.fII_ratio = loop.get<double>();
+      breaks.push_back(b);
+    }
+    contact_steps = loop.get<double>();
+    earlier_wall_s = loop.get<double>();
+    log << "resumed from " << ckpt_path << " at step " << w.step_count() << " (t = " << w.time()
+        << " s)\n";
+  } else {
+    w.prepare();  // contacts and forces of the initial state: history row 0
+    driver->observe(w);
+  }
+  bool first_iteration = true;
   for (;;) {
+    // A checkpoint holds the state at the top of an iteration, before its step's
+    // records: a resumed run starts exactly here.
+    if (opt.checkpoint_every_s > 0 && !first_iteration &&
+        Clock::now() - last_checkpoint >= std::chrono::duration<double>(opt.checkpoint_every_s)) {
+      save_checkpoint();
+      last_checkpoint = Clock::now();
+    }
+    first_iteration = false;
     if (w.diagnostics().any()) {
       const std::string msg = failure_message(w);
       sink.error(msg, {{"step", w.diagnostics().first_step}, {"time", w.diagnostics().first_time}});
@@ -235,7 +367,7 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
     driver->observe(w);
     contact_steps += static_cast<double>(w.stats().active_contacts);
   }
-  const double wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  const double wall_s = earlier_wall_s + std::chrono::duration<double>(Clock::now() - t0).count();
   const double steps = static_cast<double>(std::max<std::int64_t>(1, w.step_count()));
 
   nlohmann::json summary = {
@@ -274,6 +406,9 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
   out.write_bond_breaks(breaks);
   out.write_summary(summary);
   out.commit();
+  // The result is complete: the checkpoint has nothing left to resume.
+  std::error_code ec;
+  std::filesystem::remove(ckpt_path, ec);
 
   sink.summary(summary);
   log << "done: " << w.step_count() << " steps in " << wall_s << " s ("

@@ -21,6 +21,10 @@ struct RunOptions {
   // Loops over fewer items run on one thread (WorldSettings::parallel_min);
   // 0 = the engine's default. Results never depend on it.
   int parallel_min = 0;
+  // Checkpoints: every this many wall-clock seconds the run writes
+  // out_dir/checkpoint (atomically); 0 = never. resume: continue from it.
+  double checkpoint_every_s = 600;
+  bool resume = false;
 };
 
 // A run that could not finish: the physics went wrong (non-finite values,

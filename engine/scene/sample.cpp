@@ -1,6 +1,7 @@
 #include "scene/sample.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -156,6 +157,14 @@ class DepositionDriver : public RunDriver {
     s["rest_threshold_J"] = threshold_;
     s["max_overlap_at_rows"] = std::max(max_overlap_, w.max_overlap());  // m
     s["broken_interfaces"] = w.broken_interfaces();
+  }
+  void save(BlobWriter& o) const override {
+    o.put(rest_since_);
+    o.put(max_overlap_);
+  }
+  void load(BlobReader& in) override {
+    rest_since_ = in.get<double>();
+    max_overlap_ = in.get<double>();
   }
   std::string describe(const World& w) const override {
     std::ostringstream os;
@@ -322,6 +331,22 @@ class OedometerDriver : public RunDriver {
     s["max_deviation_e_hencky"] = max_dev_e_;
     if (!deposition_.is_null()) s["deposition"] = deposition_;
   }
+  void save(BlobWriter& o) const override {
+    o.put(h0_);
+    o.put(e0_);
+    o.put(E0_);
+    o.put(max_dev_eq33_);
+    o.put(max_dev_e_);
+    o.put_vector(curve_);
+  }
+  void load(BlobReader& in) override {
+    h0_ = in.get<double>();
+    e0_ = in.get<double>();
+    E0_ = in.get<double>();
+    max_dev_eq33_ = in.get<double>();
+    max_dev_e_ = in.get<double>();
+    curve_ = in.get_vector<std::array<double, 2>>();
+  }
   std::string describe(const World& w) const override {
     std::ostringstream os;
     os << "oedometer: " << w.cluster_count() << " shells, h0 = " << h0_ << " m, plate at "
@@ -337,7 +362,7 @@ class OedometerDriver : public RunDriver {
   std::vector<std::string> names_, units_;
   double h0_ = 0, e0_ = 0, E0_ = 0;
   double max_dev_eq33_ = 0, max_dev_e_ = 0;
-  std::vector<std::pair<double, double>> curve_;  // (eps_a, d)
+  std::vector<std::array<double, 2>> curve_;  // (eps_a, d)
 };
 
 // Rebuilds a deposited sample from its result.h5 into `w` (no bodies yet).

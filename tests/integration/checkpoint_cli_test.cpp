@@ -1,0 +1,142 @@
+// Checkpoints through the real `dem` binary: a run killed (SIGKILL) after its
+// first checkpoint and resumed with --resume gives the same result.h5 as one
+// that ran through, bit for bit; a resume without a checkpoint, or with another
+// spec, is refused with a message.
+#include <gtest/gtest.h>
+
+#include <signal.h>
+
+#include <chrono>
+#include <fstream>
+#include <thread>
+
+#include "cli_util.hpp"
+#include "io/result_file.hpp"
+
+namespace tube::cli_test {
+namespace {
+
+fs::path write_spec(const TempDir& dir, const std::string& name, const nlohmann::json& spec) {
+  const fs::path p = dir / name;
+  std::ofstream(p) << spec.dump();
+  return p;
+}
+
+// Starts `dem args...` without waiting; stdout and stderr to /dev/null.
+pid_t start_dem(const std::vector<std::string>& args) {
+  std::vector<std::string> argv_s{dem_binary().string()};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& a : argv_s) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, argv_s[0].c_str(), &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  EXPECT_EQ(rc, 0) << strerror(rc);
+  return pid;
+}
+
+void expect_same_results(const fs::path& a, const fs::path& b) {
+  const ResultReader ra(a.string()), rb(b.string());
+  const History ha = ra.history(), hb = rb.history();
+  ASSERT_EQ(ha.names, hb.names);
+  for (size_t c = 0; c < ha.columns.size(); ++c) {
+    ASSERT_EQ(ha.columns[c].size(), hb.columns[c].size()) << ha.names[c];
+    for (size_t k = 0; k < ha.columns[c].size(); ++k) {
+      const double x = ha.columns[c][k], y = hb.columns[c][k];
+      ASSERT_TRUE(x == y || (std::isnan(x) && std::isnan(y)))
+          << ha.names[c] << " row " << k << ": " << x << " vs " << y;
+    }
+  }
+  const Snapshot fa = ra.final_state(), fb = rb.final_state();
+  ASSERT_EQ(fa.position.size(), fb.position.size());
+  EXPECT_EQ(fa.step, fb.step);
+  for (size_t k = 0; k < fa.position.size(); ++k) {
+    EXPECT_EQ(fa.position[k], fb.position[k]) << k;
+    EXPECT_EQ(fa.velocity[k], fb.velocity[k]) << k;
+    EXPECT_EQ(fa.angular_velocity[k], fb.angular_velocity[k]) << k;
+    EXPECT_EQ(fa.orientation[k].coeffs(), fb.orientation[k].coeffs()) << k;
+  }
+  EXPECT_EQ(fa.bond_state, fb.bond_state);
+  const auto ba = ra.bond_breaks(), bb = rb.bond_breaks();
+  ASSERT_EQ(ba.size(), bb.size());
+  for (size_t k = 0; k < ba.size(); ++k) {
+    EXPECT_EQ(ba[k].step, bb[k].step);
+    EXPECT_EQ(ba[k].fI_ratio, bb[k].fI_ratio);
+  }
+  const auto sa = *ra.summary(), sb = *rb.summary();
+  for (const char* key : {"peak_force", "displacement_at_peak", "steps", "fragment_sizes"})
+    EXPECT_EQ(sa[key], sb[key]) << key;
+}
+
+TEST(Checkpoint, KilledAndResumedRunGivesTheSameBits) {
+  TempDir dir;
+  // The default radial run: ~265k steps, several seconds; a checkpoint every
+  // 0.3 s of wall time.
+  const fs::path spec = write_spec(dir, "radial.json", {{"kind", "radial"}, {"output", {{"history_every", 0}}}});
+  const CliResult through =
+      run_dem({"run", spec.string(), "--out", (dir / "through").string(), "--threads", "1",
+               "--checkpoint-every", "0"},
+              dir);
+  ASSERT_EQ(through.exit_code, 0) << through.describe();
+
+  const fs::path out = dir / "killed";
+  const pid_t pid = start_dem({"run", spec.string(), "--out", out.string(), "--threads", "1",
+                               "--checkpoint-every", "0.3"});
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (!fs::exists(out / "checkpoint") && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_TRUE(fs::exists(out / "checkpoint")) << "no checkpoint appeared";
+  kill(pid, SIGKILL);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the run ended before it could be killed";
+  EXPECT_FALSE(fs::exists(out / "result.h5"));  // nothing partial is published
+
+  const CliResult resumed =
+      run_dem({"run", spec.string(), "--out", out.string(), "--threads", "1", "--resume"}, dir);
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.describe();
+  EXPECT_NE(resumed.err.find("resumed from"), std::string::npos) << resumed.err;
+  EXPECT_FALSE(fs::exists(out / "checkpoint"));  // removed once the result is complete
+  expect_same_results(dir / "through" / "result.h5", out / "result.h5");
+}
+
+TEST(Checkpoint, ResumeIsRefusedWithoutACheckpointOrWithAnotherSpec) {
+  TempDir dir;
+  const fs::path spec = write_spec(dir, "radial.json", {{"kind", "radial"}});
+  const CliResult none = run_dem({"run", spec.string(), "--out", (dir / "x").string(), "--resume"}, dir);
+  EXPECT_EQ(none.exit_code, 1) << none.describe();
+  EXPECT_NE(none.err.find("no checkpoint"), std::string::npos) << none.describe();
+
+  // A checkpoint of one spec, resumed with another.
+  const fs::path out = dir / "y";
+  const pid_t pid = start_dem({"run", spec.string(), "--out", out.string(), "--threads", "1",
+                               "--checkpoint-every", "0.2"});
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (!fs::exists(out / "checkpoint") && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  kill(pid, SIGKILL);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(fs::exists(out / "checkpoint"));
+  const fs::path other = write_spec(dir, "other.json", {{"kind", "radial"}, {"radial", {{"plate_velocity", 0.02}}}});
+  const CliResult wrong = run_dem({"run", other.string(), "--out", out.string(), "--resume"}, dir);
+  EXPECT_EQ(wrong.exit_code, 1) << wrong.describe();
+  EXPECT_NE(wrong.err.find("another spec"), std::string::npos) << wrong.describe();
+  // A corrupt checkpoint: a clear error, never a crash.
+  {
+    std::fstream f(out / "checkpoint", std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(100);
+    f.put('\x5a');
+  }
+  const CliResult corrupt = run_dem({"run", spec.string(), "--out", out.string(), "--resume"}, dir);
+  EXPECT_EQ(corrupt.exit_code, 1) << corrupt.describe();
+  EXPECT_NE(corrupt.err.find("checkpoint"), std::string::npos) << corrupt.describe();
+}
+
+}  // namespace
+}  // namespace tube::cli_test
