@@ -212,9 +212,19 @@ void place_shells(const RunSpec& spec, const DepositionSpec& d, World& w, const 
   for (int k = 0; k < d.clusters; ++k) {
     const int level = k / static_cast<int>(layer.size());
     const Vec3 c = layer[k % layer.size()] + Vec3(0, 0, d.grid_gap + rb + level * a);
-    const Quat q = random_rotation(rng);
+    Quat q;
+    if (d.horizontal) {  // axis (local z) in the horizontal plane
+      const double azimuth = 2 * M_PI * uniform(rng), spin = 2 * M_PI * uniform(rng);
+      q = Quat(Eigen::AngleAxisd(azimuth, Vec3::UnitZ())) *
+          Quat(Eigen::AngleAxisd(M_PI / 2, Vec3::UnitY())) *
+          Quat(Eigen::AngleAxisd(spin, Vec3::UnitZ()));
+    } else {
+      q = random_rotation(rng);
+    }
     const Vec3 v = d.initial_speed * random_direction(rng);
-    add_shell(w, sector, g.sectors, spec.shell_density, c, q, v, Vec3::Zero(), k, strengths);
+    const std::vector<int> bodies =
+        add_shell(w, sector, g.sectors, spec.shell_density, c, q, v, Vec3::Zero(), k, strengths);
+    if (d.rigid_shells) w.add_rigid_group(bodies);
   }
 }
 
@@ -480,6 +490,7 @@ SampleScene build_oedometer(const RunSpec& spec, std::ostream& log) {
     add_mould(*out.scene.world, diameter);
   }
   World& w = *out.scene.world;
+  w.dissolve_rigid_groups();  // the shells are 12 bonded sectors again
   w.settings().friction = o.friction;
   w.settings().bonds_breakable = true;
   Wall top;
@@ -488,11 +499,10 @@ SampleScene build_oedometer(const RunSpec& spec, std::ostream& log) {
   top.normal = -Vec3::UnitZ();
   top.velocity = Vec3(0, 0, -o.plate_velocity);
   w.add_wall(top);
-  if (o.source == OedometerSpec::Source::file) {
-    // No overlap check: a packed sample rests on its contacts' overlaps.
-    choose_time_step(spec, out.scene, issues);
-    if (!issues.empty()) throw SpecError(issues);
-  }
+  // The compression's time step: the bonded rings are elastic again. (No
+  // overlap check: a packed sample rests on its contacts' overlaps.)
+  choose_time_step(spec, out.scene, issues);
+  if (!issues.empty()) throw SpecError(issues);
   out.driver = std::make_unique<OedometerDriver>(spec, w, diameter, deposition_summary);
   return out;
 }

@@ -122,6 +122,8 @@ struct DepositionSpec {
   double rest_time = 0.01;          // s the kinetic energy must stay below it
   double max_time = 5;              // s
   double grid_gap = 0.001;          // m
+  bool rigid_shells = true;         // each shell one rigid body while depositing
+  bool horizontal = false;          // orientations: axes horizontal (else uniformly random)
   Vec3 gravity = Vec3(0, 0, -9.81); // m/s^2
 };
 

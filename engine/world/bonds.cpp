@@ -167,7 +167,7 @@ void World::compute_bond_forces() {
   for (int k = 0; k < nb; ++k) {
     Bond& bd = bonds_[k];
     const BondInterface& f = ifaces_[bd.iface];
-    if (!f.intact) {
+    if (!f.intact || same_group(f.a, f.b)) {  // broken, or inside one rigid body
       bf_[k].setZero();
       bta_[k].setZero();
       btb_[k].setZero();
@@ -303,7 +303,7 @@ TimeStepEstimate World::time_step_estimate() const {
     return x;
   };
   for (const BondInterface& f : ifaces_) {
-    if (!f.intact) continue;
+    if (!f.intact || same_group(f.a, f.b)) continue;
     const int ra = find(f.a), rb = find(f.b);
     if (ra != rb) parent[std::max(ra, rb)] = std::min(ra, rb);
   }
@@ -312,7 +312,8 @@ TimeStepEstimate World::time_step_estimate() const {
     if (!driven_[b]) members[find(b)].push_back(b);
   std::vector<std::vector<int>> iface_of(n);
   for (size_t k = 0; k < ifaces_.size(); ++k)
-    if (ifaces_[k].intact) iface_of[find(ifaces_[k].a)].push_back(static_cast<int>(k));
+    if (ifaces_[k].intact && !same_group(ifaces_[k].a, ifaces_[k].b))
+      iface_of[find(ifaces_[k].a)].push_back(static_cast<int>(k));
 
   // Identical clusters (the shells of a sample) have the same spectrum: cache by
   // a key of their shapes, bonds and relative orientations.

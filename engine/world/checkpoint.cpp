@@ -35,6 +35,8 @@
 //                       body_bentries_, partner_start_, partner_iface_
 //   stats_, diag_ (first_what included)
 //
+// Rigid groups (group_of_, grel_*, gstart_, gbody_, g*): saved, tag "groups"
+// (dissolve_rigid_groups changes them during a run).
 // Not saved (structural: read-only after setup, recreated identically by the
 // same builder code, covered by the counts and the structure hash below):
 //   shapes_, shape_rot_mobility_ (from the shapes), shape_, mass_, inv_mass_,
@@ -75,7 +77,7 @@ namespace tube {
 // before this file compiles again: update the field list, then the size. The
 // sizes are those of GCC/libstdc++ on x86-64, the platform CI builds on.
 #if defined(__GLIBCXX__) && defined(__x86_64__)
-static_assert(sizeof(World) == 1904, "World changed: classify its new member in checkpoint.cpp");
+static_assert(sizeof(World) == 2240, "World changed: classify its new member in checkpoint.cpp");
 static_assert(sizeof(WorldSettings) == 136, "WorldSettings changed: update checkpoint.cpp");
 static_assert(sizeof(Wall) == 168, "Wall changed: update checkpoint.cpp");
 static_assert(sizeof(VertexContact) == 56, "VertexContact changed: update checkpoint.cpp");
@@ -92,7 +94,7 @@ static_assert(sizeof(StepStats) == 32, "StepStats changed: update checkpoint.cpp
 namespace {
 
 constexpr char kWorldStateMagic[8] = {'T', 'U', 'B', 'E', 'W', 'R', 'L', 'D'};
-constexpr std::uint32_t kWorldStateVersion = 1;
+constexpr std::uint32_t kWorldStateVersion = 2;  // 2: rigid groups
 
 [[noreturn]] void bad_blob(const std::string& what) {
   throw std::runtime_error("world state: " + what);
@@ -416,6 +418,11 @@ struct WorldCheckpoint {
     ar.io(w.body_bstart_), ar.io(w.body_bentries_), ar.io(w.partner_start_),
         ar.io(w.partner_iface_);
 
+    ar.tag("groups");
+    ar.io(w.group_of_), ar.io(w.grel_x_), ar.io(w.grel_q_), ar.io(w.gstart_), ar.io(w.gbody_);
+    ar.io(w.gmass_), ar.io(w.ginertia_), ar.io(w.gx_), ar.io(w.gv_), ar.io(w.gL_);
+    ar.io(w.gomega_), ar.io(w.gforce_), ar.io(w.gtorque_), ar.io(w.gq_);
+
     ar.tag("counters");
     auto& st = w.stats_;
     ar.io(st.listed_pairs), ar.io(st.listed_contacts), ar.io(st.active_contacts),
@@ -465,6 +472,17 @@ struct WorldCheckpoint {
     sized(n.ew_.size(), ne, "edge features");
     sized(n.fw_.size(), nf, "face features");
     sized(n.walls_.size(), nw, "walls");
+    sized(n.group_of_.size(), nb, "group memberships");
+    sized(n.grel_x_.size(), nb, "group offsets");
+    sized(n.grel_q_.size(), nb, "group orientations");
+    require(!n.gstart_.empty() && n.gstart_.front() == 0 &&
+                static_cast<std::size_t>(n.gstart_.back()) == n.gbody_.size() &&
+                n.gstart_.size() == n.gmass_.size() + 1,
+            "rigid groups do not cover their members");
+    for (auto* v : {&n.ginertia_, &n.gx_, &n.gv_, &n.gL_, &n.gomega_, &n.gforce_, &n.gtorque_})
+      sized(v->size(), n.gmass_.size(), "a per-group vector");
+    sized(n.gq_.size(), n.gmass_.size(), "group orientations");
+    for (int b : n.gbody_) require(b >= 0 && static_cast<std::size_t>(b) < nb, "group member out of range");
     for (std::size_t k = 0; k < nw; ++k)
       require(n.walls_[k].kind == w.walls_[k].kind && n.walls_[k].name == w.walls_[k].name,
               "wall " + std::to_string(k) + " is '" + n.walls_[k].name + "' in the blob, '" +

@@ -188,6 +188,7 @@ void World::rebuild_neighbor_list() {
               if (j <= i) continue;
               if (driven_[i] && driven_[j]) continue;  // imposed motions: no forces needed
               if (bonded(i, j)) continue;  // the bonds carry the pair's interaction
+              if (same_group(i, j)) continue;  // one rigid body
               const double reach = bound_[i] + bound_[j] + skin;
               if ((x_[i] - x_[j]).squaredNorm() < reach * reach) js.push_back(j);
             }

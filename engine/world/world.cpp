@@ -123,6 +123,9 @@ int World::add_body(int s, double density, const Vec3& position, const Quat& ori
   tc_.push_back(Vec3::Zero());
   cluster_.push_back(-1);  // no cluster until set_cluster
   member_.push_back(-1);
+  group_of_.push_back(-1);
+  grel_x_.push_back(Vec3::Zero());
+  grel_q_.push_back(Quat::Identity());
   // Adding a body invalidates the neighbour list, the bond index and the forces.
   x_ref_.clear();
   bonds_indexed_ = false;
@@ -276,6 +279,7 @@ void World::prepare() {
   compute_wall_forces();
   compute_bond_forces();
   sum_body_forces();
+  if (!gmass_.empty()) sum_group_forces();
   apply_bond_breaks();
   forces_ready_ = true;
 }
@@ -297,8 +301,10 @@ void World::step() {
   if (motion_.size() != static_cast<size_t>(n)) motion_.assign(n, 0.0);
   // Stages 1-2 fused into one pass over the bodies (one parallel region):
   // half kick, drift, world features, motion since the last list rebuild.
+  const bool grouped = !gmass_.empty();
 #pragma omp parallel for schedule(static) if (n >= settings_.parallel_min)
   for (int b = 0; b < n; ++b) {
+    if (grouped && group_of_[b] >= 0) continue;  // moved with its group below
     if (!driven_[b]) {
       v_[b] += (0.5 * dt * inv_mass_[b]) * force_[b];
       L_[b] += (0.5 * dt) * torque_[b];
@@ -313,6 +319,7 @@ void World::step() {
     update_body_features(b);
     if (listed) motion_[b] = motion_bound(b);
   }
+  if (grouped) drift_groups(dt, listed);
   for (Wall& w : walls_) w.point += dt * w.velocity;
   lap(&StepProfile::drift);
   // Stage 3: contacts and forces at the new positions, half-step velocities.
@@ -326,13 +333,15 @@ void World::step() {
   compute_bond_forces();
   lap(&StepProfile::bonds);
   sum_body_forces();
+  if (grouped) sum_group_forces();
   lap(&StepProfile::sums);
   // Stage 4: second half kick, and the check for non-finite states.
+  if (grouped) kick_groups(dt);
   std::int64_t bad = 0;
   int first = std::numeric_limits<int>::max();
 #pragma omp parallel for schedule(static) reduction(+ : bad) reduction(min : first) if (n >= settings_.parallel_min)
   for (int b = 0; b < n; ++b) {
-    if (!driven_[b]) {
+    if (!driven_[b] && !(grouped && group_of_[b] >= 0)) {
       v_[b] += (0.5 * dt * inv_mass_[b]) * force_[b];
       L_[b] += (0.5 * dt) * torque_[b];
       refresh_omega(b);

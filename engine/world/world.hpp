@@ -194,6 +194,18 @@ class World {
   // from a file. The bonds' reference length stays r_a + r_b.
   int add_interface_at(int a, int b, const std::vector<std::pair<int, int>>& vertex_pairs,
                        double fI_star, double fII_star);
+  // Rigid groups: the bodies move as one rigid body (mass, centre of mass and
+  // inertia tensor of the union; momentum and angular momentum kept), e.g. a
+  // shell whose bonds cannot break, which then needs neither its bonds nor the
+  // time step of its stiff bonded modes. Contacts are still found per body; the
+  // forces on the members are summed into the group's resultant, and bonds and
+  // contacts between two members of one group are skipped. Members must be free
+  // (not driven, in no group). Returns the group index.
+  int add_rigid_group(const std::vector<int>& bodies);
+  // Every group's members go on as free bodies with their current (rigid)
+  // velocities: e.g. a deposited sample about to be compressed.
+  void dissolve_rigid_groups();
+  int rigid_group_count() const { return static_cast<int>(gmass_.size()); }
   // Cluster bookkeeping for the records: cluster index and the body's index
   // within its cluster (-1, -1 = none).
   void set_cluster(int body, int cluster, int member);
@@ -311,6 +323,13 @@ class World {
   void compute_wall_forces();
   void sum_body_forces();
   void compute_bond_forces();
+  void drift_groups(double dt, bool listed);  // half kick, drift, members' state and features
+  void sum_group_forces();                    // members' forces -> group resultants
+  void kick_groups(double dt);                // second half kick, members' velocities
+  void place_members(int g);                  // members' state from the group's
+  bool same_group(int i, int j) const {
+    return group_of_[i] >= 0 && group_of_[i] == group_of_[j];
+  }
   // Bound on omega_max^2 of the contact springs (rad^2/s^2), timestep.cpp.
   double contact_omega2() const;
   void apply_bond_breaks();  // after every force of the step: phi >= 0 breaks interfaces
@@ -437,6 +456,16 @@ class World {
   std::vector<Vec3> bf_, bta_, btb_;  // per bond: force on b, torques on a and b
   std::vector<int> body_bstart_, body_bentries_;  // body -> 2 * bond + side (CSR)
   std::vector<int> partner_start_, partner_iface_;  // body -> its interfaces (CSR)
+
+  // Rigid groups (add_rigid_group).
+  std::vector<int> group_of_;            // per body, -1 = free
+  std::vector<Vec3> grel_x_;             // per body: centre of mass in its group's frame (m)
+  std::vector<Quat> grel_q_;             // per body: body frame relative to its group's frame
+  std::vector<int> gstart_{0}, gbody_;   // group -> members (CSR)
+  std::vector<double> gmass_;            // kg
+  std::vector<Vec3> ginertia_;           // principal moments (kg m^2)
+  std::vector<Vec3> gx_, gv_, gL_, gomega_, gforce_, gtorque_;  // group state (world, SI)
+  std::vector<Quat> gq_;                 // group principal frame -> world
 
   StepStats stats_;
   StepProfile profile_;

@@ -35,13 +35,15 @@ std::vector<nlohmann::json> history_of(const CliResult& r) {
   return out;
 }
 
-// Three shells stacked in a mould one shell wide, dropped from their grid
-// places with a slow random velocity; the rest threshold is raised so the test
-// ends as soon as they lie still.
+// Five shells stacked in a narrow mould (5 cm), axes horizontal and at rest at
+// the start (a shell standing upright alone between the plates is loaded along
+// its rigid sectors: the overlaps grow past r and the run fails, as it must),
+// dropped from their grid places (as rigid bodies: the default); the rest
+// threshold is raised so the test ends as soon as they lie still (~0.45 s).
 const nlohmann::json kDeposition = {
     {"kind", "deposition"},
     {"deposition",
-     {{"clusters", 3}, {"mould_diameter", 0.05}, {"initial_speed", 0.1}, {"max_time", 0.25},
+     {{"clusters", 5}, {"mould_diameter", 0.05}, {"initial_speed", 0.0}, {"max_time", 0.8}, {"orientations", "horizontal"},
       {"rest_kinetic_energy", 1e-3}, {"rest_time", 0.005}}},
     {"output", {{"history_every", 0.005}}}};
 
@@ -66,18 +68,18 @@ CliResult* SampleRuns::deposition_ = nullptr;
 TEST_F(SampleRuns, DepositionSettlesWithoutDeepOverlapsOrBreaks) {
   ASSERT_EQ(deposition_->exit_code, 0) << deposition_->describe();
   const nlohmann::json s = summary_of(*deposition_);
-  EXPECT_EQ(s["shells"], 3);
-  EXPECT_EQ(s["sectors"], 36);
+  EXPECT_EQ(s["shells"], 5);
+  EXPECT_EQ(s["sectors"], 60);
   EXPECT_EQ(s["broken_interfaces"], 0);
   EXPECT_TRUE(s["at_rest"].get<bool>()) << s.dump(2);
   // Deepest overlap at the recorded rows: well below the rounding radius.
   EXPECT_LT(s["max_overlap_at_rows"].get<double>(), 0.05 * 0.5e-3);
-  // Three shells of 17 mm length stacked: the packing is one to three shell
-  // diameters high, and e, e*, n agree with each other for an intact sample:
+  // Five shells of 17 mm: the packing is one to five shell diameters high,
+  // and e, e*, n agree with each other for an intact sample:
   // e = 1 / (n V_s) - 1, e* = 1 / (n pi R_ext^2 L) - 1 (V_s per shell).
   const double h = s["packing_height"].get<double>(), n = s["number_density"].get<double>();
-  EXPECT_GT(h, 0.017);
-  EXPECT_LT(h, 0.06);
+  EXPECT_GT(h, 0.015);  // at least one shell diameter (17 mm, less its flats)
+  EXPECT_LT(h, 0.09);
   const double vs = 12 * 1.48321e-7, env = M_PI * 8.5e-3 * 8.5e-3 * 17e-3;
   EXPECT_NEAR(s["void_ratio"].get<double>(), 1 / (n * vs) - 1, 1e-4 * (1 / (n * vs)));
   EXPECT_NEAR(s["void_ratio_star"].get<double>(), 1 / (n * env) - 1, 1e-4 * (1 / (n * env)));
@@ -89,14 +91,14 @@ TEST_F(SampleRuns, DepositionSettlesWithoutDeepOverlapsOrBreaks) {
                         "number_density", "void_ratio", "void_ratio_star"}) {
     EXPECT_TRUE(rows.back().contains(c)) << c;
   }
-  EXPECT_EQ(rows.back()["fragments"], 3);
-  // The file holds the sample: 36 bodies, 144 bonds all intact.
+  EXPECT_EQ(rows.back()["fragments"], 5);
+  // The file holds the sample: 60 bodies, 240 bonds all intact.
   const ResultReader file((dir_->path() / "dep" / "result.h5").string());
   EXPECT_EQ(file.root().kind, "deposition");
-  EXPECT_EQ(file.bonds().interface.size(), 144u);
+  EXPECT_EQ(file.bonds().interface.size(), 240u);
   const Snapshot fin = file.final_state();
   ASSERT_TRUE(fin.bond_state.has_value());
-  EXPECT_EQ(std::count(fin.bond_state->begin(), fin.bond_state->end(), 1), 144);
+  EXPECT_EQ(std::count(fin.bond_state->begin(), fin.bond_state->end(), 1), 240);
 }
 
 TEST_F(SampleRuns, OedometerFromTheDepositedSampleBreaksBondsAndFollowsThePlate) {

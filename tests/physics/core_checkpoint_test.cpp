@@ -208,8 +208,8 @@ TEST(Checkpoint, CorruptBlobsAreRefused) {
   EXPECT_NE(load_error(*b, before.substr(0, 4)).find("not a tube-dem world state"),
             std::string::npos);
   std::string v2 = blob;
-  v2[8] = 2;
-  EXPECT_NE(load_error(*b, v2).find("version 2 not supported"), std::string::npos)
+  v2[8] = 99;
+  EXPECT_NE(load_error(*b, v2).find("version 99 not supported"), std::string::npos)
       << load_error(*b, v2);
   EXPECT_NE(load_error(*b, blob + "x").find("unexpected bytes"), std::string::npos);
   // Every truncation is an error (a sample of lengths, and the last byte).
