@@ -32,11 +32,13 @@ find_package(GTest REQUIRED)
 
 find_package(Threads REQUIRED)
 
-execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                OUTPUT_VARIABLE TUBE_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT TUBE_GIT_REVISION)
-  set(TUBE_GIT_REVISION "unknown")
-endif()
+# The git revision, refreshed at every build (cmake/git_revision.cmake).
+set(TUBE_GENERATED_DIR ${CMAKE_BINARY_DIR}/generated)
+add_custom_target(tube_git_revision
+  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_SOURCE_DIR} -DOUT=${TUBE_GENERATED_DIR}/git_revision.hpp
+          -P ${CMAKE_SOURCE_DIR}/cmake/git_revision.cmake
+  BYPRODUCTS ${TUBE_GENERATED_DIR}/git_revision.hpp
+  COMMENT "git revision" VERBATIM)
 
 add_subdirectory(engine)
 add_subdirectory(schemas)

@@ -35,8 +35,9 @@ endif()
 # Scene builders and run drivers.
 tube_library(tube_scene DIRS scene DEPS tube_core tube_spec tube_io)
 if(TARGET tube_scene)
-  target_compile_definitions(tube_scene PRIVATE TUBE_VERSION="${PROJECT_VERSION}"
-                             TUBE_GIT_REVISION="${TUBE_GIT_REVISION}")
+  target_compile_definitions(tube_scene PRIVATE TUBE_VERSION="${PROJECT_VERSION}")
+  target_include_directories(tube_scene PRIVATE ${TUBE_GENERATED_DIR})
+  add_dependencies(tube_scene tube_git_revision)
   # The engine CLI (thin main).
   add_executable(dem cli/main.cpp)
   target_link_libraries(dem PRIVATE tube_scene)

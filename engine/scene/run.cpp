@@ -22,9 +22,7 @@
 #ifndef TUBE_VERSION
 #define TUBE_VERSION "0.0.0"
 #endif
-#ifndef TUBE_GIT_REVISION
-#define TUBE_GIT_REVISION "unknown"
-#endif
+#include "git_revision.hpp"  // generated at every build: TUBE_GIT_REVISION
 
 namespace tube {
 
