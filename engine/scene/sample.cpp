@@ -116,6 +116,7 @@ class DepositionDriver : public RunDriver {
     double cluster_mass = 0;
     for (int b = 0; b < w.body_count(); ++b) cluster_mass += w.mass(b);
     cluster_mass /= std::max(1, w.cluster_count());
+    top0_ = packing_top(w);
     threshold_ = d.rest_kinetic_energy * w.cluster_count() * cluster_mass *
                  std::max(1e-12, d.gravity.norm()) * spec.shell.outer_radius;
   }
@@ -142,7 +143,14 @@ class DepositionDriver : public RunDriver {
   }
   bool at_rest(const World& w) const { return rest_since_ >= 0 && w.time() - rest_since_ >= d_.rest_time; }
   bool finished(const World& w) const override { return at_rest(w) || w.time() >= d_.max_time; }
-  double fraction(const World& w) const override { return std::min(1.0, w.time() / d_.max_time); }
+  // Progress estimate: the top layer's free fall, sqrt(2 h / g), plus half a
+  // second of settling (capped by max_time; the rest criterion may end it
+  // earlier or later, so this is only what the ETA is made of).
+  double fraction(const World& w) const override {
+    const double g = std::max(1e-12, d_.gravity.norm());
+    const double expected = std::min(d_.max_time, std::sqrt(2 * top0_ / g) + 0.5);
+    return std::min(at_rest(w) ? 1.0 : 0.99, w.time() / expected);
+  }
   void summarize(const World& w, nlohmann::json& s) const override {
     const double h = packing_top(w);
     s["shells"] = w.cluster_count();
@@ -180,6 +188,7 @@ class DepositionDriver : public RunDriver {
   SampleVolumes vol_;
   std::vector<std::string> names_, units_;
   double threshold_ = 0;
+  double top0_ = 0;  // initial top of the shells (m)
   double rest_since_ = -1;
   mutable double max_overlap_ = 0;  // deepest contact overlap seen at history rows (m)
 };
