@@ -751,9 +751,41 @@ void World::compute_contact_forces() {
   stats_.active_contacts = active;
   if (excessive > 0) {
     std::ostringstream os;
+    const BodyPair& bp = pairs_[first_bad];
     os << "overlap deeper than " << settings_.max_overlap_fraction
-       << " x the rounding radius between bodies " << pairs_[first_bad].a << " and "
-       << pairs_[first_bad].b;
+       << " x the rounding radius between bodies " << bp.a << " and " << bp.b;
+    if (diag_.first_step < 0) {
+      // The deepest sub-element contact of that pair, for the message.
+      const double rsum = radius_[bp.a] + radius_[bp.b];
+      double deepest = -1;
+      std::string what;
+      static const char* kKind[] = {"vertex-vertex", "vertex-edge", "vertex-face"};
+      for (int k = bp.v0; k < bp.v1; ++k) {
+        Vec3 pb;
+        double d2;
+        FeatureKind kind;
+        int feature;
+        if (!evaluate_vertex(vcon_[k], &pb, &d2, &kind, &feature)) continue;
+        const double ov = rsum - std::sqrt(d2);
+        if (ov > deepest) {
+          deepest = ov;
+          what = std::string(kKind[static_cast<int>(kind)]) + " contact of vertex " +
+                 std::to_string(vcon_[k].vertex - voff_[vcon_[k].i]) + " of body " +
+                 std::to_string(vcon_[k].i);
+        }
+      }
+      for (int k = bp.e0; k < bp.e1; ++k) {
+        Vec3 pa, pb;
+        double d2;
+        if (!edge_closest(econ_[k], &pa, &pb, &d2)) continue;
+        const double ov = rsum - std::sqrt(d2);
+        if (ov > deepest) {
+          deepest = ov;
+          what = "edge-edge contact";
+        }
+      }
+      if (deepest > 0) os << ": " << deepest << " m, " << what << " (r = " << radius_[bp.a] << " m)";
+    }
     note_problem(&diag_.excessive_overlaps, excessive, os.str());
   }
 }
