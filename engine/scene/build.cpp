@@ -18,6 +18,7 @@ WorldSettings world_settings(const RunSpec& spec) {
   w.friction = spec.contact.friction;
   w.wall_friction = spec.contact.wall_friction;
   w.normal_damping = spec.contact.normal_damping;
+  w.max_overlap_fraction = spec.contact.max_overlap;
   w.numerical_damping = spec.time.numerical_damping;
   w.gravity = spec.kind == "radial"       ? spec.radial.gravity
               : spec.kind == "deposition" ? spec.deposition.gravity

@@ -589,6 +589,7 @@ void fill_common(const json& r, RunSpec& spec) {
   spec.contact.friction = c.at("friction").get<double>();
   spec.contact.wall_friction = c.at("wall_friction").get<double>();
   spec.contact.normal_damping = c.at("normal_damping").get<double>();
+  spec.contact.max_overlap = c.at("max_overlap").get<double>();
 
   const json& b = r.at("bond");
   spec.bond.kI = b.at("kI").get<double>();
