@@ -194,6 +194,10 @@ void find_unrepresentable(const json& value, std::vector<std::string>& tokens,
 // everything), hence every accessor is defensive and a check is skipped when a
 // value it needs already has an issue.
 
+// Table 1 of the paper: mould diameter (m) and number of shells of samples 1..6.
+constexpr std::array<std::pair<double, int>, 6> kPresets{{
+    {0.35, 1926}, {0.35, 1579}, {0.35, 1105}, {0.35, 790}, {0.25, 1047}, {0.11, 203}}};
+
 class SemanticChecks {
  public:
   // given: the document as the user wrote it (before defaults), for checks on
@@ -471,11 +475,18 @@ class SemanticChecks {
       group = sample ? child(*sample, "deposition") : nullptr;
       at = "/oedometer/sample/deposition";
     }
-    if (!group || !child(*group, "preset")) return;
+    const json* preset = group ? child(*group, "preset") : nullptr;
+    if (!preset || !preset->is_number_integer()) return;
+    const int p = preset->get<int>();
+    if (p < 1 || p > 6) return;  // the schema reports it
+    const json preset_values = {{"mould_diameter", kPresets[p - 1].first},
+                                {"clusters", kPresets[p - 1].second}};
     for (const char* key : {"clusters", "mould_diameter"}) {
-      if (given_ && given_->contains(json::json_pointer(at + "/" + key))) {
-        add(at + "/" + key, std::string("cannot be given with a preset, which sets it (remove ") +
-                                key + " or preset)");
+      const json::json_pointer ptr(at + "/" + key);
+      // A stored resolved spec repeats the preset's own values: those are fine.
+      if (given_ && given_->contains(ptr) && given_->at(ptr) != preset_values.at(key)) {
+        add(at + "/" + key, std::string("cannot be given with a preset, which sets it to ") +
+                                preset_values.at(key).dump() + " (remove " + key + " or preset)");
       }
     }
   }
@@ -656,10 +667,6 @@ void fill_radial(const json& r, RunSpec& spec) {
   }
 }
 
-// Table 1 of the paper: mould diameter (m) and number of shells of samples 1..6.
-constexpr std::array<std::pair<double, int>, 6> kPresets{{
-    {0.35, 1926}, {0.35, 1579}, {0.35, 1105}, {0.35, 790}, {0.25, 1047}, {0.11, 203}}};
-
 DepositionSpec to_deposition(const json& d, const Vec3& gravity) {
   DepositionSpec out;
   if (const auto it = d.find("preset"); it != d.end()) {
@@ -767,6 +774,20 @@ RunSpec parse_spec(const json& doc) {
   // is exactly what runs, defaults included.
   json resolved = doc;
   spec_detail::apply_defaults(schema.doc, schema.doc, resolved);
+  // A preset's values replace the defaults of the keys it sets, so the
+  // resolved spec (what `dem validate` prints and result.h5 stores) says what runs.
+  for (const char* at : {"/deposition", "/oedometer/sample/deposition"}) {
+    const json::json_pointer ptr(at);
+    if (!resolved.contains(ptr) || !resolved.at(ptr).is_object()) continue;
+    json& g = resolved.at(ptr);
+    const auto it = g.find("preset");
+    if (it == g.end() || !it->is_number_integer()) continue;
+    const int p = it->get<int>();
+    if (p < 1 || p > 6) continue;
+    const json::json_pointer c = ptr / "clusters", m = ptr / "mould_diameter";
+    if (!doc.contains(c)) g["clusters"] = kPresets[p - 1].second;
+    if (!doc.contains(m)) g["mould_diameter"] = kPresets[p - 1].first;
+  }
 
   std::vector<SpecIssue> issues;
   std::vector<std::string> tokens;
