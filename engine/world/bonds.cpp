@@ -159,53 +159,60 @@ bool World::bonded(int i, int j) const {
 }
 
 void World::compute_bond_forces() {
-  const int nb = static_cast<int>(bonds_.size());
-  if (nb == 0) return;
+  const int ni = static_cast<int>(ifaces_.size());
+  if (ni == 0) return;
   const double kI = settings_.kI, kII = settings_.kII, q = settings_.q, dt = spring_dt_;
   const double two_zeta = 2 * settings_.normal_damping;
-#pragma omp parallel for schedule(static) if (nb >= settings_.parallel_min)
-  for (int k = 0; k < nb; ++k) {
-    Bond& bd = bonds_[k];
-    const BondInterface& f = ifaces_[bd.iface];
+  // One task per interface: its bodies' state is read once for its bonds.
+#pragma omp parallel for schedule(static) if (4 * ni >= settings_.parallel_min)
+  for (int i = 0; i < ni; ++i) {
+    const BondInterface& f = ifaces_[i];
     if (!f.intact || same_group(f.a, f.b)) {  // broken, or inside one rigid body
-      bf_[k].setZero();
-      bta_[k].setZero();
-      btb_[k].setZero();
+      for (int k = f.bond0; k < f.bond1; ++k) {
+        bf_[k].setZero();
+        bta_[k].setZero();
+        btb_[k].setZero();
+      }
       continue;
     }
     const int a = f.a, b = f.b;
-    const Vec3 d = wv_[bd.vb] - wv_[bd.va];
-    const double dist = d.norm();
-    const Vec3 n = d / dist;  // dist > 0: a zero distance makes it non-finite, caught below
-    const double ra = radius_[a];
-    const double delta_I = radius_[a] + radius_[b] - dist;  // m, > 0 in compression
-    // Contact point: middle of the gap (or overlap) between the two spheres.
-    const Vec3 pc = wv_[bd.va] + (ra - 0.5 * delta_I) * n;
-    const Vec3 aa = pc - x_[a], ab = pc - x_[b];
-    const Vec3 vrel = (v_[b] + omega_[b].cross(ab)) - (v_[a] + omega_[a].cross(aa));
-    const double vn = vrel.dot(n);
-    bd.fI = kI * delta_I;  // Eq. 2.1, mode I (N)
-    // Eq. 2.1, mode II: carry the spring into the current plane, keep its
-    // magnitude, add the increment of the sliding displacement.
-    const double f2_old = bd.fII.squaredNorm();
-    if (f2_old > 0) {
-      bd.fII -= bd.fII.dot(n) * n;
-      const double f2_new = bd.fII.squaredNorm();
-      if (f2_new > 0) bd.fII *= std::sqrt(f2_old / f2_new);
-    }
-    bd.fII -= (kII * dt) * (vrel - vn * n);
+    const double ra = radius_[a], rsum = radius_[a] + radius_[b];
+    const Vec3 xa = x_[a], xb = x_[b], va = v_[a], vb = v_[b], wa = omega_[a], wb = omega_[b];
     double cn = 0;
     if (two_zeta > 0) {
       const double imass = inv_mass_[a] + inv_mass_[b];
       cn = two_zeta * std::sqrt(kI * (imass > 0 ? 1.0 / imass : std::min(mass_[a], mass_[b])));
     }
-    const Vec3 force = (bd.fI - cn * vn) * n + bd.fII;  // on body b (N)
-    // Eq. 2.2: the yield function; NaN (a broken state) counts as failed below.
-    const double s = bd.fII.norm() / f.fII_star;
-    bd.phi = -bd.fI / f.fI_star + (q == 2 ? s * s : std::pow(s, q)) - 1;
-    bf_[k] = force;
-    bta_[k] = aa.cross(-force);
-    btb_[k] = ab.cross(force);
+    const double inv_fI = 1.0 / f.fI_star, inv_fII = 1.0 / f.fII_star;
+    for (int k = f.bond0; k < f.bond1; ++k) {
+      Bond& bd = bonds_[k];
+      const Vec3 d = wv_[bd.vb] - wv_[bd.va];
+      const double dist = d.norm();
+      const Vec3 n = d * (1.0 / dist);  // dist > 0: a zero distance makes it non-finite, caught below
+      const double delta_I = rsum - dist;  // m, > 0 in compression
+      // Contact point: middle of the gap (or overlap) between the two spheres.
+      const Vec3 pc = wv_[bd.va] + (ra - 0.5 * delta_I) * n;
+      const Vec3 aa = pc - xa, ab = pc - xb;
+      const Vec3 vrel = (vb + wb.cross(ab)) - (va + wa.cross(aa));
+      const double vn = vrel.dot(n);
+      bd.fI = kI * delta_I;  // Eq. 2.1, mode I (N)
+      // Eq. 2.1, mode II: carry the spring into the current plane, keep its
+      // magnitude, add the increment of the sliding displacement.
+      const double f2_old = bd.fII.squaredNorm();
+      if (f2_old > 0) {
+        bd.fII -= bd.fII.dot(n) * n;
+        const double f2_new = bd.fII.squaredNorm();
+        if (f2_new > 0) bd.fII *= std::sqrt(f2_old / f2_new);
+      }
+      bd.fII -= (kII * dt) * (vrel - vn * n);
+      const Vec3 force = (bd.fI - cn * vn) * n + bd.fII;  // on body b (N)
+      // Eq. 2.2: the yield function; NaN (a broken state) counts as failed.
+      const double s2 = bd.fII.squaredNorm() * (inv_fII * inv_fII);  // (|f_II| / f_II*)^2
+      bd.phi = -bd.fI * inv_fI + (q == 2 ? s2 : std::pow(s2, 0.5 * q)) - 1;
+      bf_[k] = force;
+      bta_[k] = aa.cross(-force);
+      btb_[k] = ab.cross(force);
+    }
   }
 }
 
