@@ -21,7 +21,18 @@ inline Quat free_rotation(const Quat& q, const Vec3& L, const Vec3& I, double h)
   Quat r = q;
   auto sub = [&](int k, double hk) {
     const double phi = hk * Lb[k] / I[k];
-    const double c = std::cos(0.5 * phi), s = std::sin(0.5 * phi);
+    const double x = 0.5 * phi;
+    double c, s;
+    if (std::abs(x) < 1e-3) {
+      // Small turns (the usual case: |w| dt ~ 1e-5): Taylor series, exact to
+      // round-off here (the first dropped terms are x^7/5040 and x^8/40320).
+      const double x2 = x * x;
+      s = x * (1 - x2 / 6 * (1 - x2 / 20));
+      c = 1 - x2 / 2 * (1 - x2 / 12 * (1 - x2 / 30));
+    } else {
+      c = std::cos(x);
+      s = std::sin(x);
+    }
     // cos and sin of the full angle from the half angle's (one sincos a sub-flow).
     const double cp = c * c - s * s, sp = 2 * s * c;
     // r <- r * (c, s e_k): rotate the body by phi about its own axis k.
