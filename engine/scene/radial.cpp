@@ -7,6 +7,7 @@
 #include <map>
 #include <sstream>
 
+#include "observe/fit.hpp"
 #include "observe/history.hpp"
 #include "scene/shells.hpp"
 
@@ -102,17 +103,8 @@ class RadialDriver : public RunDriver {
   // the loading branch between 10 % and 50 % of the peak force, before any break
   // (N/m). NaN when there are fewer than 3 such points.
   double initial_stiffness() const {
-    double n = 0, sx = 0, sy = 0, sxx = 0, sxy = 0;
-    for (const auto& [d, f] : curve_) {
-      if (f < 0.1 * peak_ || f > 0.5 * peak_) continue;
-      n += 1;
-      sx += d;
-      sy += f;
-      sxx += d * d;
-      sxy += d * f;
-    }
-    if (n < 3) return std::numeric_limits<double>::quiet_NaN();
-    return (n * sxy - sx * sy) / (n * sxx - sx * sx);
+    const double lo = 0.1 * peak_, hi = 0.5 * peak_;
+    return least_squares_slope(curve_, [&](double, double f) { return f >= lo && f <= hi; });
   }
 
   void summarize(const World& w, nlohmann::json& s) const override {

@@ -253,16 +253,7 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
     for (const auto& c : columns) loop.put_vector(c);
     loop.put<std::uint64_t>(snapshots.size());
     for (const Snapshot& sn : snapshots) put_snapshot(loop, sn);
-    loop.put<std::uint64_t>(breaks.size());
-    for (const BondBreak& b : breaks) {
-      loop.put(b.time);
-      loop.put(b.step);
-      loop.put(b.cluster);
-      loop.put(b.sector_a);
-      loop.put(b.sector_b);
-      loop.put(b.fI_ratio);
-      loop.put(b.fII_ratio);
-    }
+    loop.put_vector(breaks);  // BondBreak: plain numbers, bit for bit
     loop.put(contact_steps);
     loop.put(earlier_wall_s + std::chrono::duration<double>(Clock::now() - t0).count());
     BlobWriter drv;
@@ -298,18 +289,7 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
     for (auto& c : columns) c = loop.get_vector<double>();
     const auto nsnap = loop.get<std::uint64_t>();
     for (std::uint64_t k = 0; k < nsnap; ++k) snapshots.push_back(get_snapshot(loop));
-    const auto nbreak = loop.get<std::uint64_t>();
-    for (std::uint64_t k = 0; k < nbreak; ++k) {
-      BondBreak b;
-      b.time = loop.get<double>();
-      b.step = loop.get<std::int64_t>();
-      b.cluster = loop.get<std::int64_t>();
-      b.sector_a = loop.get<std::int32_t>();
-      b.sector_b = loop.get<std::int32_t>();
-      b.fI_ratio = loop.get<double>();
-      b.fII_ratio = loop.get<double>();
-      breaks.push_back(b);
-    }
+    breaks = loop.get_vector<BondBreak>();
     contact_steps = loop.get<double>();
     earlier_wall_s = loop.get<double>();
     log << "resumed from " << ckpt_path << " at step " << w.step_count() << " (t = " << w.time()

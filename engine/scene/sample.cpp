@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "io/result_file.hpp"
+#include "observe/fit.hpp"
 #include "observe/history.hpp"
 #include "scene/shells.hpp"
 #include "spec/parse.hpp"
@@ -313,17 +314,7 @@ class OedometerDriver : public RunDriver {
   }
   // Least-squares slope of d against eps_a on [0.15, 0.40] (the paper: 2).
   double breakage_rate() const {
-    double n = 0, sx = 0, sy = 0, sxx = 0, sxy = 0;
-    for (const auto& [x, y] : curve_) {
-      if (x < 0.15 || x > 0.40) continue;
-      n += 1;
-      sx += x;
-      sy += y;
-      sxx += x * x;
-      sxy += x * y;
-    }
-    if (n < 3) return std::numeric_limits<double>::quiet_NaN();
-    return (n * sxy - sx * sy) / (n * sxx - sx * sx);
+    return least_squares_slope(curve_, [](double eps, double) { return eps >= 0.15 && eps <= 0.40; });
   }
   void summarize(const World& w, nlohmann::json& s) const override {
     const double h = height(w);

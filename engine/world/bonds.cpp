@@ -38,53 +38,33 @@ int World::add_interface(int a, int b, double fI_star, double fII_star, double r
   if (a == b) throw std::invalid_argument("add_interface: a body cannot be bonded to itself");
   if (!(fI_star > 0) || !(fII_star > 0) || !std::isfinite(fI_star) || !std::isfinite(fII_star))
     throw std::invalid_argument("add_interface: yield forces f_I* and f_II* must be finite and > 0");
-  if (a > b) std::swap(a, b);
-  for (const BondInterface& f : ifaces_)
-    if (f.a == a && f.b == b) throw std::invalid_argument("add_interface: bodies already bonded");
+  // The vertex pairs whose spheres touch at the current positions.
   update_body_features(a);
   update_body_features(b);
   const double rsum = radius_[a] + radius_[b];
   const double tol = rel_tol * rsum;
   const int na = static_cast<int>(shapes_[shape_[a]].vertices.size());
   const int nb = static_cast<int>(shapes_[shape_[b]].vertices.size());
-  BondInterface f;
-  f.a = a;
-  f.b = b;
-  f.bond0 = static_cast<int>(bonds_.size());
-  f.fI_star = fI_star;
-  f.fII_star = fII_star;
-  const int id = static_cast<int>(ifaces_.size());
-  for (int i = 0; i < na; ++i) {
-    for (int j = 0; j < nb; ++j) {
-      const int va = voff_[a] + i, vb = voff_[b] + j;
-      const double d = (wv_[vb] - wv_[va]).norm();
-      if (std::abs(d - rsum) <= tol) {
-        Bond bond;
-        bond.va = va;
-        bond.vb = vb;
-        bond.iface = id;
-        bonds_.push_back(bond);
-      }
-    }
-  }
-  f.bond1 = static_cast<int>(bonds_.size());
-  if (f.bond1 == f.bond0) return -1;
-  ifaces_.push_back(f);
-  bonds_indexed_ = false;
-  x_ref_.clear();  // the pair leaves the contact search
-  forces_ready_ = false;
-  return id;
+  std::vector<std::pair<int, int>> pairs;
+  for (int i = 0; i < na; ++i)
+    for (int j = 0; j < nb; ++j)
+      if (std::abs((wv_[voff_[b] + j] - wv_[voff_[a] + i]).norm() - rsum) <= tol) pairs.emplace_back(i, j);
+  if (pairs.empty()) return -1;
+  return add_interface_at(a, b, pairs, fI_star, fII_star);
 }
 
 int World::add_interface_at(int a, int b, const std::vector<std::pair<int, int>>& vertex_pairs,
                             double fI_star, double fII_star) {
-  if (a < 0 || b < 0 || a >= body_count() || b >= body_count() || a == b)
-    throw std::invalid_argument("add_interface_at: bad body pair");
+  if (a < 0 || b < 0 || a >= body_count() || b >= body_count())
+    throw std::out_of_range("add_interface: unknown body");
+  if (a == b) throw std::invalid_argument("add_interface: a body cannot be bonded to itself");
   if (!(fI_star > 0) || !(fII_star > 0) || !std::isfinite(fI_star) || !std::isfinite(fII_star))
-    throw std::invalid_argument("add_interface_at: yield forces f_I* and f_II* must be finite and > 0");
-  if (vertex_pairs.empty()) throw std::invalid_argument("add_interface_at: no vertex pairs");
-  bool swap = a > b;
+    throw std::invalid_argument("add_interface: yield forces f_I* and f_II* must be finite and > 0");
+  if (vertex_pairs.empty()) throw std::invalid_argument("add_interface: no vertex pairs");
+  const bool swap = a > b;
   if (swap) std::swap(a, b);
+  for (const BondInterface& f : ifaces_)
+    if (f.a == a && f.b == b) throw std::invalid_argument("add_interface: bodies already bonded");
   const int na = static_cast<int>(shapes_[shape_[a]].vertices.size());
   const int nb = static_cast<int>(shapes_[shape_[b]].vertices.size());
   BondInterface f;
@@ -96,8 +76,10 @@ int World::add_interface_at(int a, int b, const std::vector<std::pair<int, int>>
   const int id = static_cast<int>(ifaces_.size());
   for (auto [i, j] : vertex_pairs) {
     if (swap) std::swap(i, j);
-    if (i < 0 || i >= na || j < 0 || j >= nb)
-      throw std::invalid_argument("add_interface_at: vertex index out of range");
+    if (i < 0 || i >= na || j < 0 || j >= nb) {
+      bonds_.resize(f.bond0);  // nothing half-made stays
+      throw std::invalid_argument("add_interface: vertex index out of range");
+    }
     Bond bond;
     bond.va = voff_[a] + i;
     bond.vb = voff_[b] + j;
@@ -107,7 +89,7 @@ int World::add_interface_at(int a, int b, const std::vector<std::pair<int, int>>
   f.bond1 = static_cast<int>(bonds_.size());
   ifaces_.push_back(f);
   bonds_indexed_ = false;
-  x_ref_.clear();
+  x_ref_.clear();  // the pair leaves the contact search
   forces_ready_ = false;
   return id;
 }
@@ -248,7 +230,7 @@ int World::broken_clusters() const {
   return static_cast<int>(std::count(broken.begin(), broken.end(), 1));
 }
 
-std::vector<int> World::fragment_of() const {
+std::vector<int> World::bonded_roots(bool rigid_too) const {
   const int n = body_count();
   std::vector<int> parent(n);
   std::iota(parent.begin(), parent.end(), 0);
@@ -257,14 +239,21 @@ std::vector<int> World::fragment_of() const {
     return x;
   };
   for (const BondInterface& f : ifaces_) {
-    if (!f.intact) continue;
+    if (!f.intact || (!rigid_too && same_group(f.a, f.b))) continue;
     const int ra = find(f.a), rb = find(f.b);
     if (ra != rb) parent[std::max(ra, rb)] = std::min(ra, rb);  // root = lowest body
   }
+  for (int b = 0; b < n; ++b) parent[b] = find(b);
+  return parent;
+}
+
+std::vector<int> World::fragment_of() const {
+  const int n = body_count();
+  const std::vector<int> root = bonded_roots(true);
   std::vector<int> label(n, -1), out(n);
   int next = 0;
   for (int b = 0; b < n; ++b) {
-    const int r = find(b);
+    const int r = root[b];
     if (label[r] < 0) label[r] = next++;
     out[b] = label[r];
   }
@@ -303,17 +292,9 @@ TimeStepEstimate World::time_step_estimate() const {
   // Components of the bond graph (all interfaces, intact or not: the estimate is
   // made at the start).
   const int n = body_count();
-  std::vector<int> parent(n);
-  std::iota(parent.begin(), parent.end(), 0);
-  auto find = [&](int x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  };
-  for (const BondInterface& f : ifaces_) {
-    if (!f.intact || same_group(f.a, f.b)) continue;
-    const int ra = find(f.a), rb = find(f.b);
-    if (ra != rb) parent[std::max(ra, rb)] = std::min(ra, rb);
-  }
+  // Bonds inside a rigid group are not springs: leave them out.
+  const std::vector<int> root = bonded_roots(false);
+  auto find = [&](int x) { return root[x]; };
   std::map<int, std::vector<int>> members;  // root -> bodies, ascending
   for (int b = 0; b < n; ++b)
     if (!driven_[b]) members[find(b)].push_back(b);

@@ -334,6 +334,9 @@ class World {
   double contact_omega2() const;
   void apply_bond_breaks();  // after every force of the step: phi >= 0 breaks interfaces
   void index_bonds();        // per-body bond lists and bonded partners
+  // Per body: the lowest body of its component of the intact-bond graph
+  // (rigid_too = false leaves out the bonds inside a rigid group).
+  std::vector<int> bonded_roots(bool rigid_too) const;
   // Whether bodies i and j (i < j) share an intact interface.
   bool bonded(int i, int j) const;
   void update_body_features(int b);

@@ -16,12 +16,6 @@
 namespace tube::cli_test {
 namespace {
 
-fs::path write_spec(const TempDir& dir, const std::string& name, const nlohmann::json& spec) {
-  const fs::path p = dir / name;
-  std::ofstream(p) << spec.dump();
-  return p;
-}
-
 // Starts `dem args...` without waiting; stdout and stderr to /dev/null.
 pid_t start_dem(const std::vector<std::string>& args) {
   std::vector<std::string> argv_s{dem_binary().string()};

@@ -64,6 +64,13 @@ class TempDir {
   fs::path path_;
 };
 
+// Writes `spec` as JSON to dir/name and returns the path.
+inline fs::path write_spec(const TempDir& dir, const std::string& name, const nlohmann::json& spec) {
+  const fs::path p = dir / name;
+  std::ofstream(p) << spec.dump();
+  return p;
+}
+
 struct CliResult {
   int exit_code = -1;  // the child's exit status; 128 + signal when it was killed
   std::string out;     // everything it wrote on stdout

@@ -13,12 +13,6 @@
 namespace tube::cli_test {
 namespace {
 
-fs::path write_spec(const TempDir& dir, const std::string& name, const nlohmann::json& spec) {
-  const fs::path p = dir / name;
-  std::ofstream(p) << spec.dump();
-  return p;
-}
-
 std::vector<nlohmann::json> of_type(const std::vector<nlohmann::json>& recs, const std::string& t) {
   std::vector<nlohmann::json> out;
   for (const auto& r : recs)

@@ -15,12 +15,6 @@
 namespace tube::cli_test {
 namespace {
 
-fs::path write_spec(const TempDir& dir, const std::string& name, const nlohmann::json& spec) {
-  const fs::path p = dir / name;
-  std::ofstream(p) << spec.dump();
-  return p;
-}
-
 nlohmann::json summary_of(const CliResult& r) {
   for (const auto& rec : ndjson_records(r.out))
     if (rec["type"] == "summary") return rec;
