@@ -42,6 +42,12 @@ add_custom_target(tube_git_revision
 
 add_subdirectory(engine)
 add_subdirectory(schemas)
+# The REST job service (dem-server) and its client (demctl), DESIGN.md sections 5-7.
+foreach(dir server client)
+  if(EXISTS ${CMAKE_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()
 
 enable_testing()
 add_subdirectory(tests)
