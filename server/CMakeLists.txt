@@ -1,0 +1,33 @@
+# dem-server: the REST job service (DESIGN.md sections 5-7). It links the spec
+# library (the same schemas and checks as the CLI) but never the physics: runs are
+# `dem run` child processes.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+find_package(SQLite3 REQUIRED)
+
+set(TUBE_MIGRATIONS_DIR ${CMAKE_SOURCE_DIR}/schemas/migrations)
+set(TUBE_OPENAPI ${CMAKE_SOURCE_DIR}/schemas/openapi.json)
+file(GLOB TUBE_MIGRATION_FILES CONFIGURE_DEPENDS ${TUBE_MIGRATIONS_DIR}/*.sql)
+set(TUBE_EMBEDDED_CPP ${CMAKE_CURRENT_BINARY_DIR}/embedded.cpp)
+add_custom_command(
+  OUTPUT ${TUBE_EMBEDDED_CPP}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${TUBE_EMBEDDED_CPP} -DDIR=${TUBE_MIGRATIONS_DIR} -DOPENAPI=${TUBE_OPENAPI}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_sql.cmake
+  DEPENDS ${TUBE_MIGRATION_FILES} ${TUBE_OPENAPI} ${CMAKE_CURRENT_SOURCE_DIR}/embed_sql.cmake
+  COMMENT "Embedding SQL migrations and the OpenAPI document")
+
+add_library(tube_server STATIC
+  app.cpp auth.cpp config.cpp executor.cpp http_api.cpp ids.cpp metrics.cpp problem.cpp
+  sha256.cpp sqlite.cpp sse.cpp store.cpp ${TUBE_EMBEDDED_CPP})
+target_include_directories(tube_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(tube_server PRIVATE TUBE_SERVER_VERSION="${PROJECT_VERSION}")
+target_link_libraries(tube_server PUBLIC tube_spec PkgConfig::HTTPLIB SQLite::SQLite3 Threads::Threads
+                      nlohmann_json::nlohmann_json)
+
+add_executable(dem-server main.cpp)
+target_link_libraries(dem-server PRIVATE tube_server)
+# The server starts bin/dem: build it with the server.
+if(TARGET dem)
+  add_dependencies(dem-server dem)
+  add_dependencies(tube_server dem)
+endif()

@@ -1,0 +1,202 @@
+#include "app.hpp"
+
+#include <httplib.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <thread>
+
+#include "auth.hpp"
+#include "config.hpp"
+#include "executor.hpp"
+#include "http_api.hpp"
+#include "metrics.hpp"
+#include "sse.hpp"
+#include "store.hpp"
+
+namespace tube::server {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+int usage(const std::string& why) {
+  std::cerr << "dem-server: " << why << "\n" << server_usage();
+  return 2;
+}
+
+fs::path db_path(const std::string& data) { return fs::path(data) / "server.db"; }
+
+// `dem version` of the engine binary: "0.1.0 (git b54d132)".
+EngineInfo engine_info(const std::string& path) {
+  EngineInfo e;
+  e.path = path;
+  std::string cmd = "'";
+  for (char ch : path) cmd += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
+  cmd += "' version 2>/dev/null";
+  if (FILE* p = ::popen(cmd.c_str(), "r")) {
+    char buf[256];
+    while (std::fgets(buf, sizeof buf, p)) e.version += buf;
+    ::pclose(p);
+  }
+  while (!e.version.empty() && (e.version.back() == '\n' || e.version.back() == ' ')) e.version.pop_back();
+  const auto g = e.version.find("(git ");
+  if (g != std::string::npos) {
+    const auto end = e.version.find(')', g);
+    e.git_revision = e.version.substr(g + 5, end == std::string::npos ? std::string::npos : end - g - 5);
+  }
+  return e;
+}
+
+int token_command(const std::vector<std::string>& args) {
+  // token add NAME [--admin] --data DIR | token list --data DIR | token remove NAME --data DIR
+  std::string sub = args.size() > 1 ? args[1] : "";
+  std::string name, data;
+  bool admin = false;
+  for (std::size_t k = 2; k < args.size(); ++k) {
+    if (args[k] == "--admin") admin = true;
+    else if (args[k] == "--data" && k + 1 < args.size()) data = args[++k];
+    else if (name.empty() && args[k][0] != '-') name = args[k];
+    else return usage("unexpected argument '" + args[k] + "' for 'token " + sub + "'");
+  }
+  if (data.empty()) return usage("token commands need --data DIR (the server's data folder)");
+  if ((sub == "add" || sub == "remove") && name.empty()) return usage("token " + sub + " needs a NAME");
+  if (sub != "add" && sub != "list" && sub != "remove") return usage("token needs add, list or remove");
+  try {
+    fs::create_directories(data);
+    Store store(db_path(data).string());
+    if (sub == "add") {
+      std::cout << Auth::add_token(store, name, admin) << "\n";
+      std::cerr << "dem-server: token for '" << name << "'" << (admin ? " (admin)" : "")
+                << " added; it is shown only now (the server keeps its SHA-256)\n";
+    } else if (sub == "list") {
+      for (const auto& t : store.list_tokens())
+        std::cout << t.name << (t.admin ? " admin " : " user ") << t.created_at << "\n";
+    } else if (!store.remove_token(name)) {
+      std::cerr << "dem-server: no token named '" << name << "'\n";
+      return 1;
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "dem-server: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
+
+int serve(const ServerConfig& cfg) {
+  // SIGTERM / SIGINT are taken by one thread with sigwait (blocked everywhere else,
+  // including the threads made below, which inherit the mask).
+  sigset_t stop_signals;
+  sigemptyset(&stop_signals);
+  sigaddset(&stop_signals, SIGTERM);
+  sigaddset(&stop_signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+  ::signal(SIGPIPE, SIG_IGN);
+
+  std::string engine = cfg.engine;
+  if (engine.empty()) {
+    std::error_code ec;
+    engine = (fs::read_symlink("/proc/self/exe", ec).parent_path() / "dem").string();
+  }
+  if (::access(engine.c_str(), X_OK) != 0) {
+    std::cerr << "dem-server: the engine binary " << engine
+              << " is missing or not executable (build it, or give --engine PATH)\n";
+    return 2;
+  }
+  engine = fs::absolute(engine).string();
+  try {
+    fs::create_directories(fs::path(cfg.data_dir) / "runs");
+  } catch (const std::exception& e) {
+    std::cerr << "dem-server: cannot use the data folder " << cfg.data_dir << ": " << e.what() << "\n";
+    return 1;
+  }
+  ServerConfig c = cfg;
+  c.data_dir = fs::absolute(cfg.data_dir).string();
+
+  std::unique_ptr<Store> store;
+  try {
+    store = std::make_unique<Store>(db_path(c.data_dir).string());
+  } catch (const std::exception& e) {
+    std::cerr << "dem-server: " << e.what() << "\n";
+    return 1;
+  }
+  if (store->token_count() == 0 && !is_loopback_host(c.host)) {
+    std::cerr << "dem-server: refusing to listen on " << c.host
+              << " without API tokens: anyone on the network could run jobs. Add one with\n"
+                 "  dem-server token add NAME --data "
+              << c.data_dir << "\nor listen on 127.0.0.1.\n";
+    return 2;
+  }
+  const EngineInfo info = engine_info(engine);
+  if (info.version.empty()) {
+    std::cerr << "dem-server: " << engine << " version gave no answer: is it the tube-dem engine?\n";
+    return 2;
+  }
+
+  EventHub hub;
+  Metrics metrics;
+  Executor exec(*store, hub, c, engine);
+  try {
+    exec.recover();
+  } catch (const std::exception& e) {
+    std::cerr << "dem-server: recovering interrupted runs failed: " << e.what() << "\n";
+    return 1;
+  }
+  httplib::Server svr;
+  HttpApi api(*store, exec, hub, metrics, c, info);
+  api.install(svr);
+  if (!svr.bind_to_port(c.host, c.port)) {
+    std::cerr << "dem-server: cannot listen on " << c.host << ":" << c.port << " (in use, or not an address here)\n";
+    return 1;
+  }
+  exec.start();
+  std::thread signals([&] {
+    int sig = 0;
+    sigwait(&stop_signals, &sig);
+    if (sig == 0) return;
+    std::cerr << "dem-server: " << (sig == SIGTERM ? "SIGTERM" : "SIGINT")
+              << ": stopping (running runs are checkpointed and resume at the next start)\n";
+    hub.shutdown();
+    svr.stop();
+  });
+  std::cerr << "dem-server: listening on http://" << c.host << ":" << c.port << " (data " << c.data_dir
+            << ", engine " << info.version << ", " << c.workers << " worker(s), "
+            << (store->token_count() ? "tokens required" : "no tokens: owner 'local'") << ")\n";
+  svr.listen_after_bind();
+  hub.shutdown();
+  exec.stop();
+  // The signal thread is still in sigwait when listen ended for another reason.
+  if (signals.joinable()) {
+    pthread_kill(signals.native_handle(), SIGTERM);
+    signals.join();
+  }
+  std::cerr << "dem-server: stopped\n";
+  return 0;
+}
+
+}  // namespace
+
+int server_main(int argc, char** argv) {
+  std::vector<std::string> args(argv + 1, argv + argc);
+  if (!args.empty() && (args[0] == "--help" || args[0] == "-h" || args[0] == "help")) {
+    std::cout << server_usage();
+    return 0;
+  }
+  if (!args.empty() && (args[0] == "version" || args[0] == "--version")) {
+    std::cout << TUBE_SERVER_VERSION << "\n";
+    return 0;
+  }
+  if (!args.empty() && args[0] == "token") return token_command(args);
+  ServerConfig cfg;
+  try {
+    cfg = parse_server_args(args);
+  } catch (const std::invalid_argument& e) {
+    return usage(e.what());
+  }
+  return serve(cfg);
+}
+
+}  // namespace tube::server

@@ -1,0 +1,101 @@
+// The REST API of DESIGN.md section 6 on cpp-httplib.
+//
+// Routing is our own table (method + path pattern) behind one catch-all handler per
+// HTTP method, so that an unknown path is a 404 and a known path with another
+// method a 405 with its Allow header, both as problem+json, and every request goes
+// through the same authentication, body limit and error mapping.
+#pragma once
+
+#include <functional>
+#include <regex>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "auth.hpp"
+#include "config.hpp"
+#include "executor.hpp"
+#include "metrics.hpp"
+#include "sse.hpp"
+#include "store.hpp"
+
+namespace httplib {
+class Server;
+struct Request;
+struct Response;
+class ContentReader;
+}  // namespace httplib
+
+namespace tube::server {
+
+struct EngineInfo {
+  std::string path;
+  std::string version;       // `dem version`, e.g. "0.1.0 (git b54d132)"
+  std::string git_revision;  // "b54d132", "" when unknown
+};
+
+class HttpApi {
+ public:
+  HttpApi(Store& store, Executor& exec, EventHub& hub, Metrics& metrics, const ServerConfig& cfg,
+          EngineInfo engine);
+  // Registers the routes, limits, error handler and request counting on `svr`.
+  void install(httplib::Server& svr);
+
+  // Public for the tests: the JSON of a run as GET /runs/{id} answers it.
+  static nlohmann::json run_json(const RunRecord& r, bool with_spec = true);
+
+ private:
+  struct Ctx {
+    Ctx(const httplib::Request& rq, httplib::Response& rs, const httplib::ContentReader* rd, Caller who)
+        : req(rq), res(rs), reader(rd), caller(std::move(who)) {}
+    const httplib::Request& req;
+    httplib::Response& res;
+    const httplib::ContentReader* reader;
+    Caller caller;
+    std::smatch match;
+  };
+  using Handler = std::function<void(Ctx&)>;
+  struct Route {
+    std::string method;
+    std::regex pattern;
+    Handler handler;
+  };
+  void route(const std::string& method, const std::string& pattern, Handler h);
+  void dispatch(const std::string& method, const httplib::Request& req, httplib::Response& res,
+                const httplib::ContentReader* reader);
+  std::string read_body(Ctx& c);
+  RunRecord visible_run(Ctx& c, const std::string& id);
+
+  void health(Ctx& c);
+  void service_info(Ctx& c);
+  void metrics(Ctx& c);
+  void openapi(Ctx& c);
+  void schema(Ctx& c);
+  void submit(Ctx& c);
+  void list(Ctx& c);
+  void get_run(Ctx& c);
+  void delete_run(Ctx& c);
+  void cancel(Ctx& c);
+  void history(Ctx& c);
+  void events(Ctx& c);
+  void result(Ctx& c);
+  void log(Ctx& c);
+
+  Store& store_;
+  Executor& exec_;
+  EventHub& hub_;
+  Metrics& metrics_;
+  ServerConfig cfg_;
+  EngineInfo engine_;
+  Auth auth_;
+  std::vector<Route> routes_;
+};
+
+// Splits a stored history row ("[1,0.5,null]") into its value texts.
+std::vector<std::string> split_row(const std::string& data);
+
+// The contract history columns of DESIGN.md section 7 for a run kind.
+std::vector<std::string> contract_columns(const std::string& kind);
+
+}  // namespace tube::server
