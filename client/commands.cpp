@@ -273,8 +273,12 @@ int cancel(const Args& a, Transport& t, Io& io) {
   const std::string& id = a.positional[0];
   const HttpResponse r = t.send({"POST", run_path(id) + "/cancel", "", "application/json"});
   if (!ok(r.status)) return report(r, io, "cancel " + id);
-  const RunStatus s = status_of(json::parse(r.body, nullptr, false));
-  io.out << id << " " << (s.state.empty() ? "cancel requested" : s.state) << "\n";
+  // 200: canceled (it was queued); 202: the running child was signalled, the state
+  // becomes canceled when it is gone (`demctl watch` shows it).
+  const json j = json::parse(r.body, nullptr, false);
+  const RunStatus s = status_of(j);
+  const bool requested = r.status == 202 || (j.is_object() && j.value("cancel_requested", false));
+  io.out << id << " " << (s.state.empty() || requested ? "cancel requested" : s.state) << "\n";
   return kExitOk;
 }
 

@@ -60,6 +60,14 @@ std::string field(const nlohmann::json& run, const char* key) {
   return v.is_string() ? v.get<std::string>() : v.dump();
 }
 
+// dem-server says "created_at"; "created" is taken too.
+nlohmann::json created_of(const nlohmann::json& run) {
+  if (run.is_object())
+    for (const char* key : {"created_at", "created"})
+      if (run.contains(key)) return run[key];
+  return nullptr;
+}
+
 }  // namespace
 
 std::string runs_table(const std::vector<nlohmann::json>& runs) {
@@ -70,7 +78,7 @@ std::string runs_table(const std::vector<nlohmann::json>& runs) {
     const nlohmann::json none;
     rows.push_back({field(r, "id"), field(r, "kind"), field(r, "state"),
                     format_percent(r.is_object() && r.contains("progress") ? r["progress"] : none),
-                    format_time(r.is_object() && r.contains("created") ? r["created"] : none)});
+                    format_time(created_of(r))});
   }
   std::array<size_t, kCols> width{};
   for (const auto& row : rows)

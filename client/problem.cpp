@@ -8,6 +8,7 @@ int exit_code_for_status(int status) {
   switch (status) {
     case 400:
     case 413:
+    case 415:
     case 422:
       return kExitInvalidSpec;
     case 404:

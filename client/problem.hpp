@@ -10,7 +10,7 @@ enum ExitCode : int {
   kExitOk = 0,
   kExitRunFailed = 1,    // the run failed or was canceled (submit --wait, watch)
   kExitUsage = 2,        // bad command line, unreadable file
-  kExitInvalidSpec = 3,  // not JSON (checked locally), 400, 413, 422
+  kExitInvalidSpec = 3,  // not JSON (checked locally), 400, 413, 415, 422: the request was refused
   kExitNotFound = 4,     // 404
   kExitAuth = 5,         // 401, 403
   kExitConflict = 6,     // 409, 429

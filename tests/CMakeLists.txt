@@ -21,3 +21,16 @@ foreach(src ${test_srcs})
     TUBE_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TUBE_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
 endforeach()
+
+# ---- tests/curl (issue 5): the README's curl and demctl walk-throughs, each script
+# starting its own dem-server on a free port (tests/curl/lib/server.bash). They need
+# curl and jq. One at a time (each runs simulations on the shared cores).
+if(TARGET demctl AND TARGET dem-server)
+  file(GLOB curl_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/curl/*.sh)
+  foreach(script ${curl_tests})
+    get_filename_component(name ${script} NAME_WE)
+    add_test(NAME curl_${name} COMMAND bash ${script} ${CMAKE_BINARY_DIR}/bin)
+    set_tests_properties(curl_${name} PROPERTIES TIMEOUT 120 RESOURCE_LOCK tube_curl LABELS curl)
+  endforeach()
+endif()
+# ---- end tests/curl ----

@@ -204,6 +204,13 @@ TEST_F(ClientCommands, AuthConflictAndServerErrors) {
   EXPECT_NE(h.err.find("HTTP 503: starting"), std::string::npos);
 }
 
+TEST_F(ClientCommands, CancelSaysWhetherTheRunIsCanceledOrBeingCanceled) {
+  server.on("POST /runs/q/cancel", 200, R"({"id":"q","state":"canceled"})");
+  server.on("POST /runs/r/cancel", 202, R"({"id":"r","state":"running","cancel_requested":true})");
+  EXPECT_EQ(run({"cancel", "q"}).out, "q canceled\n");
+  EXPECT_EQ(run({"cancel", "r"}).out, "r cancel requested\n");
+}
+
 TEST_F(ClientCommands, ListBuildsTheQueryAndPrintsATable) {
   server.on("GET /runs?state=succeeded&kind=radial&limit=2", 200,
             R"({"runs":[{"id":"b","kind":"radial","state":"succeeded","progress":1,"created":"t2"},

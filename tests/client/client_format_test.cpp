@@ -31,7 +31,7 @@ TEST(ClientFormat, RunListsAreArraysOrObjectsWithRunsOrItems) {
 TEST(ClientFormat, TableColumnsLineUp) {
   const std::vector<json> runs = {
       json::parse(R"({"id":"r1","kind":"radial","state":"running","progress":0.4237,"created":"2026-11-01T10:00:00Z"})"),
-      json::parse(R"({"id":"r22222","kind":"deposition","state":"queued","progress":0,"created":1793534400})"),
+      json::parse(R"({"id":"r22222","kind":"deposition","state":"queued","progress":0,"created_at":1793534400})"),
       json::parse(R"({"id":"r3"})")};
   const std::string t = runs_table(runs);
   EXPECT_EQ(t,
