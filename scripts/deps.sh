@@ -8,6 +8,9 @@ packages=(
   libeigen3-dev libhdf5-dev nlohmann-json3-dev libvalijson-dev
   libcpp-httplib-dev libsqlite3-dev libgtest-dev
 )
+# npm: the server tests validate the OpenAPI document with an npm package. Only
+# when no npm is on the PATH (a Node.js install that bundles npm is kept as it is).
+if ! command -v npm >/dev/null 2>&1; then packages+=(npm); fi
 
 missing=()
 for p in "${packages[@]}"; do

@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
-# Builds tube-dem and runs the engine on an example spec (the REST service of
-# DESIGN.md section 6 takes this place when it lands).
-# Usage: scripts/run.sh [SPEC.json] [OUT_DIR]
+# Builds tube-dem and starts the job service: dem-server on 127.0.0.1:8080 with its
+# data (run store and run folders) in data/server. Idempotent: re-running rebuilds
+# only what changed and continues the queue where the last server left it.
+# Usage: scripts/run.sh [dem-server options]   e.g. scripts/run.sh --port 9000 --workers 2
+# (the engine CLI alone: build/bin/dem run SPEC.json --out DIR; see README.md)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/deps.sh
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release
 cmake --build build -j "$(nproc)"
-spec="${1:-schemas/examples/scene_two_spheres.json}"
-out="${2:-data/runs/example}"
-./build/bin/dem validate "$spec" >/dev/null
-exec ./build/bin/dem run "$spec" --out "$out"
+# Defaults first: options given on the command line come later and win.
+exec ./build/bin/dem-server --host 127.0.0.1 --port 8080 --data data/server "$@"

@@ -26,8 +26,5 @@ target_link_libraries(tube_server PUBLIC tube_spec PkgConfig::HTTPLIB SQLite::SQ
 
 add_executable(dem-server main.cpp)
 target_link_libraries(dem-server PRIVATE tube_server)
-# The server starts bin/dem: build it with the server.
-if(TARGET dem)
-  add_dependencies(dem-server dem)
-  add_dependencies(tube_server dem)
-endif()
+# The server starts bin/dem (built by the same `cmake --build`); no target
+# dependency, so that the server builds while the engine is being edited.

@@ -176,6 +176,7 @@ void HttpApi::dispatch(const std::string& method, const httplib::Request& req, h
                        const httplib::ContentReader* reader) {
   std::smatch m;
   const std::string& path = req.path;
+  bool body_consumed = false;  // set by the handler's context once it read the body
   try {
     // HEAD is routed as GET by httplib; OPTIONS answers Allow for known paths.
     std::set<std::string> allowed;
@@ -205,6 +206,11 @@ void HttpApi::dispatch(const std::string& method, const httplib::Request& req, h
             .header("Allow", allow);
       Ctx c(req, res, reader, caller);
       c.match = m;
+      struct Mark {
+        Ctx& c;
+        bool& out;
+        ~Mark() { out = c.body_read; }
+      } mark{c, body_consumed};
       hit->handler(c);
       return;
     }
@@ -215,7 +221,7 @@ void HttpApi::dispatch(const std::string& method, const httplib::Request& req, h
   } catch (const HttpError& e) {
     // Drain (bounded) a body nobody read, so the client gets this answer rather
     // than a reset connection.
-    if (reader && e.status() != 413) {
+    if (reader && e.status() != 413 && !body_consumed) {
       Ctx c(req, res, reader, Caller{});
       try {
         read_body(c);
@@ -231,9 +237,14 @@ void HttpApi::dispatch(const std::string& method, const httplib::Request& req, h
 }
 
 std::string HttpApi::read_body(Ctx& c) {
-  if (!c.reader) return "";
+  if (!c.reader || c.body_read) return "";
+  c.body_read = true;
   const std::size_t limit = cfg_.max_body_bytes;
   const std::string cl = c.req.get_header_value("Content-Length");
+  // No length and not chunked: a request without a body (httplib would otherwise
+  // read until the client closes the connection).
+  const bool chunked = c.req.get_header_value("Transfer-Encoding").find("chunked") != std::string::npos;
+  if (!chunked && (cl.empty() || cl == "0")) return "";
   std::string body;
   std::size_t total = 0;
   // Chunked bodies have no length up front: count as they arrive. Up to 8 x the

@@ -54,6 +54,7 @@ class HttpApi {
     const httplib::ContentReader* reader;
     Caller caller;
     std::smatch match;
+    bool body_read = false;  // the reader may be used once
   };
   using Handler = std::function<void(Ctx&)>;
   struct Route {

@@ -1,0 +1,237 @@
+// Helpers for the dem-server tests: a real dem-server process on a free loopback
+// port with a fresh data folder (STYLE.md 14), an HTTP client for it, and waiting
+// for run states. Each test starts its own server and always stops it.
+#pragma once
+
+#include <gtest/gtest.h>
+#include <httplib.h>
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace tube::server_test {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using namespace std::chrono_literals;
+
+inline fs::path bin(const std::string& name) { return fs::path(TUBE_BIN_DIR) / name; }
+
+inline std::string read_file(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream os;
+  os << in.rdbuf();
+  return os.str();
+}
+
+class TempDir {
+ public:
+  TempDir() {
+    std::string t = (fs::temp_directory_path() / "tube-server-test-XXXXXX").string();
+    if (!mkdtemp(t.data())) throw std::runtime_error("mkdtemp failed");
+    path_ = t;
+  }
+  ~TempDir() {
+    if (std::getenv("TUBE_KEEP_TEST_DIRS")) return;
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+// A port nobody listens on now (the kernel's pick for port 0).
+inline int free_port() {
+  const int s = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = 0;
+  ::bind(s, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  socklen_t len = sizeof a;
+  ::getsockname(s, reinterpret_cast<sockaddr*>(&a), &len);
+  ::close(s);
+  return ntohs(a.sin_port);
+}
+
+// Runs `dem-server args...` to completion; returns (exit code, stdout, stderr).
+struct Output {
+  int code = -1;
+  std::string out, err;
+};
+inline Output run_server_command(const std::vector<std::string>& args, const fs::path& tmp) {
+  // Single-quoted words; appends only (GCC 12 warns falsely on "lit" + string chains).
+  auto quoted = [](const std::string& w) {
+    std::string q = "'";
+    q.append(w);
+    q.append("'");
+    return q;
+  };
+  std::string cmd = quoted(bin("dem-server").string());
+  for (const auto& a : args) cmd.append(" ").append(quoted(a));
+  const fs::path o = tmp / "cmd.out", e = tmp / "cmd.err";
+  cmd.append(" >").append(quoted(o.string())).append(" 2>").append(quoted(e.string()));
+  const int st = std::system(cmd.c_str());
+  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, read_file(o), read_file(e)};
+}
+
+// A dem-server child process with its data folder.
+class Server {
+ public:
+  explicit Server(fs::path data, std::vector<std::string> extra = {}, int port = 0)
+      : data_(std::move(data)), extra_(std::move(extra)), port_(port ? port : free_port()) {
+    start();
+  }
+  ~Server() { stop(); }
+  Server(const Server&) = delete;
+  Server& operator=(const Server&) = delete;
+
+  void start() {
+    std::vector<std::string> args = {bin("dem-server").string(), "--data", data_.string(), "--port",
+                                     std::to_string(port_), "--checkpoint-every", "0.3", "--cancel-grace", "1"};
+    args.insert(args.end(), extra_.begin(), extra_.end());
+    log_ = data_.string() + ".server.log";
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      std::vector<char*> argv;
+      for (auto& a : args) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      const int fd = ::open(log_.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+      ::dup2(fd, 1);
+      ::dup2(fd, 2);
+      ::execv(argv[0], argv.data());
+      ::_exit(127);
+    }
+    // Ready when /health answers.
+    httplib::Client c("127.0.0.1", port_);
+    c.set_connection_timeout(0, 200000);
+    for (int k = 0; k < 300; ++k) {
+      if (auto r = c.Get("/health"); r && r->status == 200) return;
+      int st = 0;
+      if (::waitpid(pid_, &st, WNOHANG) == pid_) {
+        pid_ = -1;
+        throw std::runtime_error("dem-server exited at start:\n" + read_file(log_));
+      }
+      std::this_thread::sleep_for(50ms);
+    }
+    throw std::runtime_error("dem-server did not answer /health:\n" + read_file(log_));
+  }
+  // Graceful stop (SIGTERM); returns the exit code.
+  int stop() {
+    if (pid_ <= 0) return 0;
+    ::kill(pid_, SIGTERM);
+    int st = 0;
+    ::waitpid(pid_, &st, 0);
+    pid_ = -1;
+    return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+  }
+  void kill9() {
+    if (pid_ <= 0) return;
+    ::kill(pid_, SIGKILL);
+    int st = 0;
+    ::waitpid(pid_, &st, 0);
+    pid_ = -1;
+  }
+  httplib::Client client(const std::string& token = "") const {
+    httplib::Client c("127.0.0.1", port_);
+    c.set_read_timeout(30, 0);
+    if (!token.empty()) c.set_bearer_token_auth(token.c_str());
+    return c;
+  }
+  int port() const { return port_; }
+  const fs::path& data() const { return data_; }
+  std::string log() const { return read_file(log_); }
+
+ private:
+  fs::path data_;
+  std::vector<std::string> extra_;
+  int port_;
+  pid_t pid_ = -1;
+  std::string log_;
+};
+
+inline json body_json(const httplib::Result& r) {
+  if (!r) return nullptr;
+  try {
+    return json::parse(r->body);
+  } catch (...) {
+    return nullptr;
+  }
+}
+
+inline httplib::Result post_json(httplib::Client& c, const std::string& path, const json& body) {
+  return c.Post(path.c_str(), body.dump(), "application/json");
+}
+
+// Submits a spec; the run's id (empty with a test failure when not 201).
+inline std::string submit(httplib::Client& c, const json& spec) {
+  auto r = post_json(c, "/runs", spec);
+  EXPECT_TRUE(r);
+  if (!r) return "";
+  EXPECT_EQ(r->status, 201) << r->body;
+  if (r->status != 201) return "";
+  EXPECT_EQ(r->get_header_value("Location"), "/runs/" + body_json(r)["id"].get<std::string>());
+  return body_json(r)["id"];
+}
+
+// Polls GET /runs/{id} until its state is one of `states`; returns the run.
+inline json wait_state(httplib::Client& c, const std::string& id, const std::vector<std::string>& states,
+                       std::chrono::seconds timeout = 90s) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  json run;
+  while (std::chrono::steady_clock::now() < end) {
+    run = body_json(c.Get(("/runs/" + id).c_str()));
+    if (run.is_object())
+      for (const auto& s : states)
+        if (run["state"] == s) return run;
+    std::this_thread::sleep_for(50ms);
+  }
+  ADD_FAILURE() << "run " << id << " did not reach the expected state; last: " << run.dump(2);
+  return run;
+}
+
+inline bool is_final(const json& run) {
+  return run.is_object() && (run["state"] == "succeeded" || run["state"] == "failed" || run["state"] == "canceled");
+}
+
+// Small fast specs of each kind (tests/integration has the same sizes).
+inline json radial_spec() {
+  return {{"kind", "radial"}, {"radial", {{"max_displacement", 5e-5}}}, {"output", {{"history_every", 1e-4}}}, {"threads", 1}};
+}
+// The default radial run: about 2 s, long enough to checkpoint and kill.
+inline json long_radial_spec() { return {{"kind", "radial"}, {"threads", 1}}; }
+// A plate 5 x slower: ~10 s, to be canceled or listened to for a while.
+inline json slow_radial_spec() { return {{"kind", "radial"}, {"threads", 1}, {"radial", {{"plate_velocity", 0.002}}}}; }
+inline json deposition_spec() {
+  return {{"kind", "deposition"},
+          {"threads", 1},
+          {"deposition",
+           {{"clusters", 2}, {"mould_diameter", 0.04}, {"initial_speed", 0.0}, {"max_time", 0.3},
+            {"orientations", "horizontal"}, {"rest_kinetic_energy", 1e-2}, {"rest_time", 0.01}}},
+          {"output", {{"history_every", 0.001}}}};
+}
+inline json oedometer_spec(const json& sample) {
+  return {{"kind", "oedometer"},
+          {"threads", 1},
+          {"oedometer", {{"sample", sample}, {"plate_velocity", 0.5}, {"max_strain", 0.05}}},
+          {"output", {{"history_every", 2e-4}}}};
+}
+
+}  // namespace tube::server_test
