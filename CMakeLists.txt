@@ -43,8 +43,9 @@ add_custom_target(tube_git_revision
 add_subdirectory(engine)
 add_subdirectory(schemas)
 # The REST job service (dem-server) and its client (demctl), DESIGN.md sections 5-7.
+option(TUBE_SERVICE "Build the job service (server/, client/)" ON)
 foreach(dir server client)
-  if(EXISTS ${CMAKE_SOURCE_DIR}/${dir}/CMakeLists.txt)
+  if(TUBE_SERVICE AND EXISTS ${CMAKE_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()
 endforeach()

@@ -114,8 +114,11 @@ void choose_time_step(const RunSpec& spec, BuiltScene& out, std::vector<SpecIssu
     }
   } else {
     out.dt_from_estimate = true;
-    w.settings().dt = std::isfinite(out.dt_critical) ? kDefaultDtFraction * out.dt_critical
+    w.settings().dt = std::isfinite(out.dt_critical) ? spec.time.dt_fraction * out.dt_critical
                                                      : 1e-6;
+    // Adaptive: the step above is only a fallback; prepare() and every step
+    // re-choose it (World::choose_adaptive_dt).
+    if (spec.time.adaptive) w.settings().adaptive_dt_fraction = spec.time.dt_fraction;
   }
 }
 

@@ -16,21 +16,15 @@ struct BuiltScene {
   std::unique_ptr<World> world;
   double dt_critical = 0;        // stability estimate (s)
   TimeStepEstimate estimate;     // and its parts (fastest bonded mode, contact bound)
-  bool dt_from_estimate = false; // the spec gave no dt: dt = kDefaultDtFraction x estimate
+  bool dt_from_estimate = false; // the spec gave no dt: dt = time.dt_fraction x estimate
   std::vector<int> driven_bodies;  // indices of driven bodies (their reactions are recorded)
 };
 
-// Fraction of the stability estimate used when the spec sets no time step. The
-// estimate bounds the fastest mode from above (exact for the bonds, a Gershgorin
-// bound for the contacts, which assumes every vertex in contact at once), so
-// this keeps omega dt <= 0.8 for every mode; a single contact between two
-// sectors then gets omega dt ~ 0.2, and the default shell's fastest bonded mode
-// (8.3e5 rad/s) omega dt = 0.17 (dt = 2.1e-7 s).
-inline constexpr double kDefaultDtFraction = 0.4;
-
 // Stability check and default time step of a built world (shared by every run
 // kind): sets out.dt_critical, out.estimate and the world's dt; a spec dt above
-// the estimate is an issue at /time/dt.
+// the estimate is an issue at /time/dt. Without a spec dt: dt = time.dt_fraction
+// (default 0.4: omega dt <= 0.8 for every mode, against 2 for instability) x the
+// estimate, and with time.adaptive the World re-chooses it at every rebuild.
 void choose_time_step(const RunSpec& spec, BuiltScene& out, std::vector<SpecIssue>& issues);
 
 // Overlaps at the start, one issue per body pair at /bodies/i/position (at most

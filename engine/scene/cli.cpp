@@ -165,9 +165,10 @@ int dem_main(int argc, char** argv) {
                                      ? std::move(build_deposition(spec).scene)
                                      : std::move(build_oedometer(spec, quiet).scene);
         std::cerr << "dem: valid; " << scene.world->body_count() << " bodies, time step "
+                  << (spec.time.adaptive ? "adaptive (the fixed bound for any contacts: " : "")
                   << scene.world->settings().dt << " s"
-                  << (scene.dt_from_estimate ? " (default)" : "") << ", stability estimate "
-                  << scene.dt_critical << " s\n";
+                  << (spec.time.adaptive ? ")" : scene.dt_from_estimate ? " (default)" : "")
+                  << ", stability estimate " << scene.dt_critical << " s\n";
       }
     } catch (const SpecError& e) {
       return report_invalid(e, spec_path);

@@ -127,15 +127,22 @@ class SceneDriver : public RunDriver {
  public:
   SceneDriver(const RunSpec& spec, const World& w, const std::vector<int>& driven)
       : hist_(w, driven),
+        duration_(spec.scene.duration),
+        adaptive_(w.settings().adaptive_dt_fraction > 0),
         total_(std::max<std::int64_t>(
             1, static_cast<std::int64_t>(std::ceil(spec.scene.duration / w.settings().dt - 1e-9)))) {}
   const std::vector<std::string>& names() const override { return hist_.names(); }
   const std::vector<std::string>& units() const override { return hist_.units(); }
   std::vector<double> row(const World& w) const override { return hist_.row(w); }
   void observe(const World&) override {}
-  bool finished(const World& w) const override { return w.step_count() >= total_; }
+  // A fixed step: exactly ceil(duration / dt) steps. An adaptive one: until the
+  // clock reaches the duration (to round-off).
+  bool finished(const World& w) const override {
+    return adaptive_ ? w.time() >= duration_ * (1 - 1e-12) : w.step_count() >= total_;
+  }
   double fraction(const World& w) const override {
-    return static_cast<double>(w.step_count()) / static_cast<double>(total_);
+    return adaptive_ ? std::min(1.0, w.time() / duration_)
+                     : static_cast<double>(w.step_count()) / static_cast<double>(total_);
   }
   void summarize(const World& w, nlohmann::json& s) const override {
     nlohmann::json walls = nlohmann::json::object();
@@ -155,6 +162,8 @@ class SceneDriver : public RunDriver {
 
  private:
   SceneHistory hist_;
+  double duration_;
+  bool adaptive_;
   std::int64_t total_;
 };
 
@@ -174,12 +183,31 @@ BodyTable body_table(const World& w) {
   return t;
 }
 
-// Steps between two records of something done every `every` simulated seconds
-// (0 = every step).
-std::int64_t steps_between(double every, double dt) {
-  if (every <= 0) return 1;
-  return std::max<std::int64_t>(1, std::llround(every / dt));
-}
+// When to record something done every `every` simulated seconds (0 = every
+// step). A fixed step: every round(every / dt) steps. An adaptive step: at the
+// first step at or past each multiple of `every` (the index of the last one done
+// is state, checkpointed with the loop).
+class Cadence {
+ public:
+  Cadence(double every, double dt, bool adaptive)
+      : every_(every), adaptive_(adaptive),
+        steps_(every <= 0 ? 1 : std::max<std::int64_t>(1, std::llround(every / dt))) {}
+  bool due(const World& w) {
+    if (every_ <= 0) return true;
+    if (!adaptive_) return w.step_count() % steps_ == 0;
+    const auto k = static_cast<std::int64_t>(std::floor(w.time() / every_ * (1 + 1e-12)));
+    if (k <= last_) return false;
+    last_ = k;
+    return true;
+  }
+  std::int64_t& last() { return last_; }
+
+ private:
+  double every_;
+  bool adaptive_;
+  std::int64_t steps_;
+  std::int64_t last_ = -1;
+};
 
 std::string failure_message(const World& w) {
   const Diagnostics& d = w.diagnostics();
@@ -213,19 +241,27 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
   World& w = *scene.world;
   if (opt.parallel_min > 0) w.settings().parallel_min = opt.parallel_min;
   const double dt = w.settings().dt;
+  const bool adaptive = w.settings().adaptive_dt_fraction > 0;
   std::ostream& log = *opt.log;
   NdjsonSink sink(*opt.ndjson);
 
   log << "tube-dem " << engine_version() << ": " << driver->describe(w) << ", "
-      << omp_get_max_threads() << " threads\n"
-      << "time step " << dt << " s" << (scene.dt_from_estimate ? " (default: " : " (")
-      << dt / scene.dt_critical << " x the stability estimate " << scene.dt_critical
-      << " s; fastest bonded mode " << scene.estimate.omega_bonds
-      << " rad/s, contact bound " << scene.estimate.omega_contacts << " rad/s)\n";
+      << omp_get_max_threads() << " threads\n";
+  if (adaptive) {
+    log << "time step: adaptive, " << w.settings().adaptive_dt_fraction
+        << " x 2 / omega_max, re-estimated after every step from the active contacts (fastest bonded mode "
+        << scene.estimate.omega_bonds << " rad/s; the fixed bound for any contacts would give "
+        << dt << " s)\n";
+  } else {
+    log << "time step " << dt << " s" << (scene.dt_from_estimate ? " (default: " : " (")
+        << dt / scene.dt_critical << " x the stability estimate " << scene.dt_critical
+        << " s; fastest bonded mode " << scene.estimate.omega_bonds
+        << " rad/s, contact bound " << scene.estimate.omega_contacts << " rad/s)\n";
+  }
 
-  const std::int64_t hist_every = steps_between(spec.output.history_every, dt);
-  const std::int64_t snap_every =
-      spec.output.snapshot_every > 0 ? steps_between(spec.output.snapshot_every, dt) : 0;
+  Cadence hist_due(spec.output.history_every, dt, adaptive);
+  Cadence snap_due(spec.output.snapshot_every, dt, adaptive);
+  const bool snapshots_on = spec.output.snapshot_every > 0;
 
   std::vector<std::vector<double>> columns(driver->names().size());
   auto record = [&]() {
@@ -256,6 +292,8 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
     loop.put_vector(breaks);  // BondBreak: plain numbers, bit for bit
     loop.put(contact_steps);
     loop.put(earlier_wall_s + std::chrono::duration<double>(Clock::now() - t0).count());
+    loop.put(hist_due.last());
+    loop.put(snap_due.last());
     BlobWriter drv;
     driver->save(drv);
     write_checkpoint_file(ckpt_path, {{"spec", spec_text},
@@ -292,6 +330,8 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
     breaks = loop.get_vector<BondBreak>();
     contact_steps = loop.get<double>();
     earlier_wall_s = loop.get<double>();
+    hist_due.last() = loop.get<std::int64_t>();
+    snap_due.last() = loop.get<std::int64_t>();
     log << "resumed from " << ckpt_path << " at step " << w.step_count() << " (t = " << w.time()
         << " s)\n";
   } else {
@@ -329,8 +369,8 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
     }
     const std::int64_t s = w.step_count();
     const bool done = driver->finished(w);
-    if (s % hist_every == 0 || done) record();
-    if (snap_every > 0 && s % snap_every == 0) snapshots.push_back(take_snapshot(w));
+    if (hist_due.due(w) || done) record();
+    if (snapshots_on && snap_due.due(w)) snapshots.push_back(take_snapshot(w));
     const auto now = Clock::now();
     if (now - last_progress >= std::chrono::duration<double>(opt.progress_interval_s) || done) {
       last_progress = now;
@@ -354,7 +394,10 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
       {"bonds", w.bonds().size()},
       {"steps", w.step_count()},
       {"time", w.time()},
-      {"dt", dt},
+      {"dt", adaptive ? w.time() / steps : dt},  // adaptive: the mean step
+      {"dt_adaptive", adaptive},
+      {"dt_min", adaptive ? w.stats().dt_min : dt},
+      {"dt_max", adaptive ? w.stats().dt_max : dt},
       {"dt_critical", scene.dt_critical},
       {"omega_bonds", scene.estimate.omega_bonds},
       {"omega_contacts_bound", scene.estimate.omega_contacts},

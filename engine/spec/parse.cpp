@@ -222,9 +222,22 @@ class SemanticChecks {
     check_shell();
     check_radial();
     check_deposition();
+    check_time();
   }
 
  private:
+  void check_time() {
+    if (!given_) return;
+    const json* t = child(*given_, "time");
+    if (!t) return;
+    const json* a = child(*t, "adaptive");
+    if (child(*t, "dt") && a && a->is_boolean() && a->get<bool>()) {
+      issues_.push_back({"/time/adaptive",
+                         "must not be true when time.dt is given (a given dt is a fixed step; "
+                         "leave dt out for the adaptive step)"});
+    }
+  }
+
   static const json* child(const json& obj, const char* key) {
     if (!obj.is_object()) return nullptr;
     const auto it = obj.find(key);
@@ -613,6 +626,11 @@ void fill_common(const json& r, RunSpec& spec) {
   const json& t = r.at("time");
   if (const auto it = t.find("dt"); it != t.end()) spec.time.dt = it->get<double>();
   spec.time.numerical_damping = t.at("numerical_damping").get<double>();
+  spec.time.dt_fraction = t.at("dt_fraction").get<double>();
+  // A given dt is a fixed step: the adaptive default (true for the experiment
+  // kinds) does not apply; an explicit "adaptive": true with it is an error
+  // (SemanticChecks).
+  spec.time.adaptive = !spec.time.dt && t.at("adaptive").get<bool>();
 
   const json& o = r.at("output");
   spec.output.history_every = o.at("history_every").get<double>();

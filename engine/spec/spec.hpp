@@ -37,6 +37,8 @@ struct BondSettings {
 struct TimeSettings {
   std::optional<double> dt;        // time step (s); absent = fraction of the estimate
   double numerical_damping = 0.0;  // Cundall damping of body resultants, [0, 1) (-)
+  double dt_fraction = 0.4;        // without dt: dt = this x the stability estimate (-)
+  bool adaptive = false;           // without dt: re-estimated at every list rebuild
 };
 
 struct OutputSettings {

@@ -12,7 +12,7 @@
 //                       bonds_breakable... mid-run; parallel_min and profile are
 //                       machine tuning and never change results (kept as the
 //                       loading world has them)
-//   step_, time_, skin_, forces_ready_, spring_dt_
+//   step_, time_, skin_, forces_ready_, spring_dt_, omega_b2_, adaptive_
 //   x_, q_, v_, L_, omega_ (refreshed from L_ each step; imposed for driven
 //                       bodies), force_, torque_ (the first half kick of the next
 //                       step uses them: forces_ready_), fc_, tc_
@@ -77,8 +77,8 @@ namespace tube {
 // before this file compiles again: update the field list, then the size. The
 // sizes are those of GCC/libstdc++ on x86-64, the platform CI builds on.
 #if defined(__GLIBCXX__) && defined(__x86_64__)
-static_assert(sizeof(World) == 2240, "World changed: classify its new member in checkpoint.cpp");
-static_assert(sizeof(WorldSettings) == 136, "WorldSettings changed: update checkpoint.cpp");
+static_assert(sizeof(World) == 2312, "World changed: classify its new member in checkpoint.cpp");
+static_assert(sizeof(WorldSettings) == 144, "WorldSettings changed: update checkpoint.cpp");
 static_assert(sizeof(Wall) == 168, "Wall changed: update checkpoint.cpp");
 static_assert(sizeof(VertexContact) == 56, "VertexContact changed: update checkpoint.cpp");
 static_assert(sizeof(EdgeContact) == 48, "EdgeContact changed: update checkpoint.cpp");
@@ -88,13 +88,14 @@ static_assert(sizeof(Bond) == 56, "Bond changed: update checkpoint.cpp");
 static_assert(sizeof(BondInterface) == 40, "BondInterface changed: update checkpoint.cpp");
 static_assert(sizeof(InterfaceBreak) == 40, "InterfaceBreak changed: update checkpoint.cpp");
 static_assert(sizeof(Diagnostics) == 72, "Diagnostics changed: update checkpoint.cpp");
-static_assert(sizeof(StepStats) == 32, "StepStats changed: update checkpoint.cpp");
+static_assert(sizeof(StepStats) == 48, "StepStats changed: update checkpoint.cpp");
+static_assert(sizeof(AdaptiveStep) == 40, "AdaptiveStep changed: update checkpoint.cpp");
 #endif
 
 namespace {
 
 constexpr char kWorldStateMagic[8] = {'T', 'U', 'B', 'E', 'W', 'R', 'L', 'D'};
-constexpr std::uint32_t kWorldStateVersion = 2;  // 2: rigid groups
+constexpr std::uint32_t kWorldStateVersion = 3;  // 2: rigid groups; 3: adaptive time step
 
 [[noreturn]] void bad_blob(const std::string& what) {
   throw std::runtime_error("world state: " + what);
@@ -380,12 +381,16 @@ struct WorldCheckpoint {
     auto& s = w.settings_;
     ar.io(s.kn), ar.io(s.kt), ar.io(s.friction), ar.io(s.wall_friction), ar.io(s.normal_damping);
     ar.io(s.kI), ar.io(s.kII), ar.io(s.q), ar.io(s.bonds_breakable);
-    ar.io(s.dt), ar.io(s.numerical_damping), ar.io(s.gravity);
+    ar.io(s.dt), ar.io(s.adaptive_dt_fraction), ar.io(s.numerical_damping), ar.io(s.gravity);
     ar.io(s.neighbor_skin), ar.io(s.max_overlap_fraction);
     // s.parallel_min, s.profile: machine tuning, not saved.
 
     ar.tag("clock");
     ar.io(w.step_), ar.io(w.time_), ar.io(w.skin_), ar.io(w.forces_ready_), ar.io(w.spring_dt_);
+    ar.io(w.omega_b2_);
+    auto& a = w.adaptive_;
+    ar.io(a.omega_bonds), ar.io(a.omega_contacts), ar.io(a.omega_new), ar.io(a.dt_stability),
+        ar.io(a.dt_motion);
 
     ar.tag("bodies");
     ar.io(w.x_), ar.io(w.q_), ar.io(w.v_), ar.io(w.L_), ar.io(w.omega_);
@@ -426,7 +431,7 @@ struct WorldCheckpoint {
     ar.tag("counters");
     auto& st = w.stats_;
     ar.io(st.listed_pairs), ar.io(st.listed_contacts), ar.io(st.active_contacts),
-        ar.io(st.rebuilds);
+        ar.io(st.rebuilds), ar.io(st.dt_min), ar.io(st.dt_max);
     auto& d = w.diag_;
     ar.io(d.non_finite), ar.io(d.excessive_overlaps), ar.io(d.lost_contacts);
     ar.io(d.first_step), ar.io(d.first_time), ar.io(d.first_what);

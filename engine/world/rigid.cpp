@@ -89,6 +89,7 @@ void World::dissolve_rigid_groups() {
   gq_.clear();
   x_ref_.clear();  // their pairs join the contact search again
   forces_ready_ = false;
+  omega_b2_ = -1;  // the members' bonds are springs again: their modes count
 }
 
 void World::place_members(int g) {

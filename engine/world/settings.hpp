@@ -23,6 +23,11 @@ struct WorldSettings {
 
   // Time integration.
   double dt = 1e-6;                // time step (s)
+  // > 0: adaptive time step. After every step dt becomes this fraction of
+  // 2 / omega_max, omega_max bounded from the bonds and the contacts active now,
+  // growing by at most 5 % per step (World::choose_adaptive_dt, timestep.cpp).
+  // 0: dt stays as set (-).
+  double adaptive_dt_fraction = 0;
   double numerical_damping = 0.0;  // Cundall damping of body resultants, [0, 1) (-)
   Vec3 gravity = Vec3(0, 0, -9.81);  // (m/s^2)
 

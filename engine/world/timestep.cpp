@@ -19,7 +19,7 @@
 
 namespace tube {
 
-double World::contact_omega2() const {
+double World::contact_omega2(bool single) const {
   const double k = std::max(settings_.kn, settings_.kt);
   double w2max = 0;
   for (int b = 0; b < body_count(); ++b) {
@@ -27,7 +27,7 @@ double World::contact_omega2() const {
     const Shape& s = shapes_[shape_[b]];
     const double density = mass_[b] / s.volume;
     const double mobility = 1.0 / mass_[b] + shape_rot_mobility_[shape_[b]] / density;
-    const double contacts = std::max<double>(static_cast<double>(s.vertices.size()), 6.0);
+    const double contacts = single ? 1.0 : std::max<double>(static_cast<double>(s.vertices.size()), 6.0);
     w2max = std::max(w2max, 2.0 * k * contacts * mobility);
   }
   // A rigid group: the same bound with the group's mass and inertia, its lever
@@ -54,9 +54,239 @@ double World::contact_omega2() const {
         }
       }
     }
-    w2max = std::max(w2max, 2.0 * k * std::max(contacts, 6) * (1.0 / gmass_[g] + worst));
+    w2max = std::max(w2max, 2.0 * k * (single ? 1 : std::max(contacts, 6)) * (1.0 / gmass_[g] + worst));
   }
   return w2max;
+}
+
+// --- adaptive time step --------------------------------------------------------
+//
+// The bound above must hold for any contacts a body may ever have: one per
+// vertex, each at its worst lever arm. The springs that act at a given step are
+// far fewer: those of the contacts that overlap. For a set of contacts,
+//
+//   K_c = sum_c k_c (G_a,c - G_b,c)^T (G_a,c - G_b,c),  G = [I, -[p_c - x]x]
+//       <= 2 sum_c k_c (G_a,c^T G_a,c + G_b,c^T G_b,c)          ((a-b)(a-b)^T <= 2aa^T + 2bb^T)
+//        = 2 blockdiag(D_b),  D_b = sum over b's contacts of k_c G^T G,
+//
+// with k_c = max(k_n, k_t) (k_n nn^T + k_t (I - nn^T) <= k_c I). So omega_c^2 =
+// lambda_max(M^-1 K_c) <= 2 max_b lambda_max(M_b^-1/2 D_b M_b^-1/2): one exact
+// 6 x 6 eigenvalue per body (per rigid group) instead of Gershgorin's sum. A
+// wall does not move, so its contacts count once.
+//
+// The contact point is not kept, only near what it is: that of a vertex contact
+// lies on the segment from the vertex to the other core, within rho = r_a + r_b
+// of the vertex (within r of it against a wall); that of an edge-edge contact
+// within rho of a point of each edge. G is affine in p, so with p = p0 + delta,
+// |delta| <= rho, and any t > 0,
+//   G(p)^T G(p) <= (1 + t) G(p0)^T G(p0) + (1 + 1/t) rho^2 [0 0; 0 I],
+// and a point of an edge [p0, p1] adds G(p0)^T G(p0) + G(p1)^T G(p1) (both end
+// points). Summed over a body's contacts and minimised over t:
+//   lambda <= (sqrt(lambda_main) + sqrt(sum k rho^2 / I_min))^2.
+// Bonds: omega_b from the exact cluster modes (bonds.cpp), and omega^2 <=
+// omega_b^2 + omega_c^2 (Weyl).
+//
+// With every contact in the neighbour list (contact_omega2_of(false)) the bound
+// holds until the next rebuild, but the list holds many more feature pairs than
+// ever touch at once (a sector of a dense sample lists ~40, of which a few
+// overlap), which gives a step barely above the fixed one. The adaptive step
+// (choose_adaptive_dt, after every step) uses the contacts active now: the
+// stiffest mode that really exists. Contacts that start during the next step are
+// not in it; one step of them costs no stability (instability needs omega dt > 2
+// over many steps, and dt_fraction = 0.4 keeps omega dt <= 0.8 for the modes
+// counted), and the step after counts them. The step grows by at most 5 % per
+// step, so a contact that comes and goes cannot pump it up, and drops at once.
+// One contact that is not there yet is always counted: the bound of a single
+// contact at the worst lever arm of the most mobile body (contact_omega2(true)),
+// so that a body in free flight does not take steps far too long for the contact
+// it is about to make (without it, falling shells bounce off the floor).
+// Whether results depend on it is measured, not assumed: bench/ runs with
+// dt_fraction halved.
+namespace {
+
+// Sums of one body's springs in the world frame about its centre of mass:
+// K0 = sum k, P1 = sum k p, J = sum k (|p|^2 I - p p^T).
+// e = sum k rho^2 (the spread of the contact points about the listed features).
+struct SpringSums {
+  double k0 = 0;
+  Vec3 p1 = Vec3::Zero();
+  Mat3 j = Mat3::Zero();
+  double e = 0;
+  void add(double k, const Vec3& p) {
+    k0 += k;
+    p1 += k * p;
+    j += k * (p.squaredNorm() * Mat3::Identity() - p * p.transpose());
+  }
+};
+
+// Largest eigenvalue of a symmetric 6 x 6 matrix by cyclic Jacobi rotations
+// (quadratic convergence; sweeps until the off-diagonal part is negligible).
+// Plain arrays: GCC 12 reports a false maybe-uninitialized inside Eigen's
+// AVX-512 tridiagonalisation for this size.
+double max_eigen6(double a[6][6]) {
+  for (int sweep = 0; sweep < 50; ++sweep) {
+    double off = 0, diag = 0;
+    for (int p = 0; p < 6; ++p) {
+      diag += a[p][p] * a[p][p];
+      for (int q = p + 1; q < 6; ++q) off += a[p][q] * a[p][q];
+    }
+    if (off <= 1e-30 * diag) break;
+    for (int p = 0; p < 5; ++p)
+      for (int q = p + 1; q < 6; ++q) {
+        if (a[p][q] == 0) continue;
+        const double theta = (a[q][q] - a[p][p]) / (2 * a[p][q]);
+        const double t = (theta >= 0 ? 1.0 : -1.0) / (std::abs(theta) + std::sqrt(theta * theta + 1));
+        const double c = 1 / std::sqrt(t * t + 1), s = t * c;
+        for (int k = 0; k < 6; ++k) {  // columns p, q
+          const double akp = a[k][p], akq = a[k][q];
+          a[k][p] = c * akp - s * akq;
+          a[k][q] = s * akp + c * akq;
+        }
+        for (int k = 0; k < 6; ++k) {  // rows p, q
+          const double apk = a[p][k], aqk = a[q][k];
+          a[p][k] = c * apk - s * aqk;
+          a[q][k] = s * apk + c * aqk;
+        }
+      }
+  }
+  double best = a[0][0];
+  for (int p = 1; p < 6; ++p) best = std::max(best, a[p][p]);
+  return best;
+}
+
+// lambda_max(M^-1/2 D M^-1/2) in the principal frame (R: principal -> world) of
+// a body of mass m and principal moments I, D = sum k G^T G from SpringSums.
+// With scaled coordinates v' = sqrt(m) v, w' = I^1/2 w, the displacement at p is
+// u = v'/sqrt(m) - [p]x S w', S = diag(I^-1/2); D' = sum k A^T A, A = [I/sqrt(m), -[p]x S].
+double scaled_max_eigen(const SpringSums& s, double m, const Vec3& inertia, const Mat3& R) {
+  const Vec3 p1 = R.transpose() * s.p1;
+  const Mat3 j = R.transpose() * s.j * R;
+  double sd[3];
+  for (int a = 0; a < 3; ++a) sd[a] = 1.0 / std::sqrt(inertia[a]);
+  const double sm = 1.0 / std::sqrt(m);
+  const double px[3][3] = {{0, -p1.z(), p1.y()}, {p1.z(), 0, -p1.x()}, {-p1.y(), p1.x(), 0}};
+  double d[6][6] = {};
+  for (int a = 0; a < 3; ++a) {
+    d[a][a] = s.k0 * sm * sm;
+    for (int b = 0; b < 3; ++b) {
+      d[a][3 + b] = d[3 + b][a] = -sm * px[a][b] * sd[b];
+      d[3 + a][3 + b] = sd[a] * j(a, b) * sd[b];
+    }
+  }
+  return max_eigen6(d);
+}
+
+}  // namespace
+
+double World::contact_omega2_of(bool active_only) const {
+  const int n = body_count();
+  const int ng = static_cast<int>(gmass_.size());
+  // Degrees of freedom: a free body, or a rigid group (index n + g); -1 = driven.
+  auto owner = [&](int b) { return driven_[b] ? -1 : (group_of_[b] >= 0 ? n + group_of_[b] : b); };
+  auto centre = [&](int o) -> const Vec3& { return o < n ? x_[o] : gx_[o - n]; };
+  // Scratch reused from call to call (this runs after every step).
+  static thread_local std::vector<SpringSums> sums;
+  sums.assign(n + ng, SpringSums{});
+  const double k = std::max(settings_.kn, settings_.kt);
+  auto add = [&](int b, double weight, const Vec3& p) {
+    const int o = owner(b);
+    if (o >= 0) sums[o].add(weight * k, p - centre(o));
+  };
+  auto spread = [&](int b, double weight, double rho) {
+    const int o = owner(b);
+    if (o >= 0) sums[o].e += weight * k * rho * rho;
+  };
+  for (const VertexContact& c : vcon_) {
+    if (active_only && !c.active) continue;
+    const Vec3& p = wv_[c.vertex];
+    const double rho = radius_[c.i] + radius_[c.j];
+    for (int b : {c.i, c.j}) add(b, 2.0, p), spread(b, 2.0, rho);
+  }
+  for (const EdgeContact& c : econ_) {
+    if (active_only && !c.active) continue;
+    const double rho = radius_[c.i] + radius_[c.j];
+    for (int e : {c.ea, c.eb}) {
+      const int b = e == c.ea ? c.i : c.j;
+      add(b, 2.0, wv_[edge_[e][0]]);
+      add(b, 2.0, wv_[edge_[e][1]]);
+      spread(b, 2.0, rho);
+    }
+  }
+  for (const WallContact& c : wall_contacts_) {
+    if (active_only && !c.active) continue;
+    add(c.body, 1.0, wv_[c.vertex]);
+    spread(c.body, 1.0, radius_[c.body]);
+  }
+
+  // Largest bound over the owners. lambda_main <= K0/m + tr(S J S) (the two
+  // diagonal blocks of a PSD matrix): the exact eigenproblem is solved only for
+  // owners whose cheap bound exceeds the best exact value found so far, starting
+  // from the owner of the largest cheap bound: a few per call, not one per body.
+  static thread_local std::vector<double> cheap;
+  cheap.assign(n + ng, 0.0);
+  auto props = [&](int o, double* m, Vec3* inertia, Mat3* R) {
+    if (o < n) {
+      *m = mass_[o], *inertia = inertia_[o], *R = q_[o].toRotationMatrix();
+    } else {
+      *m = gmass_[o - n], *inertia = ginertia_[o - n], *R = gq_[o - n].toRotationMatrix();
+    }
+  };
+  int top = -1;
+  for (int o = 0; o < n + ng; ++o) {
+    if (sums[o].k0 <= 0) continue;
+    double m;
+    Vec3 inertia;
+    Mat3 R;
+    props(o, &m, &inertia, &R);
+    const Mat3 jb = R.transpose() * sums[o].j * R;
+    const double main = sums[o].k0 / m + (jb.diagonal().array() / inertia.array()).sum();
+    const double spread2 = sums[o].e / inertia.minCoeff();
+    cheap[o] = std::pow(std::sqrt(main) + std::sqrt(spread2), 2);
+    if (top < 0 || cheap[o] > cheap[top]) top = o;
+  }
+  double best = 0;
+  auto exact = [&](int o) {
+    double m;
+    Vec3 inertia;
+    Mat3 R;
+    props(o, &m, &inertia, &R);
+    const double main = scaled_max_eigen(sums[o], m, inertia, R);
+    const double spread2 = sums[o].e / inertia.minCoeff();
+    best = std::max(best, std::pow(std::sqrt(main) + std::sqrt(spread2), 2));
+  };
+  if (top < 0) return 0;
+  exact(top);
+  for (int o = 0; o < n + ng; ++o)
+    if (o != top && cheap[o] > best) exact(o);
+  return best;
+}
+
+void World::choose_adaptive_dt() {
+  const double f = settings_.adaptive_dt_fraction;
+  if (!(f > 0)) return;
+  if (omega_b2_ < 0) {
+    omega_b2_ = std::pow(time_step_estimate().omega_bonds, 2);
+    adaptive_.omega_new = std::sqrt(contact_omega2(true));
+  }
+  const double w2c = contact_omega2_of(true);
+  adaptive_.omega_bonds = std::sqrt(omega_b2_);
+  adaptive_.omega_contacts = std::sqrt(w2c);
+  const double w2 = omega_b2_ + w2c + adaptive_.omega_new * adaptive_.omega_new;
+  adaptive_.dt_stability = w2 > 0 ? f * 2.0 / std::sqrt(w2) : std::numeric_limits<double>::infinity();
+  // With no spring acting (free flight) stability sets no limit; the motion
+  // does: no point moves more than f x skin per step, so a contact begins with
+  // a small overlap, and a step never carries a body across the list's margin.
+  double vmax = 0;
+  const int n = body_count();
+  for (int b = 0; b < n; ++b) vmax = std::max(vmax, v_[b].norm() + omega_[b].norm() * bound_[b]);
+  for (const Wall& wl : walls_) vmax = std::max(vmax, wl.velocity.norm());
+  adaptive_.dt_motion = vmax > 0 && skin_ > 0 ? f * skin_ / vmax : std::numeric_limits<double>::infinity();
+  double dt = std::min(adaptive_.dt_stability, adaptive_.dt_motion);
+  dt = std::min(dt, 1.05 * settings_.dt);  // grow slowly (from the fixed bound at the start)
+  if (!std::isfinite(dt)) return;  // nothing moves and nothing touches: keep dt
+  settings_.dt = dt;
+  stats_.dt_min = stats_.dt_min > 0 ? std::min(stats_.dt_min, dt) : dt;
+  stats_.dt_max = std::max(stats_.dt_max, dt);
 }
 
 }  // namespace tube

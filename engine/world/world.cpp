@@ -282,6 +282,7 @@ void World::prepare() {
   if (!gmass_.empty()) sum_group_forces();
   apply_bond_breaks();
   forces_ready_ = true;
+  choose_adaptive_dt();  // when on: the first step's dt, from the contacts of the start
 }
 
 void World::step() {
@@ -359,6 +360,8 @@ void World::step() {
   // Interfaces whose yield function reached 0 under this step's forces break
   // now: the forces of the step were computed with every bond in place.
   apply_bond_breaks();
+  // The next step's dt (when adaptive) from the contacts of the new state.
+  choose_adaptive_dt();
   lap(&StepProfile::breaks);
   if (prof) ++profile_.steps;
   if (bad > 0) {

@@ -128,6 +128,18 @@ struct StepStats {
   std::int64_t listed_contacts = 0;   // vertex + edge + wall contacts listed
   std::int64_t active_contacts = 0;   // body-body + wall contacts overlapping
   std::int64_t rebuilds = 0;          // neighbour-list rebuilds so far
+  // Adaptive time step (WorldSettings::adaptive_dt_fraction > 0): the smallest
+  // and largest dt chosen so far (s; 0 = none chosen yet).
+  double dt_min = 0, dt_max = 0;
+};
+
+// The adaptive time step's last choice (World::choose_adaptive_dt).
+struct AdaptiveStep {
+  double omega_bonds = 0;     // fastest bonded mode at the start (rad/s)
+  double omega_contacts = 0;  // bound from the contacts active at the last step (rad/s)
+  double omega_new = 0;       // bound of one more contact, always counted (rad/s)
+  double dt_stability = 0;    // fraction x 2 / sqrt(omega_bonds^2 + omega_contacts^2) (s)
+  double dt_motion = 0;       // fraction x skin / fastest point speed (s)
 };
 
 // Bonds (paper section 2.1, Fig. 2b, Eqs. 2.1-2.2; DESIGN.md section 2). Two
@@ -257,6 +269,7 @@ class World {
   double max_overlap() const;
   const StepStats& stats() const { return stats_; }
   const StepProfile& profile() const { return profile_; }
+  const AdaptiveStep& adaptive_step() const { return adaptive_; }
   const Diagnostics& diagnostics() const { return diag_; }
   const std::vector<VertexContact>& vertex_contacts() const { return vcon_; }
   const std::vector<EdgeContact>& edge_contacts() const { return econ_; }
@@ -331,7 +344,12 @@ class World {
     return group_of_[i] >= 0 && group_of_[i] == group_of_[j];
   }
   // Bound on omega_max^2 of the contact springs (rad^2/s^2), timestep.cpp.
-  double contact_omega2() const;
+  // single: the bound of one contact instead of one per vertex.
+  double contact_omega2(bool single = false) const;
+  // Bound on omega_max^2 of the contacts active now (active_only) or of every
+  // contact in the neighbour list, and the adaptive step (timestep.cpp).
+  double contact_omega2_of(bool active_only) const;
+  void choose_adaptive_dt();
   void apply_bond_breaks();  // after every force of the step: phi >= 0 breaks interfaces
   void index_bonds();        // per-body bond lists and bonded partners
   // Per body: the lowest body of its component of the intact-bond graph
@@ -377,6 +395,11 @@ class World {
   double spring_dt_ = 0;
   std::int64_t step_ = 0;
   double time_ = 0;
+  // omega_bonds^2 of the adaptive step (rad^2/s^2), computed once (< 0: not yet):
+  // breaks only lower the true value, and a value recomputed from a deformed
+  // state would change the bits of a resumed run.
+  double omega_b2_ = -1;
+  AdaptiveStep adaptive_;
 
   // Read-only after setup.
   std::vector<Shape> shapes_;
