@@ -15,7 +15,8 @@ class HttplibTransport : public Transport {
       : origin_(server.origin()), base_(server.base_path), client_(origin_) {
     client_.set_connection_timeout(kConnectTimeoutS);
     client_.set_read_timeout(kReadTimeoutS);
-    client_.set_keep_alive(true);
+    // No keep-alive: a command makes a handful of requests, and a connection the
+    // server closed while idle (its keep-alive timeout) would fail the next one.
     if (!token.empty()) headers_.emplace("Authorization", "Bearer " + token);
     headers_.emplace("User-Agent", std::string("demctl/") + TUBE_VERSION);
   }

@@ -7,7 +7,7 @@ source "$(dirname "$0")/lib/server.bash" "$1"
 
 token() {  # token NAME [--admin]: the new token, as `dem-server token add` prints it
   local t
-  t=$("$bin/dem-server" token add "$@" --data "$work/data" 2>>"$work/server.log" | tail -1) ||
+  t=$("$bin/dem-server" token add "$@" --data "$work/data" 2>>"$work/server.log") ||
     fail "dem-server token add $* failed"
   [[ -n "$t" ]] || fail "dem-server token add $* printed no token"
   printf '%s' "$t"

@@ -25,7 +25,9 @@ id=$(cat "$work/out")
 [[ "$id" =~ ^[0-9a-f]{32}$ ]] || fail "submit --wait printed '$id', not a run id"
 grep -q 'succeeded' "$work/err" || fail "no progress line with 'succeeded' on stderr: $(cat "$work/err")"
 
-demctl list --state succeeded | grep -q "^$id  radial  succeeded  100.0%" || fail "demctl list does not show $id"
+# (outputs go to files before grep: `grep -q` quitting early would break the pipe under pipefail)
+demctl list --state succeeded >"$work/list.txt"
+grep -q "^$id  radial  succeeded  100.0%" "$work/list.txt" || fail "demctl list does not show $id: $(cat "$work/list.txt")"
 demctl list --json | jq -e --arg id "$id" '.runs[0].id == $id' >/dev/null || fail "demctl list --json"
 demctl show "$id" | jq -e '.state == "succeeded" and .summary.peak_force > 0' >/dev/null || fail "demctl show"
 
@@ -37,8 +39,9 @@ demctl history "$id" | jq -e '.rows | length > 10' >/dev/null || fail "demctl hi
 (cd "$work" && demctl download "$id" 2>/dev/null) || fail "demctl download"
 [[ "$(head -c 4 "$work/$id.h5" | od -An -tx1 | tr -d ' \n')" == "89484446" ]] || fail "$id.h5 is not HDF5"
 demctl download "$id" -o "$work/copy.h5" 2>/dev/null && cmp -s "$work/$id.h5" "$work/copy.h5" || fail "download -o"
-ls "$work" | grep -q '\.part-' && fail "a download left its temporary file"
-demctl log "$id" | grep -q 'radial' || fail "demctl log"
+compgen -G "$work/*.part-*" >/dev/null && fail "a download left its temporary file"
+demctl log "$id" >"$work/run.log"
+grep -q 'radial' "$work/run.log" || fail "demctl log"
 expect_rc 0 demctl watch "$id"
 [[ "$(tail -1 "$work/out")" == "state succeeded" ]] || fail "watch of a finished run: $(cat "$work/out")"
 

@@ -50,7 +50,8 @@ curl -sS --max-time 10 "$server/runs/$id/log" >"$work/run.log"
 curl -sS --max-time 10 -N "$server/runs/$id/events" >"$work/events.txt" || fail "GET /runs/$id/events did not end"
 grep -q '^event: state' "$work/events.txt" && grep -q '"state":"succeeded"' "$work/events.txt" ||
   fail "the events of a finished run lack its state: $(head -c 300 "$work/events.txt")"
-curl -sS --max-time 10 "$server/metrics" | grep -q '^tube_runs{state="succeeded"} 1' ||
+curl -sS --max-time 10 "$server/metrics" >"$work/metrics.txt"
+grep -q '^tube_runs{state="succeeded"} 1' "$work/metrics.txt" ||
   fail "/metrics does not count the succeeded run"
 
 # --- errors: problem+json ---

@@ -30,8 +30,10 @@ fi
 wait_for_state "$dep" succeeded 90
 curl -sS --max-time 10 "$server/runs/$dep" | jq -e '.summary.at_rest == true and .summary.number_density > 0' >/dev/null ||
   fail "the deposition's summary has no at_rest / number_density"
-curl -sS --max-time 30 "$server/runs/$dep/history?format=csv&columns=time,packing_height,void_ratio,void_ratio_star" |
-  head -1 | grep -qx 'time,packing_height,void_ratio,void_ratio_star' || fail "deposition history columns"
+curl -sS --max-time 30 "$server/runs/$dep/history?format=csv&columns=time,packing_height,void_ratio,void_ratio_star" \
+  >"$work/dep.csv"
+[[ "$(head -1 "$work/dep.csv")" == "time,packing_height,void_ratio,void_ratio_star" ]] ||
+  fail "deposition history header: $(head -1 "$work/dep.csv")"
 
 oed=$(submit "$work/oedometer.json")
 [[ "$oed" =~ ^[0-9a-f]{32}$ ]] || fail "the oedometer on sample $dep was not accepted"
