@@ -19,6 +19,7 @@ WorldSettings world_settings(const RunSpec& spec) {
   w.wall_friction = spec.contact.wall_friction;
   w.normal_damping = spec.contact.normal_damping;
   w.max_overlap_fraction = spec.contact.max_overlap;
+  if (spec.contact.neighbor_skin) w.neighbor_skin = *spec.contact.neighbor_skin;
   w.numerical_damping = spec.time.numerical_damping;
   w.gravity = spec.kind == "radial"       ? spec.radial.gravity
               : spec.kind == "deposition" ? spec.deposition.gravity

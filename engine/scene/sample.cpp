@@ -242,6 +242,9 @@ WorldSettings deposition_settings(const RunSpec& spec, const DepositionSpec& d) 
   WorldSettings ws = world_settings(spec);
   ws.gravity = d.gravity;
   ws.friction = d.friction;
+  // Falling shells: list rebuilds dominate the cost; a wider skin makes them
+  // rarer (measured on sample 6: 4.4x fewer, 1.6x faster overall at r).
+  if (!spec.contact.neighbor_skin) ws.neighbor_skin = spec.shell.rounding_radius;
   ws.bonds_breakable = false;  // the paper raises f* so that nothing breaks (section 3.1)
   if (!spec.time.dt) ws.dt = 1.0;
   return ws;
@@ -491,6 +494,8 @@ SampleScene build_oedometer(const RunSpec& spec, std::ostream& log) {
   }
   World& w = *out.scene.world;
   w.dissolve_rigid_groups();  // the shells are 12 bonded sectors again
+  // The compression's skin (an inline deposition ran with its own, wider one).
+  w.set_neighbor_skin(spec.contact.neighbor_skin.value_or(0.2 * spec.shell.rounding_radius));
   w.settings().friction = o.friction;
   w.settings().bonds_breakable = true;
   Wall top;

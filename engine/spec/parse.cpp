@@ -614,6 +614,7 @@ void fill_common(const json& r, RunSpec& spec) {
   spec.contact.wall_friction = c.at("wall_friction").get<double>();
   spec.contact.normal_damping = c.at("normal_damping").get<double>();
   spec.contact.max_overlap = c.at("max_overlap").get<double>();
+  if (const auto it = c.find("neighbor_skin"); it != c.end()) spec.contact.neighbor_skin = it->get<double>();
 
   const json& b = r.at("bond");
   spec.bond.kI = b.at("kI").get<double>();

@@ -22,6 +22,7 @@ struct ContactSettings {
   double wall_friction = 0.3;    // Coulomb coefficient mu against walls (-)
   double normal_damping = 0.0;   // damping ratio zeta of the normal dashpot (-)
   double max_overlap = 1.0;      // monitor: overlap / smaller rounding radius that fails a run (-)
+  std::optional<double> neighbor_skin;  // neighbour-list skin (m); absent: the kind's default
 };
 
 // Bond law of the paper, Eqs. 2.1 and 2.2 (used from the shells issue on).

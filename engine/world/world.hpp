@@ -327,6 +327,13 @@ class World {
   int fragment_count() const;
   // Neighbour-list skin in use (m); 0 before the first rebuild.
   double skin() const { return skin_; }
+  // A new skin (m, > 0) from the next step on (the list is rebuilt with it).
+  void set_neighbor_skin(double skin) {
+    settings_.neighbor_skin = skin;
+    skin_ = skin;
+    x_ref_.clear();
+    forces_ready_ = false;
+  }
 
  private:
   void update_features();                 // world positions of vertices, normals
