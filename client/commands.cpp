@@ -136,10 +136,9 @@ class Follower {
           for (const SseEvent& e : parser.feed(chunk)) {
             const json data = json::parse(e.data, nullptr, false);
             if (!data.is_object()) continue;
-            RunStatus s = status_of(data);
-            if (s.progress < 0 && e.type == "progress" && data.contains("value") && data["value"].is_number())
-              s.progress = data["value"].get<double>();
-            apply(s, data);
+            // "state" events carry state (and progress, error); "progress" events the
+            // engine's fraction and eta_seconds; engine events neither.
+            apply(status_of(data), data);
             if (is_final_state(status_.state)) return false;
           }
           return true;
