@@ -226,6 +226,9 @@ class World {
   // bounded from every stiffness that can act on a body (see timestep.cpp).
   double critical_time_step() const { return time_step_estimate().dt; }
   TimeStepEstimate time_step_estimate() const;
+  // Bound on omega_max^2 (rad^2/s^2) of the contacts active now (active_only) or
+  // of every contact in the neighbour list: what the adaptive step uses.
+  double contact_omega2_of(bool active_only) const;
 
   // --- stepping --------------------------------------------------------------
   // Computes the contacts and forces of the current state (done by the first
@@ -353,9 +356,7 @@ class World {
   // Bound on omega_max^2 of the contact springs (rad^2/s^2), timestep.cpp.
   // single: the bound of one contact instead of one per vertex.
   double contact_omega2(bool single = false) const;
-  // Bound on omega_max^2 of the contacts active now (active_only) or of every
-  // contact in the neighbour list, and the adaptive step (timestep.cpp).
-  double contact_omega2_of(bool active_only) const;
+  // The adaptive step (timestep.cpp).
   void choose_adaptive_dt();
   void apply_bond_breaks();  // after every force of the step: phi >= 0 breaks interfaces
   void index_bonds();        // per-body bond lists and bonded partners
