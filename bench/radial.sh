@@ -4,7 +4,8 @@
 # rupture (peak) force, plate displacement at the peak, initial stiffness,
 # fragments, steps and wall time.
 #   default          {"kind": "radial"}
-#   dt/2             half the default time step
+#   dt/2             every (adaptive) step half as long: time.dt_fraction 0.2
+#   fixed-dt         one step for the whole run, from the bound for any contacts
 #   sector           the middle of a sector under the plates (not a cut plane)
 #   zeta=0|0.3       normal damping ratio of contacts and bonds
 #   alpha=0|0.3      Cundall numerical damping
@@ -33,10 +34,9 @@ print(s["dt"], file=open(sys.argv[2], "w"))' "$1" "$work/dt"
 }
 
 run default 1 '{"kind":"radial"}'
-dt="$(cat "$work/dt")"
-half="$(python3 -c "print($dt / 2)")"
 run default 2 '{"kind":"radial"}'
-run "dt/2" 1 "{\"kind\":\"radial\",\"time\":{\"dt\":$half}}"
+run "dt/2" 1 '{"kind":"radial","time":{"dt_fraction":0.2}}'
+run fixed-dt 1 '{"kind":"radial","time":{"adaptive":false}}'
 run sector 1 '{"kind":"radial","radial":{"orientation":"sector_under_plates"}}'
 run "zeta=0" 1 '{"kind":"radial","contact":{"normal_damping":0}}'
 run "zeta=0.3" 1 '{"kind":"radial","contact":{"normal_damping":0.3}}'
