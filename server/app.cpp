@@ -4,6 +4,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -148,15 +149,19 @@ int serve(const ServerConfig& cfg) {
   httplib::Server svr;
   HttpApi api(*store, exec, hub, metrics, c, info);
   api.install(svr);
-  if (!svr.bind_to_port(c.host, c.port)) {
+  // --port 0: the kernel picks a free port (tests); the log line below names it.
+  const int port = c.port == 0 ? svr.bind_to_any_port(c.host) : (svr.bind_to_port(c.host, c.port) ? c.port : -1);
+  if (port <= 0) {
     std::cerr << "dem-server: cannot listen on " << c.host << ":" << c.port << " (in use, or not an address here)\n";
     return 1;
   }
+  c.port = port;
   exec.start();
+  std::atomic<bool> signalled{false};
   std::thread signals([&] {
     int sig = 0;
     sigwait(&stop_signals, &sig);
-    if (sig == 0) return;
+    signalled = true;
     std::cerr << "dem-server: " << (sig == SIGTERM ? "SIGTERM" : "SIGINT")
               << ": stopping (running runs are checkpointed and resume at the next start)\n";
     hub.shutdown();
@@ -169,10 +174,8 @@ int serve(const ServerConfig& cfg) {
   hub.shutdown();
   exec.stop();
   // The signal thread is still in sigwait when listen ended for another reason.
-  if (signals.joinable()) {
-    pthread_kill(signals.native_handle(), SIGTERM);
-    signals.join();
-  }
+  if (!signalled) pthread_kill(signals.native_handle(), SIGTERM);
+  signals.join();
   std::cerr << "dem-server: stopped\n";
   return 0;
 }

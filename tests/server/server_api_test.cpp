@@ -56,7 +56,7 @@ std::string raw_request(int port, const std::string& request) {
 
 }  // namespace
 
-TEST(ServerApi, ErrorCodesAreProblemDocuments) {
+TEST(server_api, ErrorCodesAreProblemDocuments) {
   TempDir dir;
   Server srv(dir.path() / "data", {"--max-body", "65536", "--max-shells", "10", "--max-queued-per-user", "2"});
   auto c = srv.client();
@@ -152,7 +152,7 @@ TEST(ServerApi, ErrorCodesAreProblemDocuments) {
   EXPECT_NE(m->body.find("tube_queue_depth 0"), std::string::npos) << m->body;
 }
 
-TEST(ServerApi, RefusesToListenBeyondLoopbackWithoutTokens) {
+TEST(server_api, RefusesToListenBeyondLoopbackWithoutTokens) {
   TempDir dir;
   const auto r = run_server_command({"--data", (dir.path() / "d").string(), "--host", "0.0.0.0", "--port",
                                      std::to_string(free_port())},
@@ -164,7 +164,7 @@ TEST(ServerApi, RefusesToListenBeyondLoopbackWithoutTokens) {
   EXPECT_NE(bad.err.find("--workers"), std::string::npos) << bad.err;
 }
 
-TEST(ServerApi, TwoUsersCannotSeeEachOthersRuns) {
+TEST(server_api, TwoUsersCannotSeeEachOthersRuns) {
   TempDir dir;
   const fs::path data = dir.path() / "data";
   const auto ann = run_server_command({"token", "add", "ann", "--data", data.string()}, dir.path());
@@ -202,7 +202,7 @@ TEST(ServerApi, TwoUsersCannotSeeEachOthersRuns) {
   expect_problem(r, 422);
 }
 
-TEST(ServerApi, ManyConcurrentRequestsAllAnswered) {
+TEST(server_api, ManyConcurrentRequestsAllAnswered) {
   TempDir dir;
   Server srv(dir.path() / "data");
   auto c0 = srv.client();
@@ -237,7 +237,7 @@ TEST(ServerApi, ManyConcurrentRequestsAllAnswered) {
             << " s (" << kThreads * kPerThread / s << " requests/s)\n";
 }
 
-TEST(ServerApi, FiftySseListenersDoNotStarveOtherRequests) {
+TEST(server_api, FiftySseListenersDoNotStarveOtherRequests) {
   TempDir dir;
   Server srv(dir.path() / "data", {"--max-sse", "50", "--heartbeat", "0.5"});
   auto c = srv.client();
@@ -292,7 +292,7 @@ TEST(ServerApi, FiftySseListenersDoNotStarveOtherRequests) {
   EXPECT_GT(with_progress.load() + heartbeats.load(), 0);
 }
 
-TEST(ServerApi, OpenApiDocumentValidates) {
+TEST(server_api, OpenApiDocumentValidates) {
   TempDir dir;
   Server srv(dir.path() / "data");
   auto c = srv.client();

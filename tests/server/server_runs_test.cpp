@@ -58,7 +58,7 @@ void expect_results(httplib::Client& c, const std::string& id, const std::string
 
 }  // namespace
 
-TEST(ServerRuns, EachKindRunsToSuccess) {
+TEST(server_runs, EachKindRunsToSuccess) {
   TempDir dir;
   Server srv(dir.path() / "data", {"--workers", "2", "--max-threads", "1"});
   auto c = srv.client();
@@ -103,7 +103,7 @@ TEST(ServerRuns, EachKindRunsToSuccess) {
   EXPECT_EQ(c.Get(("/runs/" + radial).c_str())->status, 404);
 }
 
-TEST(ServerRuns, FailingRunIsFailedWithItsReason) {
+TEST(server_runs, FailingRunIsFailedWithItsReason) {
   TempDir dir;
   Server srv(dir.path() / "data");
   auto c = srv.client();
@@ -116,7 +116,7 @@ TEST(ServerRuns, FailingRunIsFailedWithItsReason) {
   EXPECT_EQ(c.Get("/health")->status, 200);  // the server goes on
 }
 
-TEST(ServerRuns, CancelQueuedAndRunning) {
+TEST(server_runs, CancelQueuedAndRunning) {
   TempDir dir;
   Server srv(dir.path() / "data");
   auto c = srv.client();
@@ -138,7 +138,7 @@ TEST(ServerRuns, CancelQueuedAndRunning) {
   EXPECT_EQ(wait_state(c, next, {"succeeded", "failed"})["state"], "succeeded");
 }
 
-TEST(ServerRuns, EventStreamDeliversProgressAndClosesAfterTheFinalState) {
+TEST(server_runs, EventStreamDeliversProgressAndClosesAfterTheFinalState) {
   TempDir dir;
   Server srv(dir.path() / "data");
   auto c = srv.client();
@@ -166,7 +166,7 @@ TEST(ServerRuns, EventStreamDeliversProgressAndClosesAfterTheFinalState) {
   EXPECT_NE(again.find("\"state\":\"succeeded\""), std::string::npos) << again;
 }
 
-TEST(ServerRuns, KillNineDuringARunLosesNothingAndResumes) {
+TEST(server_runs, KillNineDuringARunLosesNothingAndResumes) {
   TempDir dir;
   const fs::path data = dir.path() / "data";
   const int port = free_port();
@@ -208,7 +208,7 @@ TEST(ServerRuns, KillNineDuringARunLosesNothingAndResumes) {
   }
 }
 
-TEST(ServerRuns, GracefulStopRequeuesRunningRunsToResume) {
+TEST(server_runs, GracefulStopRequeuesRunningRunsToResume) {
   TempDir dir;
   const fs::path data = dir.path() / "data";
   std::string id;

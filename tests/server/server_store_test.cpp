@@ -38,7 +38,7 @@ RunRecord make_run(const std::string& owner = "local", const std::string& kind =
 
 }  // namespace
 
-TEST(Store, MigrationsRunOnceAndAreCounted) {
+TEST(server_store, MigrationsRunOnceAndAreCounted) {
   TempDir dir;
   const std::string db = (dir.path() / "server.db").string();
   {
@@ -56,7 +56,7 @@ TEST(Store, MigrationsRunOnceAndAreCounted) {
   }
 }
 
-TEST(Store, RefusesADatabaseFromANewerServer) {
+TEST(server_store, RefusesADatabaseFromANewerServer) {
   TempDir dir;
   const std::string db = (dir.path() / "server.db").string();
   { Store s(db); }
@@ -72,7 +72,7 @@ TEST(Store, RefusesADatabaseFromANewerServer) {
   }
 }
 
-TEST(Store, QueueIsOldestFirstAndListsNewestFirstWithPages) {
+TEST(server_store, QueueIsOldestFirstAndListsNewestFirstWithPages) {
   TempDir dir;
   Store s((dir.path() / "server.db").string());
   std::vector<std::string> ids;
@@ -109,7 +109,7 @@ TEST(Store, QueueIsOldestFirstAndListsNewestFirstWithPages) {
   EXPECT_EQ(counts.at("queued"), 2);
 }
 
-TEST(Store, HistoryBatchesAndResumeTruncation) {
+TEST(server_store, HistoryBatchesAndResumeTruncation) {
   TempDir dir;
   Store s((dir.path() / "server.db").string());
   RunRecord r = make_run();
@@ -143,7 +143,7 @@ TEST(Store, HistoryBatchesAndResumeTruncation) {
   EXPECT_EQ(s.history_count(r.id), 0);  // rows go with their run
 }
 
-TEST(Store, RestartRecoveryLeavesNothingRunning) {
+TEST(server_store, RestartRecoveryLeavesNothingRunning) {
   TempDir dir;
   ServerConfig cfg;
   cfg.data_dir = dir.path().string();
@@ -176,7 +176,7 @@ TEST(Store, RestartRecoveryLeavesNothingRunning) {
   EXPECT_EQ(s.count_by_state().at("running"), 0);
 }
 
-TEST(Store, TokensAreStoredAsHashesOnly) {
+TEST(server_store, TokensAreStoredAsHashesOnly) {
   TempDir dir;
   Store s((dir.path() / "server.db").string());
   s.add_token("ann", "hash-a", false, now_rfc3339());

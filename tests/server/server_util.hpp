@@ -96,7 +96,7 @@ inline Output run_server_command(const std::vector<std::string>& args, const fs:
 class Server {
  public:
   explicit Server(fs::path data, std::vector<std::string> extra = {}, int port = 0)
-      : data_(std::move(data)), extra_(std::move(extra)), port_(port ? port : free_port()) {
+      : data_(std::move(data)), extra_(std::move(extra)), port_(port) {
     start();
   }
   ~Server() { stop(); }
@@ -104,10 +104,15 @@ class Server {
   Server& operator=(const Server&) = delete;
 
   void start() {
+    // Port 0 unless one is given: the server binds a free port itself and names it
+    // in its log (no race between tests running in parallel).
     std::vector<std::string> args = {bin("dem-server").string(), "--data", data_.string(), "--port",
-                                     std::to_string(port_), "--checkpoint-every", "0.3", "--cancel-grace", "1"};
+                                     std::to_string(fixed_port_ ? fixed_port_ : 0), "--checkpoint-every", "0.3",
+                                     "--cancel-grace", "1"};
     args.insert(args.end(), extra_.begin(), extra_.end());
     log_ = data_.string() + ".server.log";
+    std::error_code ec;
+    const auto log_start = fs::exists(log_) ? fs::file_size(log_, ec) : 0;  // a restart appends
     pid_ = ::fork();
     if (pid_ == 0) {
       std::vector<char*> argv;
@@ -119,7 +124,23 @@ class Server {
       ::execv(argv[0], argv.data());
       ::_exit(127);
     }
-    // Ready when /health answers.
+    // The port from the log line, then ready when /health answers.
+    const std::string tag = "listening on http://127.0.0.1:";
+    for (int k = 0; k < 300; ++k) {
+      const std::string all = read_file(log_);
+      const std::string text = all.size() > log_start ? all.substr(log_start) : std::string();
+      const auto at = text.rfind(tag);
+      if (at != std::string::npos) {
+        port_ = std::atoi(text.c_str() + at + tag.size());
+        break;
+      }
+      int st = 0;
+      if (::waitpid(pid_, &st, WNOHANG) == pid_) {
+        pid_ = -1;
+        throw std::runtime_error("dem-server exited at start:\n" + text);
+      }
+      std::this_thread::sleep_for(20ms);
+    }
     httplib::Client c("127.0.0.1", port_);
     c.set_connection_timeout(0, 200000);
     for (int k = 0; k < 300; ++k) {
@@ -163,6 +184,7 @@ class Server {
   fs::path data_;
   std::vector<std::string> extra_;
   int port_;
+  int fixed_port_ = port_;
   pid_t pid_ = -1;
   std::string log_;
 };
