@@ -44,7 +44,9 @@ std::string raw_request(int port, const std::string& request) {
     if (n <= 0) break;
     off += static_cast<std::size_t>(n);
   }
-  ::shutdown(s, SHUT_WR);
+  // No shutdown(SHUT_WR): the request says Connection: close, the server ends it.
+  timeval tv{10, 0};
+  ::setsockopt(s, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
   std::string out;
   char buf[4096];
   ssize_t n;
