@@ -7,6 +7,7 @@ packages=(
   build-essential cmake ninja-build git pkg-config
   libeigen3-dev libhdf5-dev nlohmann-json3-dev libvalijson-dev
   libcpp-httplib-dev libsqlite3-dev libgtest-dev
+  curl jq   # the curl walk-through tests (tests/curl/) and the README examples
 )
 # npm: the server tests validate the OpenAPI document with an npm package. Only
 # when no npm is on the PATH (a Node.js install that bundles npm is kept as it is).

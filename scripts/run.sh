@@ -7,7 +7,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/deps.sh
-cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DTUBE_SERVICE=ON
 cmake --build build -j "$(nproc)"
 # Defaults first: options given on the command line come later and win.
 exec ./build/bin/dem-server --host 127.0.0.1 --port 8080 --data data/server "$@"
