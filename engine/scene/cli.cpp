@@ -189,6 +189,11 @@ int dem_main(int argc, char** argv) {
     run_spec(spec, opt);
   } catch (const SpecError& e) {
     return report_invalid(e, spec_path);
+  } catch (const RunInterrupted& e) {
+    // Already on stdout as an error line; the exit status of a process the
+    // signal killed, so a supervisor sees the same either way.
+    std::cerr << "dem: " << e.what() << "\n";
+    return 128 + e.signal();
   } catch (const RunFailed& e) {
     // The run driver has already written its {"type":"error"} line.
     std::cerr << "dem: run failed: " << e.what() << "\n";

@@ -1,6 +1,7 @@
 #include "scene/run.hpp"
 
 #include <chrono>
+#include <csignal>
 #include <cmath>
 #include <filesystem>
 #include <map>
@@ -33,6 +34,28 @@ std::string engine_version() {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+// SIGTERM / SIGINT during a run: the loop sees it at the top of its next
+// iteration (a consistent state), writes a checkpoint and stops, so that a job
+// service that stops its children loses no work.
+volatile std::sig_atomic_t g_stop_signal = 0;
+extern "C" void on_stop_signal(int sig) { g_stop_signal = sig; }
+
+struct StopSignals {
+  struct sigaction old_term {}, old_int {};
+  StopSignals() {
+    g_stop_signal = 0;
+    struct sigaction sa {};
+    sa.sa_handler = on_stop_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGTERM, &sa, &old_term);
+    sigaction(SIGINT, &sa, &old_int);
+  }
+  ~StopSignals() {
+    sigaction(SIGTERM, &old_term, nullptr);
+    sigaction(SIGINT, &old_int, nullptr);
+  }
+};
 
 Snapshot take_snapshot(const World& w) {
   Snapshot s;
@@ -339,7 +362,22 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
     driver->observe(w);
   }
   bool first_iteration = true;
+  const StopSignals stop_signals;
   for (;;) {
+    if (g_stop_signal != 0) {
+      const int sig = g_stop_signal;
+      std::ostringstream os;
+      os << "stopped by signal " << sig << " at step " << w.step_count() << " (t = " << w.time()
+         << " s)";
+      if (opt.checkpoint_every_s > 0) {
+        save_checkpoint();
+        os << "; checkpoint " << ckpt_path << " written: --resume continues from here";
+      } else {
+        os << "; no checkpoint (--checkpoint-every 0)";
+      }
+      sink.error(os.str(), {{"step", w.step_count()}, {"time", w.time()}, {"signal", sig}});
+      throw RunInterrupted(os.str(), sig);
+    }
     // A checkpoint holds the state at the top of an iteration, before its step's
     // records: a resumed run starts exactly here.
     if (opt.checkpoint_every_s > 0 && !first_iteration &&

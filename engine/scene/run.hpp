@@ -35,8 +35,21 @@ class RunFailed : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// A run stopped by SIGTERM or SIGINT: it wrote a checkpoint at the top of its
+// next iteration (when checkpoints are on) and stopped; `--resume` continues it
+// bit-identically. signal() is the signal's number.
+class RunInterrupted : public std::runtime_error {
+ public:
+  RunInterrupted(const std::string& what, int signal) : std::runtime_error(what), signal_(signal) {}
+  int signal() const { return signal_; }
+
+ private:
+  int signal_;
+};
+
 // Runs a validated spec to completion and returns its summary. Throws SpecError
-// for semantic errors found while building, RunFailed when the run fails.
+// for semantic errors found while building, RunFailed when the run fails,
+// RunInterrupted when SIGTERM or SIGINT stopped it.
 nlohmann::json run_spec(const RunSpec& spec, const RunOptions& options);
 
 // Engine version string ("0.1.0 (git abc1234)").

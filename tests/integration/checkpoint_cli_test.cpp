@@ -67,6 +67,37 @@ void expect_same_results(const fs::path& a, const fs::path& b) {
     EXPECT_EQ(sa[key], sb[key]) << key;
 }
 
+// SIGTERM (a job service stopping its children): the run writes a checkpoint at
+// once, exits with 128 + 15, and the resumed run gives the bits of one that ran
+// through. No periodic checkpoint can be due: --checkpoint-every is an hour.
+TEST(Checkpoint, TerminatedRunCheckpointsAtOnceAndResumesToTheSameBits) {
+  TempDir dir;
+  const fs::path spec = write_spec(dir, "radial.json", {{"kind", "radial"}});
+  const CliResult through =
+      run_dem({"run", spec.string(), "--out", (dir / "through").string(), "--threads", "1",
+               "--checkpoint-every", "0"},
+              dir);
+  ASSERT_EQ(through.exit_code, 0) << through.describe();
+
+  const fs::path out = dir / "stopped";
+  const pid_t pid = start_dem({"run", spec.string(), "--out", out.string(), "--threads", "1",
+                               "--checkpoint-every", "3600"});
+  std::this_thread::sleep_for(std::chrono::milliseconds(800));
+  ASSERT_FALSE(fs::exists(out / "checkpoint"));
+  kill(pid, SIGTERM);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status)) << "the engine died of the signal instead of stopping";
+  EXPECT_EQ(WEXITSTATUS(status), 128 + SIGTERM);
+  ASSERT_TRUE(fs::exists(out / "checkpoint"));
+  EXPECT_FALSE(fs::exists(out / "result.h5"));
+
+  const CliResult resumed =
+      run_dem({"run", spec.string(), "--out", out.string(), "--threads", "1", "--resume"}, dir);
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.describe();
+  expect_same_results(dir / "through" / "result.h5", out / "result.h5");
+}
+
 TEST(Checkpoint, KilledAndResumedRunGivesTheSameBits) {
   TempDir dir;
   // The default radial run: ~265k steps, several seconds; a checkpoint every
