@@ -176,6 +176,40 @@ double scaled_max_eigen(const SpringSums& s, double m, const Vec3& inertia, cons
   return max_eigen6(d);
 }
 
+// Largest eigenvalue of a symmetric 3 x 3 matrix, closed form (the
+// trigonometric solution of the characteristic cubic; Smith 1961).
+double max_eigen3(const Mat3& a) {
+  const double p1 = a(0, 1) * a(0, 1) + a(0, 2) * a(0, 2) + a(1, 2) * a(1, 2);
+  const double q = a.trace() / 3;
+  if (p1 <= 1e-30 * q * q) return a.diagonal().maxCoeff();
+  const double p2 = (a(0, 0) - q) * (a(0, 0) - q) + (a(1, 1) - q) * (a(1, 1) - q) +
+                    (a(2, 2) - q) * (a(2, 2) - q) + 2 * p1;
+  const double p = std::sqrt(p2 / 6);
+  const Mat3 b = (a - q * Mat3::Identity()) / p;
+  const double r = std::clamp(b.determinant() / 2, -1.0, 1.0);
+  return q + 2 * p * std::cos(std::acos(r) / 3);
+}
+
+// An upper bound on lambda_max of the scaled 6 x 6 of scaled_max_eigen, for
+// pruning: for a PSD [a I, B; B^T, C], lambda_max <= the largest eigenvalue of
+// [[a, |B|], [|B|, c]], c = lambda_max(C) (closed form), |B| <= its Frobenius
+// norm. A relative margin of 1e-9 covers the round-off of the closed forms, so
+// no owner whose exact value could be the largest is skipped.
+double block_bound(const SpringSums& s, double m, const Vec3& inertia, const Mat3& R) {
+  const Vec3 p1 = R.transpose() * s.p1;
+  const Mat3 j = R.transpose() * s.j * R;
+  const Vec3 sd = inertia.cwiseSqrt().cwiseInverse();
+  const Mat3 c = sd.asDiagonal() * j * sd.asDiagonal();
+  const double a = s.k0 / m;
+  const double cmax = max_eigen3(c);
+  // B = -(1/sqrt(m)) [p1]x S: |B|_F^2 = (1/m) sum_ab ([p1]x)_ab^2 s_b^2.
+  const double b2 = (p1.y() * p1.y() + p1.z() * p1.z()) * sd.x() * sd.x() +
+                    (p1.x() * p1.x() + p1.z() * p1.z()) * sd.y() * sd.y() +
+                    (p1.x() * p1.x() + p1.y() * p1.y()) * sd.z() * sd.z();
+  const double half = 0.5 * (a - cmax);
+  return (0.5 * (a + cmax) + std::sqrt(half * half + b2 / m)) * (1 + 1e-9);
+}
+
 }  // namespace
 
 double World::contact_omega2_of(bool active_only) const {
@@ -185,45 +219,64 @@ double World::contact_omega2_of(bool active_only) const {
   auto owner = [&](int b) { return driven_[b] ? -1 : (group_of_[b] >= 0 ? n + group_of_[b] : b); };
   auto centre = [&](int o) -> const Vec3& { return o < n ? x_[o] : gx_[o - n]; };
   // Scratch reused from call to call (this runs after every step).
+  // Scratch reused from call to call (this runs after every step): only the
+  // owners touched are reset and visited, and only the pairs with an active
+  // contact (BodyPair::live) are scanned when active_only.
   static thread_local std::vector<SpringSums> sums;
-  sums.assign(n + ng, SpringSums{});
+  static thread_local std::vector<int> touched;
+  if (sums.size() != static_cast<size_t>(n + ng)) sums.assign(n + ng, SpringSums{});
+  touched.clear();
   const double k = std::max(settings_.kn, settings_.kt);
-  auto add = [&](int b, double weight, const Vec3& p) {
+  auto slot = [&](int b) -> SpringSums* {
     const int o = owner(b);
-    if (o >= 0) sums[o].add(weight * k, p - centre(o));
+    if (o < 0) return nullptr;
+    if (sums[o].k0 == 0 && sums[o].e == 0) touched.push_back(o);
+    return &sums[o];
   };
-  auto spread = [&](int b, double weight, double rho) {
-    const int o = owner(b);
-    if (o >= 0) sums[o].e += weight * k * rho * rho;
+  auto add = [&](int b, double weight, const Vec3& p, double rho) {
+    if (SpringSums* t = slot(b)) {
+      const int o = owner(b);
+      t->add(weight * k, p - centre(o));
+      t->e += weight * k * rho * rho;
+    }
   };
-  for (const VertexContact& c : vcon_) {
-    if (active_only && !c.active) continue;
+  auto vertex_contact = [&](const VertexContact& c) {
+    if (active_only && !c.active) return;
     const Vec3& p = wv_[c.vertex];
     const double rho = radius_[c.i] + radius_[c.j];
-    for (int b : {c.i, c.j}) add(b, 2.0, p), spread(b, 2.0, rho);
-  }
-  for (const EdgeContact& c : econ_) {
-    if (active_only && !c.active) continue;
+    for (int b : {c.i, c.j}) add(b, 2.0, p, rho);
+  };
+  // An edge contact: both end points of each edge (the spread once per edge).
+  auto edge_contact = [&](const EdgeContact& c) {
+    if (active_only && !c.active) return;
     const double rho = radius_[c.i] + radius_[c.j];
     for (int e : {c.ea, c.eb}) {
       const int b = e == c.ea ? c.i : c.j;
-      add(b, 2.0, wv_[edge_[e][0]]);
-      add(b, 2.0, wv_[edge_[e][1]]);
-      spread(b, 2.0, rho);
+      add(b, 2.0, wv_[edge_[e][0]], rho);
+      add(b, 2.0, wv_[edge_[e][1]], 0.0);
     }
+  };
+  if (active_only) {
+    for (const BodyPair& bp : pairs_) {
+      if (!bp.live) continue;
+      for (int q = bp.v0; q < bp.v1; ++q) vertex_contact(vcon_[q]);
+      for (int q = bp.e0; q < bp.e1; ++q) edge_contact(econ_[q]);
+    }
+  } else {
+    for (const VertexContact& c : vcon_) vertex_contact(c);
+    for (const EdgeContact& c : econ_) edge_contact(c);
   }
   for (const WallContact& c : wall_contacts_) {
     if (active_only && !c.active) continue;
-    add(c.body, 1.0, wv_[c.vertex]);
-    spread(c.body, 1.0, radius_[c.body]);
+    add(c.body, 1.0, wv_[c.vertex], radius_[c.body]);
   }
 
-  // Largest bound over the owners. lambda_main <= K0/m + tr(S J S) (the two
-  // diagonal blocks of a PSD matrix): the exact eigenproblem is solved only for
-  // owners whose cheap bound exceeds the best exact value found so far, starting
-  // from the owner of the largest cheap bound: a few per call, not one per body.
+  // Largest bound over the owners. The exact eigenproblem is solved only for
+  // owners whose cheap bound (block_bound) exceeds the best exact value found so
+  // far, starting from the owner of the largest cheap bound: a few per call, not
+  // one per body. The result is the same maximum whatever is pruned.
   static thread_local std::vector<double> cheap;
-  cheap.assign(n + ng, 0.0);
+  cheap.resize(touched.size());
   auto props = [&](int o, double* m, Vec3* inertia, Mat3* R) {
     if (o < n) {
       *m = mass_[o], *inertia = inertia_[o], *R = q_[o].toRotationMatrix();
@@ -231,19 +284,31 @@ double World::contact_omega2_of(bool active_only) const {
       *m = gmass_[o - n], *inertia = ginertia_[o - n], *R = gq_[o - n].toRotationMatrix();
     }
   };
+  // Tier 0, without the body's rotation: lambda_max(C) <= tr(J) / I_min and
+  // |B|_F^2 <= 2 |p1|^2 / (m I_min) in the same 2 x 2 bound as block_bound.
+  auto tier0 = [&](int o) {
+    const double m = o < n ? mass_[o] : gmass_[o - n];
+    const double imin = (o < n ? inertia_[o] : ginertia_[o - n]).minCoeff();
+    const SpringSums& q = sums[o];
+    const double a = q.k0 / m, c = q.j.trace() / imin;
+    const double half = 0.5 * (a - c);
+    const double main = 0.5 * (a + c) + std::sqrt(half * half + 2 * q.p1.squaredNorm() / (m * imin));
+    return std::pow(std::sqrt(main) + std::sqrt(q.e / imin), 2) * (1 + 1e-9);
+  };
   int top = -1;
-  for (int o = 0; o < n + ng; ++o) {
-    if (sums[o].k0 <= 0) continue;
+  for (size_t t = 0; t < touched.size(); ++t) {
+    cheap[t] = tier0(touched[t]);
+    if (top < 0 || cheap[t] > cheap[top]) top = static_cast<int>(t);
+  }
+  // Tier 1 (block_bound, with the rotation) for those tier 0 cannot rule out.
+  auto tier1 = [&](int o) {
     double m;
     Vec3 inertia;
     Mat3 R;
     props(o, &m, &inertia, &R);
-    const Mat3 jb = R.transpose() * sums[o].j * R;
-    const double main = sums[o].k0 / m + (jb.diagonal().array() / inertia.array()).sum();
-    const double spread2 = sums[o].e / inertia.minCoeff();
-    cheap[o] = std::pow(std::sqrt(main) + std::sqrt(spread2), 2);
-    if (top < 0 || cheap[o] > cheap[top]) top = o;
-  }
+    const double main = block_bound(sums[o], m, inertia, R);
+    return std::pow(std::sqrt(main) + std::sqrt(sums[o].e / inertia.minCoeff()), 2);
+  };
   double best = 0;
   auto exact = [&](int o) {
     double m;
@@ -254,10 +319,12 @@ double World::contact_omega2_of(bool active_only) const {
     const double spread2 = sums[o].e / inertia.minCoeff();
     best = std::max(best, std::pow(std::sqrt(main) + std::sqrt(spread2), 2));
   };
-  if (top < 0) return 0;
-  exact(top);
-  for (int o = 0; o < n + ng; ++o)
-    if (o != top && cheap[o] > best) exact(o);
+  if (top >= 0) {
+    exact(touched[top]);
+    for (size_t t = 0; t < touched.size(); ++t)
+      if (static_cast<int>(t) != top && cheap[t] > best && tier1(touched[t]) > best) exact(touched[t]);
+  }
+  for (int o : touched) sums[o] = SpringSums{};  // clean for the next call
   return best;
 }
 
