@@ -372,6 +372,11 @@ void Executor::execute(const RunRecord& rec) {
     } else if (type == "event") {
       batch.events.emplace_back(step, j.dump());
       hub_.publish(rec.id, "engine_event", j.dump());
+    } else if (type == "checkpoint") {
+      // Everything before this line precedes the checkpoint: commit it now, so
+      // a kill -9 of the server can only lose records the resumed child repeats
+      // (no gap in the stored history).
+      flush();
     } else if (type == "summary") {
       summary = j.dump();
     } else if (type == "error") {

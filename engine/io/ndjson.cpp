@@ -62,6 +62,10 @@ void NdjsonSink::history(const std::vector<std::string>& names, const std::vecto
 
 void NdjsonSink::event(const nlohmann::json& body) { write("event", nlohmann::ordered_json(body)); }
 
+void NdjsonSink::checkpoint(long step, double time) {
+  write("checkpoint", nlohmann::ordered_json{{"step", step}, {"time", time}});
+}
+
 void NdjsonSink::summary(const nlohmann::json& body) {
   write("summary", nlohmann::ordered_json(body));
 }

@@ -40,6 +40,10 @@ class NdjsonSink {
   // another key, e.g. {"event":"bond_break",...}); throws std::invalid_argument.
   void event(const nlohmann::json& body);
   void summary(const nlohmann::json& body);
+  // {"type":"checkpoint","step":...,"time":...}: a checkpoint holding the state at
+  // this step is on disk; a resumed run repeats every record from this step on,
+  // so a reader can commit what came before (the job service does).
+  void checkpoint(long step, double time);
   // {"type":"error","message":...} plus "where" when it is not null.
   void error(const std::string& message, const nlohmann::json& where = nullptr);
 

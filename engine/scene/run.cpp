@@ -371,6 +371,7 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
          << " s)";
       if (opt.checkpoint_every_s > 0) {
         save_checkpoint();
+        sink.checkpoint(w.step_count(), w.time());
         os << "; checkpoint " << ckpt_path << " written: --resume continues from here";
       } else {
         os << "; no checkpoint (--checkpoint-every 0)";
@@ -383,6 +384,7 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
     if (opt.checkpoint_every_s > 0 && !first_iteration &&
         Clock::now() - last_checkpoint >= std::chrono::duration<double>(opt.checkpoint_every_s)) {
       save_checkpoint();
+      sink.checkpoint(w.step_count(), w.time());
       last_checkpoint = Clock::now();
     }
     first_iteration = false;

@@ -17,7 +17,7 @@ namespace tube::cli_test {
 namespace {
 
 // Starts `dem args...` without waiting; stdout and stderr to /dev/null.
-pid_t start_dem(const std::vector<std::string>& args) {
+pid_t start_dem(const std::vector<std::string>& args, const std::string& stdout_path = "/dev/null") {
   std::vector<std::string> argv_s{dem_binary().string()};
   argv_s.insert(argv_s.end(), args.begin(), args.end());
   std::vector<char*> argv;
@@ -25,7 +25,7 @@ pid_t start_dem(const std::vector<std::string>& args) {
   argv.push_back(nullptr);
   posix_spawn_file_actions_t fa;
   posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&fa, 1, stdout_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
   pid_t pid = -1;
   const int rc = posix_spawn(&pid, argv_s[0].c_str(), &fa, nullptr, argv.data(), environ);
@@ -80,8 +80,10 @@ TEST(Checkpoint, TerminatedRunCheckpointsAtOnceAndResumesToTheSameBits) {
   ASSERT_EQ(through.exit_code, 0) << through.describe();
 
   const fs::path out = dir / "stopped";
+  const fs::path ndjson = dir / "stopped.ndjson";
   const pid_t pid = start_dem({"run", spec.string(), "--out", out.string(), "--threads", "1",
-                               "--checkpoint-every", "3600"});
+                               "--checkpoint-every", "3600"},
+                              ndjson.string());
   std::this_thread::sleep_for(std::chrono::milliseconds(800));
   ASSERT_FALSE(fs::exists(out / "checkpoint"));
   kill(pid, SIGTERM);
@@ -91,6 +93,13 @@ TEST(Checkpoint, TerminatedRunCheckpointsAtOnceAndResumesToTheSameBits) {
   EXPECT_EQ(WEXITSTATUS(status), 128 + SIGTERM);
   ASSERT_TRUE(fs::exists(out / "checkpoint"));
   EXPECT_FALSE(fs::exists(out / "result.h5"));
+  // The stream says so (a job service commits the records before it), then the
+  // error line with the signal.
+  std::ifstream lines(ndjson);
+  std::string line, last_two[2];
+  while (std::getline(lines, line)) last_two[0] = std::move(last_two[1]), last_two[1] = line;
+  EXPECT_EQ(last_two[0].rfind("{\"type\":\"checkpoint\",\"step\":", 0), 0u) << last_two[0];
+  EXPECT_NE(last_two[1].find("\"signal\":15"), std::string::npos) << last_two[1];
 
   const CliResult resumed =
       run_dem({"run", spec.string(), "--out", out.string(), "--threads", "1", "--resume"}, dir);
