@@ -300,25 +300,19 @@ double World::contact_omega2_of(bool active_only) const {
     cheap[t] = tier0(touched[t]);
     if (top < 0 || cheap[t] > cheap[top]) top = static_cast<int>(t);
   }
-  // Tier 1 (block_bound, with the rotation) for those tier 0 cannot rule out.
-  auto tier1 = [&](int o) {
+  // An owner's bound from a bound (or the exact value) of its 6 x 6: tier 1
+  // (block_bound) for those tier 0 cannot rule out, then the exact solve.
+  auto bound_with = [&](int o, double (*block)(const SpringSums&, double, const Vec3&, const Mat3&)) {
     double m;
     Vec3 inertia;
     Mat3 R;
     props(o, &m, &inertia, &R);
-    const double main = block_bound(sums[o], m, inertia, R);
+    const double main = block(sums[o], m, inertia, R);
     return std::pow(std::sqrt(main) + std::sqrt(sums[o].e / inertia.minCoeff()), 2);
   };
+  auto tier1 = [&](int o) { return bound_with(o, block_bound); };
   double best = 0;
-  auto exact = [&](int o) {
-    double m;
-    Vec3 inertia;
-    Mat3 R;
-    props(o, &m, &inertia, &R);
-    const double main = scaled_max_eigen(sums[o], m, inertia, R);
-    const double spread2 = sums[o].e / inertia.minCoeff();
-    best = std::max(best, std::pow(std::sqrt(main) + std::sqrt(spread2), 2));
-  };
+  auto exact = [&](int o) { best = std::max(best, bound_with(o, scaled_max_eigen)); };
   if (top >= 0) {
     exact(touched[top]);
     for (size_t t = 0; t < touched.size(); ++t)
