@@ -269,7 +269,7 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
   NdjsonSink sink(*opt.ndjson);
 
   log << "tube-dem " << engine_version() << ": " << driver->describe(w) << ", "
-      << omp_get_max_threads() << " threads\n";
+      << omp_get_max_threads() << (omp_get_max_threads() == 1 ? " thread\n" : " threads\n");
   if (adaptive) {
     log << "time step: adaptive, " << w.settings().adaptive_dt_fraction
         << " x 2 / omega_max, re-estimated after every step from the active contacts (fastest bonded mode "
@@ -361,6 +361,9 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
     w.prepare();  // contacts and forces of the initial state: history row 0
     driver->observe(w);
   }
+  // Rate and ETA count this process's steps only (a resumed run starts at its checkpoint).
+  const std::int64_t start_step = w.step_count();
+  const double start_fraction = driver->fraction(w);
   bool first_iteration = true;
   const StopSignals stop_signals;
   for (;;) {
@@ -415,9 +418,11 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
     if (now - last_progress >= std::chrono::duration<double>(opt.progress_interval_s) || done) {
       last_progress = now;
       const double elapsed = std::chrono::duration<double>(now - t0).count();
-      const double rate = elapsed > 0 ? static_cast<double>(s) / elapsed : 0;
+      const double rate = elapsed > 0 ? static_cast<double>(s - start_step) / elapsed : 0;
       const double frac = driver->fraction(w);
-      const double eta = frac > 0 && elapsed > 0 ? elapsed * (1 - frac) / frac : NAN;
+      const double eta = frac > start_fraction && elapsed > 0
+                             ? elapsed * (1 - frac) / (frac - start_fraction)
+                             : NAN;
       sink.progress(frac, s, w.time(), eta, rate);
     }
     if (done) break;
