@@ -1,6 +1,6 @@
 # dem-server: the REST job service (DESIGN.md sections 5-7). It links the spec
-# library (the same schemas and checks as the CLI) but never the physics: runs are
-# `dem run` child processes.
+# library (the same schemas and checks as the CLI) and the result-file reader (the
+# web page's snapshots) but never the physics: runs are `dem run` child processes.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 find_package(SQLite3 REQUIRED)
@@ -18,13 +18,22 @@ add_custom_command(
 
 add_library(tube_server STATIC
   app.cpp auth.cpp config.cpp executor.cpp http_api.cpp ids.cpp metrics.cpp problem.cpp
-  sha256.cpp sqlite.cpp sse.cpp store.cpp ${TUBE_EMBEDDED_CPP})
+  sha256.cpp sqlite.cpp sse.cpp store.cpp web.cpp ${TUBE_EMBEDDED_CPP})
 target_include_directories(tube_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(tube_server PRIVATE TUBE_SERVER_VERSION="${PROJECT_VERSION}")
-target_link_libraries(tube_server PUBLIC tube_spec PkgConfig::HTTPLIB SQLite::SQLite3 Threads::Threads
+target_link_libraries(tube_server PUBLIC tube_spec tube_io PkgConfig::HTTPLIB SQLite::SQLite3 Threads::Threads
                       nlohmann_json::nlohmann_json)
 
 add_executable(dem-server main.cpp)
 target_link_libraries(dem-server PRIVATE tube_server)
 # The server starts bin/dem (built by the same `cmake --build`); no target
 # dependency, so that the server builds while the engine is being edited.
+
+install(TARGETS dem-server dem RUNTIME DESTINATION bin)
+
+# The web page (server/web/): its files and vendored libraries into
+# <build>/share/tube-dem/web, dem-server's default --web-root.
+option(TUBE_WEB "Build dem-server's web page (needs npm at build time)" ON)
+if(TUBE_WEB)
+  include(${CMAKE_CURRENT_SOURCE_DIR}/web/web.cmake)
+endif()

@@ -44,7 +44,7 @@ const char* server_usage() {
          "             [--max-body BYTES (1048576)] [--max-shells N (5000)] [--max-bodies N (20000)]\n"
          "             [--max-queued-per-user N (20)] [--checkpoint-every S (60)] [--cancel-grace S (5)]\n"
          "             [--max-sse N (64)] [--http-threads N (max-sse + 32)] [--heartbeat S (15)]\n"
-         "             [--max-attempts N (3)]\n"
+         "             [--max-attempts N (3)] [--web-root DIR (../share/tube-dem/web beside dem-server)]\n"
          "  dem-server token add NAME [--admin] --data DIR     prints a new API token\n"
          "  dem-server token list --data DIR\n"
          "  dem-server token remove NAME --data DIR\n"
@@ -65,6 +65,7 @@ ServerConfig parse_server_args(const std::vector<std::string>& args) {
     else if (a == "--port") c.port = static_cast<int>(parse_int(a, value(), 0, 65535));
     else if (a == "--data") c.data_dir = value();
     else if (a == "--engine") c.engine = value();
+    else if (a == "--web-root") c.web_root = value();
     else if (a == "--workers") c.workers = static_cast<int>(parse_int(a, value(), 1, 256));
     else if (a == "--max-threads") c.max_threads = static_cast<int>(parse_int(a, value(), 1, 256));
     else if (a == "--max-body") c.max_body_bytes = static_cast<std::size_t>(parse_int(a, value(), 1024, 1L << 30));

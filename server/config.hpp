@@ -12,6 +12,7 @@ struct ServerConfig {
   int port = 8080;
   std::string data_dir = "data/server";  // server.db and runs/<id>/
   std::string engine;                    // the `dem` binary; "" = beside dem-server
+  std::string web_root;                  // the web page's files; "" = ../share/tube-dem/web beside dem-server
   int workers = 1;                       // runs executed at once
   int max_threads = 0;                   // OMP threads per run at most; 0 = nproc
   std::size_t max_body_bytes = 1 << 20;  // POST body limit (413)

@@ -16,6 +16,7 @@
 #include "embedded.hpp"
 #include "ids.hpp"
 #include "problem.hpp"
+#include "web.hpp"
 
 namespace tube::server {
 
@@ -103,6 +104,7 @@ HttpApi::HttpApi(Store& store, Executor& exec, EventHub& hub, Metrics& counters,
                  EngineInfo engine)
     : store_(store), exec_(exec), hub_(hub), metrics_(counters), cfg_(cfg), engine_(std::move(engine)),
       auth_(store) {
+  add_web_routes(*this);
   const std::string id = "/runs/([^/]+)";
   route("GET", "/health", [this](Ctx& c) { health(c); });
   route("GET", "/service-info", [this](Ctx& c) { service_info(c); });
@@ -120,8 +122,8 @@ HttpApi::HttpApi(Store& store, Executor& exec, EventHub& hub, Metrics& counters,
   route("GET", id + "/log", [this](Ctx& c) { log(c); });
 }
 
-void HttpApi::route(const std::string& method, const std::string& pattern, Handler h) {
-  routes_.push_back({method, std::regex(pattern), std::move(h)});
+void HttpApi::route(const std::string& method, const std::string& pattern, Handler h, bool open) {
+  routes_.push_back({method, std::regex(pattern), std::move(h), open});
 }
 
 void HttpApi::install(httplib::Server& svr) {
@@ -190,7 +192,7 @@ void HttpApi::dispatch(const std::string& method, const httplib::Request& req, h
         m = mm;
       }
     }
-    if (path != "/health") {
+    if (path != "/health" && !(hit && hit->open)) {
       const Caller caller = auth_.authenticate(req);  // 401 before anything is revealed
       if (allowed.empty()) throw HttpError(404, "no such resource: " + path + " (see /openapi.json)");
       if (allowed.count("GET")) allowed.insert("HEAD");
@@ -419,6 +421,7 @@ void HttpApi::submit(Ctx& c) {
                              " runs queued or running already (--max-queued-per-user): wait for one to finish")
         .header("Retry-After", "60");
   store_.insert_run(rec);
+  hub_.publish(rec.id, "state", json({{"id", rec.id}, {"state", rec.state}}).dump());  // for GET /events
   exec_.notify();
   c.res.set_header("Location", "/runs/" + rec.id);
   send_json(c.res, 201, run_json(rec));

@@ -61,8 +61,10 @@ class HttpApi {
     std::string method;
     std::regex pattern;
     Handler handler;
+    bool open = false;  // no token needed (the web page's static files, /health)
   };
-  void route(const std::string& method, const std::string& pattern, Handler h);
+  void route(const std::string& method, const std::string& pattern, Handler h, bool open = false);
+  friend void add_web_routes(HttpApi& api);  // web.cpp: the page, snapshots, /events
   void dispatch(const std::string& method, const httplib::Request& req, httplib::Response& res,
                 const httplib::ContentReader* reader);
   std::string read_body(Ctx& c);

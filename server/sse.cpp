@@ -1,5 +1,7 @@
 #include "sse.hpp"
 
+#include <algorithm>
+
 namespace tube::server {
 
 void EventHub::publish(const std::string& run_id, const std::string& event, const std::string& data, bool final) {
@@ -43,6 +45,23 @@ std::vector<HubMessage> EventHub::wait(const std::string& run_id, std::uint64_t 
     out = newer();
     return !out.empty() || stopping_;
   });
+  return out;
+}
+
+std::vector<std::pair<std::string, HubMessage>> EventHub::wait_any(std::uint64_t& cursor,
+                                                                   std::chrono::milliseconds timeout) {
+  std::unique_lock lock(m_);
+  std::vector<std::pair<std::string, HubMessage>> out;
+  auto newer = [&] {
+    if (seq_ <= cursor) return false;
+    for (const auto& [id, q] : runs_)
+      for (const HubMessage& msg : q)
+        if (msg.seq > cursor) out.emplace_back(id, msg);
+    std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.second.seq < b.second.seq; });
+    cursor = seq_;
+    return true;
+  };
+  if (!newer() && !stopping_) cv_.wait_for(lock, timeout, [&] { return newer() || stopping_; });
   return out;
 }
 

@@ -15,6 +15,7 @@
 #include <map>
 #include <mutex>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace tube::server {
@@ -35,6 +36,10 @@ class EventHub {
   std::uint64_t current_seq();
   // The run's messages with seq > after; waits up to `timeout` when there is none.
   std::vector<HubMessage> wait(const std::string& run_id, std::uint64_t after, std::chrono::milliseconds timeout);
+  // Every run's messages with seq > cursor, each with its run id, oldest first; waits
+  // up to `timeout` when there is none (GET /events, the web page's run list). The
+  // cursor moves to the newest seq (also past messages already pruned).
+  std::vector<std::pair<std::string, HubMessage>> wait_any(std::uint64_t& cursor, std::chrono::milliseconds timeout);
   // Wakes every listener (server stopping).
   void shutdown();
   bool stopping();

@@ -45,3 +45,29 @@ foreach(src ${client_tests})
   endif()
 endforeach()
 # ---- end tests/curl ----
+
+# ---- tests/web (issue 6): the web page end to end in headless Chromium (Debian's
+# chromium, driven by playwright-core from npm, installed by the web_e2e_setup
+# fixture into the build folder). Each test starts its own dem-server; one at a time
+# (each runs simulations and a browser on the shared cores). Screenshots land in
+# <build>/web-screenshots/.
+if(TARGET dem-server AND TARGET tube_web)
+  find_program(TUBE_NODE node)
+  set(web_e2e_dir ${CMAKE_BINARY_DIR}/web-e2e)
+  add_test(NAME web_e2e_setup
+           COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_CURRENT_SOURCE_DIR}/web -DDIR=${web_e2e_dir}
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/web/setup.cmake)
+  set_tests_properties(web_e2e_setup PROPERTIES FIXTURES_SETUP web_e2e LABELS web TIMEOUT 300)
+  foreach(pair "runlist:run list shows" "form:form submits" "plots:run pages draw" "view3d:3-D view renders"
+               "tokens:with tokens")
+    string(REPLACE ":" ";" p "${pair}")
+    list(GET p 0 name)
+    list(GET p 1 pattern)
+    add_test(NAME web_e2e_${name}
+             COMMAND ${TUBE_NODE} --test-name-pattern=${pattern} ${CMAKE_CURRENT_SOURCE_DIR}/web/e2e.mjs
+                     --server $<TARGET_FILE:dem-server> --modules ${web_e2e_dir}/node_modules
+                     --shots ${CMAKE_BINARY_DIR}/web-screenshots)
+    set_tests_properties(web_e2e_${name} PROPERTIES FIXTURES_REQUIRED web_e2e RESOURCE_LOCK tube_web_e2e
+                         SKIP_RETURN_CODE 77 TIMEOUT 400 LABELS web)
+  endforeach()
+endif()

@@ -1,0 +1,526 @@
+// dem-server's web page: the run list (live over GET /events), a run form generated
+// from the kind's JSON Schema, a page per run (spec, summary, log tail, downloads,
+// live plots of its history) and a 3-D view of its snapshots. Hash routes:
+//   #/                 runs            #/new[/<kind>]   submit a run
+//   #/runs/<id>        one run         #/runs/<id>/3d[/<snapshot>]   3-D view
+
+import { ApiError, downloadLink, getJson, getText, getToken, onUnauthorised, request, setToken, stream } from './api.js';
+import { duration, fill, fmt, h, when } from './dom.js';
+import { schemaForm } from './form.js';
+import { RunPlots } from './plots.js';
+
+const view = document.getElementById('view');
+const banner = document.getElementById('banner');
+const FINAL = new Set(['succeeded', 'failed', 'canceled']);
+let current = null; // { dispose() } of the page shown
+let serviceInfo = null;
+
+// ---- chrome: token field, banner, service info --------------------------------
+
+function say(text, kind = 'error') {
+  if (!text) {
+    banner.hidden = true;
+    return;
+  }
+  banner.className = `banner ${kind}`;
+  banner.textContent = text;
+  banner.hidden = false;
+}
+
+function problemText(e) {
+  if (e instanceof ApiError) return `${e.problem.title || 'Error'} (${e.status}): ${e.problem.detail || e.message}`;
+  return String(e?.message || e);
+}
+
+const tokenInput = document.getElementById('token');
+tokenInput.value = getToken();
+document.getElementById('token-form').addEventListener('submit', (ev) => {
+  ev.preventDefault();
+  setToken(tokenInput.value.trim());
+  say('');
+  loadServiceInfo();
+  route();
+});
+onUnauthorised((p) => {
+  say(`${p.detail || 'This server needs an API token'} — enter your token above (it stays in this tab only).`);
+  tokenInput.focus();
+});
+
+async function loadServiceInfo() {
+  try {
+    serviceInfo = await getJson('/service-info');
+    document.getElementById('version').textContent = `${serviceInfo.version} · engine ${serviceInfo.engine?.version || ''}`;
+    const who = serviceInfo.caller;
+    document.getElementById('whoami').textContent = who ? `as ${who.owner}${who.admin && getToken() ? ' (admin)' : ''}` : '';
+  } catch {
+    document.getElementById('whoami').textContent = '';
+  }
+}
+
+// ---- router -------------------------------------------------------------------
+
+function route() {
+  current?.dispose?.();
+  current = null;
+  const path = location.hash.replace(/^#/, '') || '/';
+  const parts = path.split('/').filter(Boolean).map(decodeURIComponent);
+  document.querySelectorAll('[data-nav]').forEach((a) => a.classList.toggle('active',
+    (parts[0] === 'new' && a.dataset.nav === 'new') || (!parts.length && a.dataset.nav === 'runs')));
+  if (!parts.length) current = runsPage();
+  else if (parts[0] === 'new') current = newRunPage(parts[1]);
+  else if (parts[0] === 'runs' && parts[1] && parts[2] === '3d') current = view3dPage(parts[1], parts[3]);
+  else if (parts[0] === 'runs' && parts[1]) current = runPage(parts[1]);
+  else {
+    fill(view, h('p', {}, 'No such page. ', h('a', { href: '#/' }, 'The runs')));
+  }
+}
+window.addEventListener('hashchange', route);
+
+function stateBadge(state) {
+  return h('span', { class: `state state-${state}`, 'data-state': state }, state);
+}
+
+function progressBar(p, state) {
+  const pct = Math.max(0, Math.min(1, p || 0)) * 100;
+  return h(
+    'span',
+    { class: 'progress', 'data-progress': String(p ?? 0), title: `${pct.toFixed(1)} %` },
+    h('span', { class: `bar ${FINAL.has(state) ? 'done' : ''}`, style: `width:${pct.toFixed(1)}%` }),
+    h('span', { class: 'pct' }, `${pct.toFixed(1)} %`),
+  );
+}
+
+function runDuration(r) {
+  if (!r.started_at) return '';
+  const end = r.finished_at ? new Date(r.finished_at) : new Date();
+  return duration((end - new Date(r.started_at)) / 1000);
+}
+
+async function cancelRun(id) {
+  try {
+    await request(`/runs/${id}/cancel`, { method: 'POST' });
+  } catch (e) {
+    say(problemText(e));
+  }
+}
+
+// ---- the run list ---------------------------------------------------------------
+
+function runsPage() {
+  const abort = new AbortController();
+  const runs = new Map(); // id -> run JSON
+  let order = [];
+  let next = null;
+  const filters = { state: '', kind: '' };
+  const tbody = h('tbody');
+  const live = h('span', { class: 'live muted', id: 'live' }, 'connecting…');
+  const more = h('button', { type: 'button', hidden: true }, 'Older runs');
+  const empty = h('p', { class: 'muted', hidden: true }, 'No runs yet. ', h('a', { href: '#/new' }, 'Submit one.'));
+  const sel = (name, values) => {
+    const s = h('select', { 'aria-label': name }, h('option', { value: '' }, `any ${name}`), ...values.map((v) => h('option', { value: v }, v)));
+    s.addEventListener('change', () => {
+      filters[name] = s.value;
+      load();
+    });
+    return s;
+  };
+  fill(view, 
+    h('section', { class: 'runs' },
+      h('div', { class: 'toolbar' }, h('h1', {}, 'Runs'), sel('state', ['queued', 'running', 'succeeded', 'failed', 'canceled']),
+        sel('kind', serviceInfo?.run_kinds || ['radial', 'deposition', 'oedometer', 'scene']), live, h('a', { class: 'button', href: '#/new' }, 'New run')),
+      h('table', { class: 'runs-table', id: 'runs' },
+        h('thead', {}, h('tr', {}, ...['Run', 'Kind', 'State', 'Progress', 'Owner', 'Started', 'Duration', ''].map((t) => h('th', {}, t)))),
+        tbody),
+      empty, more),
+  );
+
+  function row(r) {
+    const actions = h('td', { class: 'actions' });
+    if (!FINAL.has(r.state)) actions.append(h('button', { type: 'button', class: 'cancel', onclick: () => cancelRun(r.id) }, 'Cancel'));
+    return h('tr', { 'data-id': r.id, 'data-state': r.state },
+      h('td', {}, h('a', { href: `#/runs/${r.id}` }, r.name || r.id), r.name ? h('div', { class: 'muted id' }, r.id) : null),
+      h('td', {}, r.kind),
+      h('td', {}, stateBadge(r.state), r.error ? h('div', { class: 'error small', title: r.error }, r.error.slice(0, 80)) : null),
+      h('td', {}, progressBar(r.progress, r.state)),
+      h('td', {}, r.owner),
+      h('td', { title: r.created_at ? `submitted ${when(r.created_at)}` : '' }, when(r.started_at) || h('span', { class: 'muted' }, 'not yet')),
+      h('td', { class: 'duration' }, runDuration(r)),
+      actions);
+  }
+  function render() {
+    fill(tbody, ...order.map((id) => row(runs.get(id))));
+    empty.hidden = order.length > 0;
+    more.hidden = !next;
+  }
+  function q(extra = {}) {
+    const p = new URLSearchParams({ limit: '50', ...extra });
+    if (filters.state) p.set('state', filters.state);
+    if (filters.kind) p.set('kind', filters.kind);
+    return p;
+  }
+  let loading = null;
+  async function load() {
+    if (loading) return loading;
+    loading = (async () => {
+      try {
+        const out = await getJson(`/runs?${q()}`, { signal: abort.signal });
+        runs.clear();
+        out.runs.forEach((r) => runs.set(r.id, r));
+        order = out.runs.map((r) => r.id);
+        next = out.next_page_token;
+        render();
+      } catch (e) {
+        if (!abort.signal.aborted) say(problemText(e));
+      } finally {
+        loading = null;
+      }
+    })();
+    return loading;
+  }
+  more.addEventListener('click', async () => {
+    const out = await getJson(`/runs?${q({ page_token: next })}`);
+    out.runs.forEach((r) => {
+      runs.set(r.id, r);
+      order.push(r.id);
+    });
+    next = out.next_page_token;
+    render();
+  });
+  async function refreshOne(id) {
+    try {
+      const r = await getJson(`/runs/${id}`, { signal: abort.signal });
+      runs.set(id, r);
+      const tr = tbody.querySelector(`tr[data-id="${id}"]`);
+      if (tr) tr.replaceWith(row(r));
+    } catch {
+      load();
+    }
+  }
+  let reloadTimer = null;
+  stream('/events', (event, data) => {
+    if (event === 'ready') return void load();
+    if (!data?.id) return;
+    if (!runs.has(data.id)) {
+      clearTimeout(reloadTimer);
+      reloadTimer = setTimeout(load, 200); // a new run (or one on no page shown yet)
+      return;
+    }
+    const r = runs.get(data.id);
+    if (event === 'progress') {
+      r.progress = data.fraction ?? r.progress;
+      const cell = tbody.querySelector(`tr[data-id="${data.id}"] .progress`);
+      cell?.replaceWith(progressBar(r.progress, r.state));
+    } else if (event === 'state') {
+      refreshOne(data.id); // timestamps, error, summary
+    }
+  }, { signal: abort.signal, onState: (s) => { live.textContent = s === 'live' ? '● live' : s; live.className = `live ${s}`; } });
+  const tick = setInterval(() => {
+    for (const tr of tbody.querySelectorAll('tr[data-state="running"]')) {
+      const r = runs.get(tr.dataset.id);
+      if (r) tr.querySelector('.duration').textContent = runDuration(r);
+    }
+  }, 1000);
+  return { dispose: () => { abort.abort(); clearInterval(tick); clearTimeout(reloadTimer); } };
+}
+
+// ---- the run form ---------------------------------------------------------------
+
+const DRAFT_KEY = 'tube-dem.draft';
+
+function newRunPage(kindArg) {
+  const kinds = serviceInfo?.run_kinds || ['radial', 'deposition', 'oedometer', 'scene'];
+  let draft = null;
+  try {
+    draft = JSON.parse(sessionStorage.getItem(DRAFT_KEY) || 'null');
+  } catch { /* none */ }
+  sessionStorage.removeItem(DRAFT_KEY);
+  const kind = kinds.includes(kindArg) ? kindArg : draft?.kind && kinds.includes(draft.kind) ? draft.kind : 'radial';
+  const kindSel = h('select', { id: 'kind' }, ...kinds.map((k) => h('option', { value: k, selected: k === kind }, k)));
+  kindSel.addEventListener('change', () => { location.hash = `#/new/${kindSel.value}`; });
+  const formBox = h('div', { class: 'schema-form', id: 'schema-form' }, h('p', { class: 'muted' }, 'Loading the schema…'));
+  const raw = h('textarea', { id: 'raw-spec', class: 'raw', rows: 18, spellcheck: 'false', hidden: true });
+  const rawToggle = h('input', { type: 'checkbox', id: 'raw-toggle' });
+  const problems = h('div', { class: 'problems', id: 'form-problems', role: 'alert' });
+  const submit = h('button', { type: 'submit', id: 'submit-run', class: 'primary' }, 'Submit run');
+  const preview = h('code', { class: 'preview', id: 'spec-preview' });
+  const formEl = h('form', { id: 'run-form', novalidate: true },
+    h('div', { class: 'toolbar' }, h('h1', {}, 'New run'), h('label', { for: 'kind' }, 'kind '), kindSel,
+      h('label', { class: 'raw-label' }, rawToggle, ' edit as JSON')),
+    h('p', { class: 'muted' }, 'Empty fields take the default shown in grey (SI units). Only what you fill in is sent: ', preview),
+    problems, formBox, raw, h('div', { class: 'submit-row' }, submit));
+  fill(view, formEl);
+  let form = null;
+  const updatePreview = () => {
+    if (form && raw.hidden) preview.textContent = JSON.stringify(form.value());
+  };
+  formBox.addEventListener('input', updatePreview);
+  formBox.addEventListener('change', updatePreview);
+  (async () => {
+    try {
+      const schema = await getJson(`/schemas/${kind}`);
+      form = schemaForm(formBox, schema, { open: [`/${kind}`] });
+      if (draft?.kind === kind) {
+        const lost = form.setValue(draft);
+        if (lost.length) {
+          rawToggle.checked = true;
+          raw.value = JSON.stringify(draft, null, 2);
+          setRaw(true);
+        }
+      }
+      formBox.querySelector('input, select, textarea')?.setAttribute('autofocus', '');
+      updatePreview();
+    } catch (e) {
+      fill(formBox, h('p', { class: 'error' }, problemText(e)));
+    }
+  })();
+  function setRaw(on) {
+    if (on) {
+      if (form && !raw.value) raw.value = JSON.stringify(form.value(), null, 2);
+      raw.hidden = false;
+      formBox.hidden = true;
+      preview.textContent = '(the JSON below)';
+    } else {
+      try {
+        const spec = JSON.parse(raw.value || '{}');
+        const lost = form.setValue(spec);
+        if (lost.length) {
+          fill(problems, h('p', { class: 'error' }, `The form has no field for ${lost.join(', ')}: kept in the JSON editor.`));
+          rawToggle.checked = true;
+          return;
+        }
+        raw.value = '';
+      } catch (e) {
+        fill(problems, h('p', { class: 'error' }, `Not JSON: ${e.message}`));
+        rawToggle.checked = true;
+        return;
+      }
+      raw.hidden = true;
+      formBox.hidden = false;
+      updatePreview();
+    }
+  }
+  rawToggle.addEventListener('change', () => setRaw(rawToggle.checked));
+  formEl.addEventListener('submit', async (ev) => {
+    ev.preventDefault();
+    if (!form) return;
+    fill(problems, );
+    form.clearErrors();
+    let body;
+    if (!raw.hidden) {
+      body = raw.value;
+      try {
+        JSON.parse(body);
+      } catch (e) {
+        fill(problems, h('p', { class: 'error' }, `The spec is not JSON: ${e.message}`));
+        return;
+      }
+    } else body = form.value();
+    submit.disabled = true;
+    try {
+      const res = await request('/runs', { method: 'POST', body });
+      const run = await res.json();
+      location.hash = `#/runs/${run.id}`;
+    } catch (e) {
+      const errors = e instanceof ApiError ? e.problem.errors || [] : [];
+      let rest = errors;
+      if (raw.hidden) rest = form.showErrors(errors);
+      fill(problems, h('p', { class: 'error' }, problemText(e)));
+      if (rest.length)
+        problems.append(h('ul', { class: 'unmatched' }, ...rest.map((x) => h('li', {}, h('code', {}, x.pointer || '(the spec)'), ` ${x.message}`))));
+      if (!raw.hidden && errors.length > rest.length) problems.append(h('p', { class: 'muted' }, 'The fields concerned are marked below.'));
+    } finally {
+      submit.disabled = false;
+    }
+  });
+  return { dispose() {} };
+}
+
+// ---- one run ---------------------------------------------------------------------
+
+function summaryTable(summary) {
+  if (!summary || typeof summary !== 'object') return h('p', { class: 'muted' }, 'No summary yet (written when the run ends).');
+  const value = (v) => {
+    if (Array.isArray(v)) return v.length <= 24 ? `[${v.map((x) => fmt(x, 6)).join(', ')}]` : `[${v.length} values]`;
+    if (v && typeof v === 'object') return kv(v, 'kv nested'); // e.g. the inline deposition of an oedometer
+    return fmt(v, 6);
+  };
+  const kv = (o, cls, id) => h('table', { class: cls, id }, h('tbody', {},
+    ...Object.entries(o).map(([k, v]) => h('tr', {}, h('th', {}, k), h('td', {}, value(v))))));
+  return kv(summary, 'kv', 'summary');
+}
+
+function runPage(id) {
+  const abort = new AbortController();
+  let run = null;
+  let plots = null;
+  const head = h('div', { class: 'run-head' });
+  const links = h('div', { class: 'links' });
+  const summaryBox = h('div', { class: 'summary' });
+  const plotBox = h('div', { class: 'plots', id: 'plots' });
+  const logBox = h('pre', { class: 'log', id: 'log-tail' });
+  const specBox = h('pre', { class: 'spec', id: 'spec' });
+  const snapBox = h('div', { class: 'snapshots' });
+  fill(view, 
+    h('section', { class: 'run', 'data-id': id }, head, links,
+      h('div', { class: 'columns' },
+        h('div', {}, h('h2', {}, 'Summary'), summaryBox, snapBox),
+        h('div', {}, h('h2', {}, 'Log ', h('span', { class: 'muted small' }, '(last 40 lines)')), logBox)),
+      h('h2', {}, 'History'), plotBox,
+      h('details', { class: 'spec-box' }, h('summary', {}, 'Spec (with every default applied)'), specBox)));
+
+  function renderHead() {
+    const actions = [];
+    if (!FINAL.has(run.state)) actions.push(h('button', { type: 'button', class: 'cancel', onclick: () => cancelRun(id) }, 'Cancel'));
+    else
+      actions.push(h('button', { type: 'button', onclick: async () => {
+        if (!confirm(`Delete run ${id} and its files?`)) return;
+        try {
+          await request(`/runs/${id}`, { method: 'DELETE' });
+          location.hash = '#/';
+        } catch (e) { say(problemText(e)); }
+      } }, 'Delete'));
+    actions.push(h('button', { type: 'button', onclick: () => {
+      const { kind, ...rest } = run.spec || {};
+      sessionStorage.setItem(DRAFT_KEY, JSON.stringify({ kind, ...rest }));
+      location.hash = `#/new/${kind}`;
+    } }, 'Edit and resubmit'));
+    fill(head, 
+      h('h1', {}, run.name || run.id, ' ', stateBadge(run.state)),
+      h('div', { class: 'meta' },
+        progressBar(run.progress, run.state),
+        h('span', {}, `${run.kind} · owner ${run.owner} · submitted ${when(run.created_at)}`),
+        run.started_at ? h('span', {}, ` · started ${when(run.started_at)} · ${runDuration(run)}`) : null,
+        run.progress_detail?.eta_s > 0 && !FINAL.has(run.state) ? h('span', {}, ` · about ${duration(run.progress_detail.eta_s)} left`) : null,
+        h('span', { class: 'live muted', id: 'live' })),
+      run.error ? h('p', { class: 'error', id: 'run-error' }, run.error) : null,
+      h('div', { class: 'actions' }, ...actions));
+    const l = (text, path, file) => {
+      const a = h('a', { class: 'button' }, text);
+      downloadLink(a, path, file);
+      return a;
+    };
+    fill(links, 
+      l('history.csv', `/runs/${id}/history?format=csv`, `${id}-history.csv`),
+      l('history.json', `/runs/${id}/history`, `${id}-history.json`),
+      l('log', `/runs/${id}/log`, `${id}.log`),
+      run.state === 'succeeded' ? l('result.h5', `/runs/${id}/result.h5`, `${id}.h5`) : h('span', { class: 'muted' }, 'result.h5 when it succeeds'),
+      run.state === 'succeeded' ? h('a', { class: 'button primary', href: `#/runs/${id}/3d`, id: 'open-3d' }, '3-D view') : null,
+      run.sample_run ? h('a', { href: `#/runs/${run.sample_run}` }, 'its sample') : null);
+    fill(summaryBox, summaryTable(run.summary));
+    specBox.textContent = JSON.stringify(run.spec, null, 2);
+  }
+
+  let historyBusy = false;
+  let historyAgain = false;
+  async function refreshHistory() {
+    if (historyBusy) {
+      historyAgain = true;
+      return;
+    }
+    historyBusy = true;
+    try {
+      do {
+        historyAgain = false;
+        const have = run.history_columns || [];
+        const want = plots.columns().filter((c) => have.includes(c));
+        const p = want.length ? `?columns=${want.join(',')}` : '';
+        const hist = await getJson(`/runs/${id}/history${p}`, { signal: abort.signal });
+        plots.update(hist);
+        plotBox.dataset.rows = String(hist.rows.length);
+      } while (historyAgain && !abort.signal.aborted);
+    } catch (e) {
+      if (!abort.signal.aborted) plotBox.dataset.error = problemText(e);
+    } finally {
+      historyBusy = false;
+    }
+  }
+  async function refreshLog() {
+    try {
+      const text = await getText(`/runs/${id}/log`, { signal: abort.signal });
+      const lines = text.split('\n');
+      logBox.textContent = lines.slice(-41).join('\n') || '(empty)';
+      logBox.scrollTop = logBox.scrollHeight;
+    } catch { /* the page shows the rest */ }
+  }
+  async function refreshSnapshots() {
+    if (run.state !== 'succeeded') return fill(snapBox, );
+    try {
+      const s = await getJson(`/runs/${id}/snapshots`, { signal: abort.signal });
+      fill(snapBox, h('h3', {}, `Snapshots (${s.snapshots.length})`),
+        h('p', { class: 'snap-links' }, ...s.snapshots.map((x) => h('a', { href: `#/runs/${id}/3d/${x.index}`, title: `t = ${fmt(x.time)} s, step ${x.step}` }, String(x.index)))));
+    } catch { fill(snapBox, ); }
+  }
+  async function refreshRun() {
+    run = await getJson(`/runs/${id}`, { signal: abort.signal });
+    renderHead();
+  }
+
+  // Live: progress refreshes the bar at once and the history and log at most every
+  // 1.5 s; a final state refreshes everything once more and ends the stream.
+  let lastLive = 0;
+  let liveTimer = null;
+  function liveRefresh() {
+    const wait = Math.max(0, 1500 - (Date.now() - lastLive));
+    if (liveTimer) return;
+    liveTimer = setTimeout(async () => {
+      liveTimer = null;
+      lastLive = Date.now();
+      await refreshRun().catch(() => {});
+      await Promise.all([refreshHistory(), refreshLog()]);
+    }, wait);
+  }
+  (async () => {
+    try {
+      await refreshRun();
+    } catch (e) {
+      fill(head, h('h1', {}, id), h('p', { class: 'error' }, problemText(e)));
+      return;
+    }
+    plots = new RunPlots(plotBox, run);
+    await Promise.all([refreshHistory(), refreshLog(), refreshSnapshots()]);
+    if (FINAL.has(run.state)) return;
+    stream(`/runs/${id}/events`, (event, data) => {
+      if (event === 'progress') {
+        run.progress = data.fraction ?? run.progress;
+        run.progress_detail = data;
+        head.querySelector('.progress')?.replaceWith(progressBar(run.progress, run.state));
+        liveRefresh();
+      } else if (event === 'state') {
+        if (FINAL.has(data.state)) {
+          (async () => {
+            await refreshRun().catch(() => {});
+            await Promise.all([refreshHistory(), refreshLog(), refreshSnapshots()]);
+          })();
+          return 'stop';
+        }
+        liveRefresh();
+      }
+    }, { signal: abort.signal, onState: (s) => { const l = head.querySelector('#live'); if (l) l.textContent = s === 'live' ? '● live' : s; } });
+  })();
+  return { dispose: () => { abort.abort(); clearTimeout(liveTimer); plots?.destroy(); } };
+}
+
+// ---- 3-D view --------------------------------------------------------------------
+
+function view3dPage(id, snapshot) {
+  let v = null;
+  let disposed = false;
+  const host = h('div', { class: 'view3d', id: 'view3d-host' }, h('p', { class: 'muted' }, 'Loading the shapes and the snapshot…'));
+  fill(view, h('section', {},
+    h('div', { class: 'toolbar' }, h('h1', {}, '3-D view'), h('a', { href: `#/runs/${id}`, id: 'back-to-run' }, `← run ${id}`)), host));
+  (async () => {
+    try {
+      const run = await getJson(`/runs/${id}`);
+      const { SnapshotView } = await import('./view3d.js'); // three.js only on this page
+      if (disposed) return;
+      view.querySelector('h1').textContent = `3-D view · ${run.name || run.id}`;
+      v = new SnapshotView(host, run);
+      await v.start(snapshot);
+    } catch (e) {
+      fill(host, h('p', { class: 'error' }, problemText(e)));
+    }
+  })();
+  return { dispose: () => { disposed = true; v?.dispose(); } };
+}
+
+loadServiceInfo().then(route);

@@ -1,0 +1,415 @@
+// End-to-end tests of dem-server's web page in headless Chromium (Debian's
+// /usr/bin/chromium driven by playwright-core). Each test starts its own dem-server
+// on --port 0 with a fresh data folder, and blocks every request that does not go to
+// it: the page must work without a network. Screenshots go to --shots.
+//
+//   node tests/web/e2e.mjs --server build/bin/dem-server --modules build/web-e2e/node_modules
+//        --shots build/web-screenshots [--chromium /usr/bin/chromium] [--test-name-pattern RE]
+//
+// Exit 77 (ctest SKIP_RETURN_CODE) when Chromium or playwright-core is missing.
+
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { spawn } from 'node:child_process';
+import { createRequire } from 'node:module';
+import fs from 'node:fs';
+import os from 'node:os';
+import path from 'node:path';
+import { parseArgs } from 'node:util';
+import { execFileSync } from 'node:child_process';
+
+const { values: opt } = parseArgs({
+  options: {
+    server: { type: 'string' },
+    modules: { type: 'string' },
+    shots: { type: 'string', default: 'web-screenshots' },
+    chromium: { type: 'string', default: '/usr/bin/chromium' },
+    'test-name-pattern': { type: 'string' },
+  },
+  strict: false,
+});
+if (!opt.server || !fs.existsSync(opt.server)) {
+  console.error(`e2e: --server ${opt.server} is not a dem-server binary`);
+  process.exit(2);
+}
+if (!fs.existsSync(opt.chromium)) {
+  console.error(`e2e: SKIP: no Chromium at ${opt.chromium} (scripts/deps.sh installs Debian's chromium)`);
+  process.exit(77);
+}
+let chromium;
+try {
+  chromium = createRequire(path.join(path.resolve(opt.modules || 'node_modules'), 'x.js'))('playwright-core').chromium;
+} catch (e) {
+  console.error(`e2e: SKIP: playwright-core is not installed in ${opt.modules}: ${e.message}`);
+  process.exit(77);
+}
+fs.mkdirSync(opt.shots, { recursive: true });
+
+const LONG = 120_000; // generous waits: a loaded 2-core machine
+let browser;
+
+before(async () => {
+  browser = await chromium.launch({
+    executablePath: opt.chromium,
+    headless: true,
+    // SwiftShader: WebGL in software, no GPU needed.
+    args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--ignore-gpu-blocklist'],
+  });
+});
+after(async () => {
+  await browser?.close();
+});
+
+// ---- a dem-server of its own per test ---------------------------------------------
+
+async function startServer({ tokens = [] } = {}) {
+  const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'tube-web-e2e-'));
+  const data = path.join(dir, 'data');
+  const tok = {};
+  for (const name of tokens)
+    tok[name] = execFileSync(opt.server, ['token', 'add', name, '--data', data], { stdio: ['ignore', 'pipe', 'ignore'] })
+      .toString().trim();
+  const child = spawn(opt.server, ['--port', '0', '--data', data, '--checkpoint-every', '0', '--cancel-grace', '1'], {
+    stdio: ['ignore', 'ignore', 'pipe'],
+  });
+  let log = '';
+  const port = await new Promise((resolve, reject) => {
+    const timer = setTimeout(() => reject(new Error(`dem-server did not start:\n${log}`)), 60_000);
+    child.stderr.on('data', (d) => {
+      log += d;
+      const m = /listening on http:\/\/127\.0\.0\.1:(\d+)/.exec(log);
+      if (m) {
+        clearTimeout(timer);
+        resolve(Number(m[1]));
+      }
+    });
+    child.on('exit', (code) => reject(new Error(`dem-server exited (${code}):\n${log}`)));
+  });
+  const base = `http://127.0.0.1:${port}`;
+  const api = async (p, { method = 'GET', body, token } = {}) => {
+    const headers = { 'Content-Type': 'application/json' };
+    if (token) headers.Authorization = `Bearer ${token}`;
+    const res = await fetch(base + p, { method, headers, body: body === undefined ? undefined : JSON.stringify(body) });
+    const text = await res.text();
+    let json = null;
+    try {
+      json = JSON.parse(text);
+    } catch { /* not JSON */ }
+    return { status: res.status, json, text };
+  };
+  const waitState = async (id, states, token, ms = LONG) => {
+    const end = Date.now() + ms;
+    let r;
+    while (Date.now() < end) {
+      r = await api(`/runs/${id}`, { token });
+      if (states.includes(r.json?.state)) return r.json;
+      await new Promise((res) => setTimeout(res, 100));
+    }
+    throw new Error(`run ${id} did not reach ${states}: ${r?.text}`);
+  };
+  const stop = async () => {
+    if (child.exitCode === null) {
+      child.kill('SIGTERM');
+      await new Promise((res) => child.on('exit', res));
+    }
+    if (!process.env.TUBE_KEEP_TEST_DIRS) fs.rmSync(dir, { recursive: true, force: true });
+  };
+  return { base, api, waitState, stop, tokens: tok, log: () => log };
+}
+
+// A page on `base` that may reach nothing else; page errors are collected.
+async function openPage(base) {
+  const context = await browser.newContext({ viewport: { width: 1280, height: 900 } });
+  const outside = [];
+  await context.route('**/*', (route) => {
+    const url = route.request().url();
+    if (url.startsWith(base) || url.startsWith('data:') || url.startsWith('blob:')) return route.continue();
+    outside.push(url);
+    return route.abort();
+  });
+  const page = await context.newPage();
+  page.setDefaultTimeout(LONG);
+  const errors = [];
+  page.on('pageerror', (e) => errors.push(String(e)));
+  page.on('console', (m) => {
+    // Answers of 4xx/5xx are logged by Chromium as "Failed to load resource": expected.
+    if (m.type() === 'error' && !/Failed to load resource/.test(m.text())) errors.push(m.text());
+  });
+  const close = async () => {
+    await context.close();
+    assert.deepEqual(outside, [], 'the page asked for something outside dem-server');
+    assert.deepEqual(errors, [], 'the page had errors');
+  };
+  return { page, close, errors };
+}
+
+async function shot(page, name) {
+  await page.screenshot({ path: path.join(opt.shots, `${name}.png`), fullPage: true });
+}
+
+// Small fast specs (tests/curl/specs, tests/server): seconds each.
+const quickRadial = { kind: 'radial', name: 'quick radial', threads: 1, radial: { plate_velocity: 0.2, max_displacement: 0.0006 } };
+// ~5 s of simulation with a progress line per second: long enough to see it move.
+const slowRadial = { kind: 'radial', name: 'slow radial', threads: 1, radial: { plate_velocity: 0.005, max_displacement: 0.00025 } };
+const tinyDeposition = {
+  kind: 'deposition', name: 'four shells', threads: 1,
+  deposition: { clusters: 4, mould_diameter: 0.05, initial_speed: 0.0, orientations: 'random', rest_kinetic_energy: 1e-3, rest_time: 0.005, max_time: 0.6 },
+  output: { history_every: 0.005, snapshot_every: 0.05 },
+};
+const tinyOedometer = {
+  kind: 'oedometer', name: 'five-shell oedometer', threads: 1,
+  oedometer: {
+    sample: { deposition: { clusters: 5, mould_diameter: 0.05, initial_speed: 0.0, orientations: 'horizontal', rest_kinetic_energy: 1e-3, rest_time: 0.005, max_time: 0.8 } },
+    plate_velocity: 0.5, max_strain: 0.3,
+  },
+  output: { history_every: 2e-4 },
+};
+
+// ---- the tests ----------------------------------------------------------------------
+
+test('run list shows a submitted run and its progress changing, and cancels', async () => {
+  const srv = await startServer();
+  const { page, close } = await openPage(srv.base);
+  try {
+    await page.goto(srv.base + '/');
+    await page.waitForSelector('#runs');
+    await page.waitForSelector('#live.live:has-text("live")');
+    // Submitted by another client: the list learns of it over /events, no reload.
+    const sub = await srv.api('/runs', { method: 'POST', body: slowRadial });
+    assert.equal(sub.status, 201, sub.text);
+    const id = sub.json.id;
+    const row = page.locator(`tr[data-id="${id}"]`);
+    await row.waitFor();
+    assert.match(await row.textContent(), /slow radial/);
+    assert.match(await row.locator('td').nth(1).textContent(), /radial/);
+    assert.match(await row.locator('td').nth(4).textContent(), /local/);
+    const seen = new Set();
+    const end = Date.now() + LONG;
+    while (Date.now() < end) {
+      const p = await row.locator('.progress').getAttribute('data-progress').catch(() => null);
+      if (p !== null) seen.add(p);
+      const state = await row.getAttribute('data-state').catch(() => null);
+      if (state === 'succeeded' && seen.size >= 2) break;
+      if (state === 'failed' || state === 'canceled') break;
+      await page.waitForTimeout(100);
+    }
+    const values = [...seen].map(Number).sort((a, b) => a - b);
+    console.log(`progress values seen in the list: ${values.join(', ')}`);
+    assert.ok(values.length >= 2, `at least two progress values (saw ${values})`);
+    assert.ok(values.some((v) => v > 0 && v < 1), `a value strictly between 0 and 1 (saw ${values})`);
+    await page.waitForSelector(`tr[data-id="${id}"][data-state="succeeded"]`);
+    assert.notEqual((await row.locator('td.duration').textContent()).trim(), '', 'a duration');
+    assert.match(await row.locator('td').nth(5).textContent(), /\d{4}-\d\d-\d\d/, 'a start time');
+    await shot(page, 'runs');
+    // Cancel from the list.
+    const slow = await srv.api('/runs', { method: 'POST', body: { kind: 'radial', name: 'to be canceled', threads: 1, radial: { plate_velocity: 0.0005 } } });
+    const crow = page.locator(`tr[data-id="${slow.json.id}"]`);
+    await crow.locator('button.cancel').click();
+    await page.waitForSelector(`tr[data-id="${slow.json.id}"][data-state="canceled"]`);
+    assert.equal((await srv.api(`/runs/${slow.json.id}`)).json.state, 'canceled');
+  } finally {
+    await close().finally(srv.stop);
+  }
+});
+
+test('form submits a valid spec and shows the pointer of an invalid one next to its field', async () => {
+  const srv = await startServer();
+  const { page, close } = await openPage(srv.base);
+  try {
+    await page.goto(srv.base + '/#/new/radial');
+    const field = (ptr) => page.locator(`.field[data-pointer="${ptr}"]`);
+    await field('/radial/plate_velocity').waitFor();
+    // Defaults shown: as placeholder and in the help.
+    assert.equal(await field('/radial/plate_velocity').locator('input').getAttribute('placeholder'), '0.01');
+    assert.match(await field('/radial/plate_velocity').locator('.help').textContent(), /default: 0\.01/);
+    assert.equal(await field('/contact/kn').locator('input').getAttribute('placeholder'), '5500000');
+    // Valid: a quick radial run.
+    await field('/name').locator('input').fill('from the form');
+    await field('/radial/plate_velocity').locator('input').fill('0.2');
+    await field('/radial/max_displacement').locator('input').fill('6e-4');
+    assert.deepEqual(JSON.parse(await page.locator('#spec-preview').textContent()),
+      { kind: 'radial', name: 'from the form', radial: { plate_velocity: 0.2, max_displacement: 6e-4 } });
+    await page.click('#submit-run');
+    await page.waitForURL(/#\/runs\/[^/]+$/);
+    const id = decodeURIComponent(page.url().split('#/runs/')[1]);
+    const run = (await srv.api(`/runs/${id}`)).json;
+    assert.equal(run.name, 'from the form');
+    assert.equal(run.spec.radial.plate_velocity, 0.2);
+    // Invalid: two bad fields, each message next to its own field.
+    await page.goto(srv.base + '/#/new/radial');
+    await field('/contact/kn').waitFor({ state: 'attached' });
+    await page.locator('details[data-pointer="/contact"] > summary').click();
+    await field('/contact/kn').locator('input').fill('-5.5e6');
+    await field('/radial/plate_velocity').locator('input').fill('fast');
+    await page.click('#submit-run');
+    const err = field('/contact/kn').locator('.field-error');
+    await err.filter({ hasText: /\S/ }).waitFor();
+    assert.match(await err.textContent(), /must be > 0/);
+    assert.equal(await field('/contact/kn').locator('input').getAttribute('aria-invalid'), 'true');
+    assert.match(await field('/radial/plate_velocity').locator('.field-error').textContent(), /number/);
+    assert.equal((await field('/radial/max_displacement').locator('.field-error').textContent()).trim(), '');
+    assert.match(await page.locator('#form-problems').textContent(), /422/);
+    assert.ok(page.url().endsWith('#/new/radial'), 'stays on the form');
+    await shot(page, 'form-invalid');
+    // The raw JSON editor: a key the schema does not have is reported by pointer.
+    await page.check('#raw-toggle');
+    await page.fill('#raw-spec', JSON.stringify({ kind: 'radial', radial: { plate_speed: 1 } }));
+    await page.click('#submit-run');
+    await page.locator('#form-problems .unmatched, #form-problems').filter({ hasText: '/radial' }).first().waitFor();
+    assert.equal((await srv.api('/runs')).json.runs.length, 1, 'only the valid spec made a run');
+  } finally {
+    await close().finally(srv.stop);
+  }
+});
+
+test('run pages draw their plots with one point per history row', async () => {
+  const srv = await startServer();
+  const { page, close } = await openPage(srv.base);
+  try {
+    // A radial run, watched live from its start.
+    const sub = await srv.api('/runs', { method: 'POST', body: slowRadial });
+    const id = sub.json.id;
+    await page.goto(`${srv.base}/#/runs/${id}`);
+    const fig = page.locator('figure[data-plot="force-displacement"]');
+    await fig.waitFor();
+    const counts = new Set();
+    while ((await srv.api(`/runs/${id}`)).json.state !== 'succeeded') {
+      counts.add(await fig.getAttribute('data-points'));
+      await page.waitForTimeout(200);
+      if ((await srv.api(`/runs/${id}`)).json.state === 'failed') throw new Error('the radial run failed');
+    }
+    console.log(`radial plot point counts seen while running: ${[...counts].join(', ')}`);
+    const rows = (await srv.api(`/runs/${id}/history`)).json.rows.length;
+    assert.ok(rows > 10, `history rows: ${rows}`);
+    await page.waitForSelector(`figure[data-plot="force-displacement"][data-points="${rows}"]`);
+    const plotted = await fig.evaluate((el) => el.uplot.data.map((s) => s.length));
+    assert.deepEqual(plotted, plotted.map(() => rows), 'every series has one value per row');
+    await page.waitForSelector('#summary');
+    assert.match(await page.locator('#summary').textContent(), /peak_force/);
+    assert.match(await page.locator('#log-tail').textContent(), /\S/);
+    for (const name of ['history.csv', 'history.json', 'log', 'result.h5'])
+      assert.equal(await page.locator('.links a', { hasText: name }).count(), 1, name);
+    await shot(page, 'run-radial');
+
+    // An oedometer (deposited inline): stress, broken fraction with the rate-2 line,
+    // e and e* with Eq. 3.3's e*.
+    const oed = (await srv.api('/runs', { method: 'POST', body: tinyOedometer })).json;
+    const done = await srv.waitState(oed.id, ['succeeded', 'failed'], undefined, 240_000);
+    assert.equal(done.state, 'succeeded', done.error);
+    const orows = (await srv.api(`/runs/${oed.id}/history`)).json.rows.length;
+    await page.goto(`${srv.base}/#/runs/${oed.id}`);
+    for (const [plot, series] of [['stress-strain', 1], ['broken-fraction', 2], ['void-ratios', 4]]) {
+      const f = page.locator(`figure[data-plot="${plot}"][data-points="${orows}"]`);
+      await f.waitFor();
+      const lens = await f.evaluate((el) => el.uplot.data.map((s) => s.length));
+      assert.equal(lens.length, series + 1, `${plot}: x and ${series} series`);
+      assert.ok(lens.every((n) => n === orows), `${plot}: ${lens} vs ${orows} rows`);
+    }
+    assert.match(await page.locator('figure[data-plot="broken-fraction"]').textContent(), /rate 2/);
+    assert.match(await page.locator('figure[data-plot="void-ratios"]').textContent(), /Eq\. 3\.3/);
+    // The Eq. 3.3 series is e* of the simulated e: check one value.
+    const check = await page.locator('figure[data-plot="void-ratios"]').evaluate((el) => {
+      const d = el.uplot.data;
+      const i = d[0].length - 1;
+      return { eps: d[0][i], e: d[1][i], model: d[3][i] };
+    });
+    const E0 = done.summary?.E0 ?? 0.0061 ** 2 / (0.0085 ** 2 - 0.0061 ** 2);
+    const k = (1 - Math.min(1, 2 * check.eps)) * E0;
+    assert.ok(Math.abs(check.model - (check.e - k) / (1 + k)) < 1e-9, JSON.stringify(check));
+    await shot(page, 'run-oedometer');
+  } finally {
+    await close().finally(srv.stop);
+  }
+});
+
+test('3-D view renders a snapshot into a non-empty canvas', async () => {
+  const srv = await startServer();
+  const { page, close } = await openPage(srv.base);
+  try {
+    const dep = (await srv.api('/runs', { method: 'POST', body: tinyDeposition })).json;
+    const done = await srv.waitState(dep.id, ['succeeded', 'failed'], undefined, 240_000);
+    assert.equal(done.state, 'succeeded', done.error);
+    const list = (await srv.api(`/runs/${dep.id}/snapshots`)).json.snapshots;
+    assert.ok(list.length >= 2, `snapshots: ${JSON.stringify(list)}`);
+    await page.goto(`${srv.base}/#/runs/${dep.id}`);
+    await page.click('#open-3d');
+    const t0 = Date.now();
+    await page.waitForSelector('canvas#view3d[data-snapshot="final"]');
+    console.log(`3-D view: final snapshot drawn ${Date.now() - t0} ms after the click`);
+    assert.equal(await page.getAttribute('canvas#view3d', 'data-bodies'), String(4 * 12));
+    // Pixels: read back the WebGL canvas (preserveDrawingBuffer) and count those
+    // that are not the background, and the colours among them (one per cluster).
+    const pixels = () => page.evaluate(() => {
+      const gl = document.getElementById('view3d');
+      const c = document.createElement('canvas');
+      c.width = gl.width;
+      c.height = gl.height;
+      const ctx = c.getContext('2d');
+      ctx.drawImage(gl, 0, 0);
+      const px = ctx.getImageData(0, 0, c.width, c.height).data;
+      let fg = 0;
+      const hues = new Set();
+      for (let i = 0; i < px.length; i += 4) {
+        const [r, g, b] = [px[i], px[i + 1], px[i + 2]];
+        if (Math.abs(r - 0xf4) + Math.abs(g - 0xf6) + Math.abs(b - 0xf8) < 24) continue;
+        fg++;
+        const mx = Math.max(r, g, b), mn = Math.min(r, g, b);
+        if (mx - mn > 40) {
+          let hh = mx === r ? (g - b) / (mx - mn) : mx === g ? 2 + (b - r) / (mx - mn) : 4 + (r - g) / (mx - mn);
+          hues.add(Math.round(((hh * 60 + 360) % 360) / 20));
+        }
+      }
+      return { fg, total: px.length / 4, hues: hues.size };
+    });
+    const fin = await pixels();
+    console.log(`3-D view, final: ${fin.fg} of ${fin.total} pixels drawn, ${fin.hues} hue bins`);
+    assert.ok(fin.fg > 0.01 * fin.total, `non-background pixels: ${fin.fg} of ${fin.total}`);
+    assert.ok(fin.hues >= 3, `clusters in several colours (hue bins: ${fin.hues})`);
+    await shot(page, 'view3d');
+    // Another snapshot from the slider, and the intact/broken colouring.
+    await page.locator('#snapshot-slider').fill('0');
+    await page.waitForSelector(`canvas#view3d[data-snapshot="${list[0].index}"]`);
+    const first = await pixels();
+    assert.ok(first.fg > 0.005 * first.total, `snapshot 0: ${first.fg} pixels`);
+    await page.selectOption('#colour-mode', 'broken');
+    const intact = await pixels();
+    assert.ok(intact.hues <= 2, `one colour for intact clusters (hue bins ${intact.hues})`);
+  } finally {
+    await close().finally(srv.stop);
+  }
+});
+
+test('with tokens the page asks for one, keeps it in the tab and lists only its runs', async () => {
+  const srv = await startServer({ tokens: ['ann', 'bob'] });
+  const { page, close } = await openPage(srv.base);
+  try {
+    const mine = (await srv.api('/runs', { method: 'POST', body: quickRadial, token: srv.tokens.ann })).json;
+    const theirs = (await srv.api('/runs', { method: 'POST', body: { ...quickRadial, name: 'bob run' }, token: srv.tokens.bob })).json;
+    await page.goto(srv.base + '/');
+    await page.waitForSelector('#banner:not([hidden])');
+    assert.match(await page.textContent('#banner'), /token/i);
+    await page.fill('#token', srv.tokens.ann);
+    await page.click('#token-form button');
+    await page.waitForSelector(`tr[data-id="${mine.id}"]`);
+    assert.equal(await page.locator(`tr[data-id="${theirs.id}"]`).count(), 0, "bob's run is not listed");
+    assert.match(await page.textContent('#whoami'), /ann/);
+    assert.equal(await page.evaluate(() => sessionStorage.getItem('tube-dem.token')), srv.tokens.ann);
+    // Still there after a reload (the same tab), and live: ann's new run appears.
+    await page.reload();
+    await page.waitForSelector(`tr[data-id="${mine.id}"]`);
+    await page.waitForSelector('#live.live:has-text("live")');
+    const next = (await srv.api('/runs', { method: 'POST', body: { ...quickRadial, name: 'second' }, token: srv.tokens.ann })).json;
+    await page.waitForSelector(`tr[data-id="${next.id}"]`);
+    // The run page and its downloads work with the token too.
+    await srv.waitState(mine.id, ['succeeded'], srv.tokens.ann);
+    await page.goto(`${srv.base}/#/runs/${mine.id}`);
+    await page.waitForSelector('figure[data-plot="force-displacement"][data-points]');
+    const download = page.waitForEvent('download');
+    await page.locator('.links a', { hasText: 'history.csv' }).click();
+    const file = await (await download).path();
+    assert.match(fs.readFileSync(file, 'utf8'), /^step,time,/);
+    await shot(page, 'tokens-run');
+  } finally {
+    await close().finally(srv.stop);
+  }
+});
