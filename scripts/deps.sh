@@ -8,9 +8,12 @@ packages=(
   libeigen3-dev libhdf5-dev nlohmann-json3-dev libvalijson-dev
   libcpp-httplib-dev libsqlite3-dev libgtest-dev
   curl jq   # the curl walk-through tests (tests/curl/) and the README examples
+  chromium  # the web page's end-to-end tests (tests/web/, driven by playwright-core)
 )
-# npm: the server tests validate the OpenAPI document with an npm package. Only
-# when no npm is on the PATH (a Node.js install that bundles npm is kept as it is).
+# npm: the build vendors the web page's libraries with it (server/web/web.cmake),
+# the server tests validate the OpenAPI document and the web tests drive Chromium
+# with npm packages. Only when no npm is on the PATH (a Node.js install that bundles
+# npm is kept as it is).
 if ! command -v npm >/dev/null 2>&1; then packages+=(npm); fi
 
 missing=()

@@ -392,3 +392,15 @@ TEST(server_web, EventsStreamTellsTheStatesAndProgressOfEveryRun) {
     return n == "progress" && d.value("id", "") == id && d.contains("fraction");
   })) << log.dump();
 }
+
+TEST(server_web, OpenApiNamesTheWebRoutes) {
+  // The whole document is validated by server_api.OpenApiDocumentValidates.
+  TempDir dir;
+  Server srv(dir.path() / "data");
+  auto c = srv.client();
+  const json doc = get_json(c, "/openapi.json");
+  for (const char* p : {"/", "/static/{path}", "/events", "/runs/{id}/snapshots", "/runs/{id}/snapshots/{n}",
+                        "/runs/{id}/shapes"})
+    EXPECT_TRUE(doc["paths"].contains(p)) << p;
+  for (const char* s : {"SnapshotList", "Snapshot", "Shapes"}) EXPECT_TRUE(doc["components"]["schemas"].contains(s)) << s;
+}
