@@ -228,6 +228,12 @@ Breakage breakage(const Snapshot& s, const BondTable& bonds) {
       cluster_broken[s.cluster[a]] = true;
     }
   }
+  if (bonds.body_a.empty()) {
+    // No bonds recorded (a run of rigid or loose bodies): a cluster is one piece.
+    std::map<std::int64_t, std::size_t> first;
+    for (std::size_t k = 0; k < n; ++k)
+      if (s.cluster[k] >= 0) parent[k] = first.emplace(s.cluster[k], k).first->second;
+  }
   b.fragment.resize(n);
   b.broken.resize(n);
   for (std::size_t k = 0; k < n; ++k) {

@@ -267,8 +267,17 @@ function newRunPage(kindArg) {
           setRaw(true);
         }
       }
-      formBox.querySelector('input, select, textarea')?.setAttribute('autofocus', '');
       updatePreview();
+      // An oedometer's sample: offer the caller's succeeded depositions.
+      const sampleRun = formBox.querySelector('input[data-pointer="/oedometer/sample/run"]');
+      if (sampleRun) {
+        const deps = await getJson('/runs?kind=deposition&state=succeeded&limit=100');
+        const dl = h('datalist', { id: 'deposition-runs' },
+          ...deps.runs.map((r) => h('option', { value: r.id }, `${r.name || r.id} (${when(r.finished_at)})`)));
+        sampleRun.after(dl);
+        sampleRun.setAttribute('list', dl.id);
+        sampleRun.placeholder = deps.runs.length ? 'id of a succeeded deposition run' : 'no succeeded deposition run yet';
+      }
     } catch (e) {
       fill(formBox, h('p', { class: 'error' }, problemText(e)));
     }

@@ -70,7 +70,9 @@ void expect_problem(const httplib::Result& r, int status, const std::string& par
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, status) << r->body;
   EXPECT_EQ(r->get_header_value("Content-Type"), "application/problem+json") << r->body;
-  if (!part.empty()) EXPECT_NE(body_json(r)["detail"].get<std::string>().find(part), std::string::npos) << r->body;
+  if (!part.empty()) {
+    EXPECT_NE(body_json(r)["detail"].get<std::string>().find(part), std::string::npos) << r->body;
+  }
 }
 
 std::string token_for(const std::string& name, const fs::path& data, const fs::path& tmp) {
