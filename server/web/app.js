@@ -399,7 +399,7 @@ function runPage(id) {
         progressBar(run.progress, run.state),
         h('span', {}, `${run.kind} · owner ${run.owner} · submitted ${when(run.created_at)}`),
         run.started_at ? h('span', {}, ` · started ${when(run.started_at)} · ${runDuration(run)}`) : null,
-        run.progress_detail?.eta_s > 0 && !FINAL.has(run.state) ? h('span', {}, ` · about ${duration(run.progress_detail.eta_s)} left`) : null,
+        run.progress_detail?.eta_seconds > 0 && !FINAL.has(run.state) ? h('span', {}, ` · about ${duration(run.progress_detail.eta_seconds)} left`) : null,
         h('span', { class: 'live muted', id: 'live' })),
       run.error ? h('p', { class: 'error', id: 'run-error' }, run.error) : null,
       h('div', { class: 'actions' }, ...actions));

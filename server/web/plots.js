@@ -9,6 +9,18 @@
 import uPlot from 'uplot';
 import { h, fmt } from './dom.js';
 
+// Tick labels: 0.001 and 1e-7 alike readable; a log axis labels its decades only.
+function ticks(log) {
+  return (u, splits) =>
+    splits.map((v) => {
+      if (v === null || v === undefined) return '';
+      if (log) return Number.isInteger(Math.round(Math.log10(v) * 1e6) / 1e6) ? v.toExponential(0) : '';
+      if (v === 0) return '0';
+      const a = Math.abs(v);
+      return a >= 1e5 || a < 1e-3 ? v.toExponential(1) : String(Number(v.toPrecision(6)));
+    });
+}
+
 const palette = ['#1f77b4', '#d62728', '#2ca02c', '#9467bd', '#ff7f0e', '#8c564b'];
 
 // Eq. 3.3: e*(d) = (e - (1 - d) E0) / (1 + (1 - d) E0), E0 = R_int^2 / (R_ext^2 - R_int^2).
@@ -198,8 +210,8 @@ export class RunPlots {
         y: yScale.log ? { distr: 3 } : yScale.range ? { range: yScale.range } : {},
       },
       axes: [
-        { label: spec.x.label, stroke: '#333', grid: { stroke: '#eee' } },
-        { label: yScale.label, stroke: '#333', grid: { stroke: '#eee' }, size: 70 },
+        { label: spec.x.label, stroke: '#333', grid: { stroke: '#eee' }, values: ticks(false) },
+        { label: yScale.label, stroke: '#333', grid: { stroke: '#eee' }, size: 70, values: ticks(!!yScale.log) },
       ],
       series: [
         { label: spec.x.label, value: (u, v) => (v === null ? '' : fmt(v)) },

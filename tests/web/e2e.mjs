@@ -332,6 +332,11 @@ test('3-D view renders a snapshot into a non-empty canvas', async () => {
     const list = (await srv.api(`/runs/${dep.id}/snapshots`)).json.snapshots;
     assert.ok(list.length >= 2, `snapshots: ${JSON.stringify(list)}`);
     await page.goto(`${srv.base}/#/runs/${dep.id}`);
+    // The deposition's own plots first: kinetic energy and packing height vs time.
+    const drows = (await srv.api(`/runs/${dep.id}/history`)).json.rows.length;
+    for (const plot of ['kinetic-energy', 'packing-height'])
+      await page.waitForSelector(`figure[data-plot="${plot}"][data-points="${drows}"]`);
+    await shot(page, 'run-deposition');
     await page.click('#open-3d');
     const t0 = Date.now();
     await page.waitForSelector('canvas#view3d[data-snapshot="final"]');
