@@ -248,7 +248,7 @@ export class SnapshotView {
     box.expandByScalar(r);
     const centre = box.getCenter(new THREE.Vector3());
     const size = box.getSize(new THREE.Vector3()).length();
-    const dist = (size / 2 / Math.tan((this.camera.fov * Math.PI) / 360)) * 1.1;
+    const dist = (size / 2 / Math.tan((this.camera.fov * Math.PI) / 360)) * 0.8;
     this.camera.position.copy(centre).add(new THREE.Vector3(0.9, -1.6, 0.9).normalize().multiplyScalar(dist));
     this.camera.near = dist / 100;
     this.camera.far = dist * 10;

@@ -171,9 +171,11 @@ test('run list shows a submitted run and its progress changing, and cancels', as
   const srv = await startServer();
   const { page, close } = await openPage(srv.base);
   try {
+    const t0 = Date.now();
     await page.goto(srv.base + '/');
     await page.waitForSelector('#runs');
     await page.waitForSelector('#live.live:has-text("live")');
+    console.log(`run list: shown and live ${Date.now() - t0} ms after navigation`);
     // Submitted by another client: the list learns of it over /events, no reload.
     const sub = await srv.api('/runs', { method: 'POST', body: slowRadial });
     assert.equal(sub.status, 201, sub.text);
@@ -266,21 +268,28 @@ test('run pages draw their plots with one point per history row', async () => {
   const srv = await startServer();
   const { page, close } = await openPage(srv.base);
   try {
-    // A radial run, watched live from its start.
-    const sub = await srv.api('/runs', { method: 'POST', body: slowRadial });
+    // A radial run, watched live from its start (a slower plate: ~10 s).
+    const sub = await srv.api('/runs', { method: 'POST', body: { ...slowRadial, radial: { plate_velocity: 0.002, max_displacement: 0.00025 } } });
     const id = sub.json.id;
     await page.goto(`${srv.base}/#/runs/${id}`);
     const fig = page.locator('figure[data-plot="force-displacement"]');
     await fig.waitFor();
     const counts = new Set();
-    while ((await srv.api(`/runs/${id}`)).json.state !== 'succeeded') {
-      counts.add(await fig.getAttribute('data-points'));
+    const watchStart = Date.now();
+    for (;;) {
+      const state = (await srv.api(`/runs/${id}`)).json.state;
+      if (state === 'failed') throw new Error('the radial run failed');
+      if (state === 'succeeded') break;
+      counts.add(Number(await fig.getAttribute('data-points')));
       await page.waitForTimeout(200);
-      if ((await srv.api(`/runs/${id}`)).json.state === 'failed') throw new Error('the radial run failed');
     }
-    console.log(`radial plot point counts seen while running: ${[...counts].join(', ')}`);
+    const watched = Date.now() - watchStart;
+    console.log(`radial plot point counts seen while running (${watched} ms): ${[...counts].join(', ')}`);
     const rows = (await srv.api(`/runs/${id}/history`)).json.rows.length;
     assert.ok(rows > 10, `history rows: ${rows}`);
+    // Live: watched for long enough, the plot grew while the run went on (the page
+    // refreshes at most every 1.5 s).
+    if (watched > 5000) assert.ok([...counts].some((n) => n > 0 && n < rows), `live point counts ${[...counts]} of ${rows}`);
     await page.waitForSelector(`figure[data-plot="force-displacement"][data-points="${rows}"]`);
     const plotted = await fig.evaluate((el) => el.uplot.data.map((s) => s.length));
     assert.deepEqual(plotted, plotted.map(() => rows), 'every series has one value per row');
@@ -297,7 +306,10 @@ test('run pages draw their plots with one point per history row', async () => {
     const done = await srv.waitState(oed.id, ['succeeded', 'failed'], undefined, 240_000);
     assert.equal(done.state, 'succeeded', done.error);
     const orows = (await srv.api(`/runs/${oed.id}/history`)).json.rows.length;
+    const t0 = Date.now();
     await page.goto(`${srv.base}/#/runs/${oed.id}`);
+    await page.waitForSelector(`figure[data-plot="void-ratios"][data-points="${orows}"]`);
+    console.log(`oedometer run page: 3 plots of ${orows} rows drawn ${Date.now() - t0} ms after navigation`);
     for (const [plot, series] of [['stress-strain', 1], ['broken-fraction', 2], ['void-ratios', 4]]) {
       const f = page.locator(`figure[data-plot="${plot}"][data-points="${orows}"]`);
       await f.waitFor();
