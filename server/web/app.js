@@ -413,6 +413,8 @@ function runPage(id) {
       l('history.json', `/runs/${id}/history`, `${id}-history.json`),
       l('log', `/runs/${id}/log`, `${id}.log`),
       run.state === 'succeeded' ? l('result.h5', `/runs/${id}/result.h5`, `${id}.h5`) : h('span', { class: 'muted' }, 'result.h5 when it succeeds'),
+      // A server that writes result.xdmf links it (it names <id>.h5: save both in one folder).
+      run.state === 'succeeded' && run.links?.xdmf ? l('result.xdmf', run.links.xdmf, `${id}.xdmf`) : null,
       run.state === 'succeeded' ? h('a', { class: 'button primary', href: `#/runs/${id}/3d`, id: 'open-3d' }, '3-D view') : null,
       run.sample_run ? h('a', { href: `#/runs/${run.sample_run}` }, 'its sample') : null);
     fill(summaryBox, summaryTable(run.summary));
@@ -465,17 +467,21 @@ function runPage(id) {
   }
 
   // Live: progress refreshes the bar at once and the history and log at most every
-  // 1.5 s; a final state refreshes everything once more and ends the stream.
+  // 1.5 s, or 4 x the last refresh's time when that is longer (a long history is
+  // read whole each time); a final state refreshes everything once more and ends
+  // the stream.
   let lastLive = 0;
+  let lastCost = 0;
   let liveTimer = null;
   function liveRefresh() {
-    const wait = Math.max(0, 1500 - (Date.now() - lastLive));
+    const wait = Math.max(0, Math.max(1500, 4 * lastCost) - (Date.now() - lastLive));
     if (liveTimer) return;
     liveTimer = setTimeout(async () => {
       liveTimer = null;
       lastLive = Date.now();
       await refreshRun().catch(() => {});
       await Promise.all([refreshHistory(), refreshLog()]);
+      lastCost = Date.now() - lastLive;
     }, wait);
   }
   (async () => {
