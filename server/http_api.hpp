@@ -61,7 +61,7 @@ class HttpApi {
     std::string method;
     std::regex pattern;
     Handler handler;
-    bool open = false;  // no token needed (the web page's static files, /health)
+    bool open = false;  // no token needed: the web page's files (add_web_routes)
   };
   void route(const std::string& method, const std::string& pattern, Handler h, bool open = false);
   friend void add_web_routes(HttpApi& api);  // web.cpp: the page, snapshots, /events
