@@ -117,6 +117,7 @@ HttpApi::HttpApi(Store& store, Executor& exec, EventHub& hub, Metrics& counters,
   route("GET", id + "/history", [this](Ctx& c) { history(c); });
   route("GET", id + "/events", [this](Ctx& c) { events(c); });
   route("GET", id + "/result.h5", [this](Ctx& c) { result(c); });
+  route("GET", id + "/result.xdmf", [this](Ctx& c) { result_xdmf(c); });
   route("GET", id + "/log", [this](Ctx& c) { log(c); });
 }
 
@@ -295,6 +296,7 @@ json HttpApi::run_json(const RunRecord& r, bool with_spec) {
               {"history", self + "/history"},
               {"events", self + "/events"},
               {"result", self + "/result.h5"},
+              {"xdmf", self + "/result.xdmf"},
               {"log", self + "/log"}}}};
   if (r.sample_run) j["sample_run"] = *r.sample_run;
   if (with_spec) j["spec"] = json::parse(r.spec);
@@ -656,6 +658,34 @@ void HttpApi::result(Ctx& c) {
                                if (got == 0) return false;
                                return sink.write(buf.data(), got);
                              });
+}
+
+// result.xdmf (engine/io/xdmf.hpp) names its HDF5 file `result.h5`, as it lies
+// in the run folder; this route serves it for the name GET .../result.h5 suggests
+// (Content-Disposition "<id>.h5"), so that the two downloads open together.
+void HttpApi::result_xdmf(Ctx& c) {
+  const RunRecord r = visible_run(c, c.match[1]);
+  const fs::path file = fs::path(exec_.run_dir(r.id)) / "result.xdmf";
+  if (r.state != "succeeded" || !fs::exists(file))
+    throw HttpError(404, "run " + r.id + " has no XDMF file" +
+                             (r.state == "succeeded"
+                                  ? std::string(" (missing from the data folder, or the run predates result.xdmf)")
+                                  : " yet: it is " + r.state));
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw HttpError(500, "cannot open " + file.string());
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string from = ">result.h5:/", to = ">" + r.id + ".h5:/";
+  std::string out;
+  out.reserve(text.size() + text.size() / 8);
+  for (std::size_t at = 0;;) {
+    const std::size_t hit = text.find(from, at);
+    out.append(text, at, hit == std::string::npos ? std::string::npos : hit - at);
+    if (hit == std::string::npos) break;
+    out += to;
+    at = hit + from.size();
+  }
+  c.res.set_header("Content-Disposition", "attachment; filename=\"" + r.id + ".xdmf\"");
+  c.res.set_content(out, "application/xml");
 }
 
 void HttpApi::log(Ctx& c) {

@@ -81,6 +81,7 @@ class HttpApi {
   void history(Ctx& c);
   void events(Ctx& c);
   void result(Ctx& c);
+  void result_xdmf(Ctx& c);
   void log(Ctx& c);
 
   Store& store_;

@@ -1,5 +1,7 @@
 #include "io/checkpoint_file.hpp"
 
+#include "io/atomic_file.hpp"
+
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -47,30 +49,6 @@ std::uint64_t get_le(const std::string& s, std::size_t at, int bytes) {
   return v;
 }
 
-// fsync a file or directory by path, as ResultWriter::commit does. Directories
-// are best effort: some file systems refuse fsync on them, and the rename has
-// already happened by then.
-void fsync_path(const std::string& path, bool directory) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | (directory ? O_DIRECTORY : 0));
-  if (fd < 0) {
-    if (directory) return;
-    fail(path, "cannot open to sync: " + errno_text(errno));
-  }
-  const int rc = ::fsync(fd);
-  const int err = errno;
-  ::close(fd);
-  if (rc != 0 && !directory) fail(path, "cannot sync: " + errno_text(err));
-}
-
-// Removes the .tmp unless released (the rename consumed it).
-struct TmpGuard {
-  std::string path;
-  bool armed = true;
-  ~TmpGuard() {
-    if (armed) ::unlink(path.c_str());
-  }
-};
-
 }  // namespace
 
 std::uint32_t crc32(const void* data, std::size_t size) {
@@ -102,35 +80,7 @@ void write_checkpoint_file(const std::string& path, const CheckpointSections& se
   }
   put_u32(buf, crc32(buf.data(), buf.size()));
 
-  const std::string tmp = path + ".tmp";
-  TmpGuard guard{tmp};
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) {
-    guard.armed = false;  // not created by us: leave it
-    fail(path, "cannot create '" + tmp + "': " + errno_text(errno));
-  }
-  std::size_t done = 0;
-  while (done < buf.size()) {
-    const ssize_t n = ::write(fd, buf.data() + done, buf.size() - done);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      const int err = errno;
-      ::close(fd);
-      fail(path, "cannot write '" + tmp + "': " + errno_text(err));
-    }
-    done += static_cast<std::size_t>(n);
-  }
-  if (::fsync(fd) != 0) {
-    const int err = errno;
-    ::close(fd);
-    fail(path, "cannot sync '" + tmp + "': " + errno_text(err));
-  }
-  if (::close(fd) != 0) fail(path, "cannot close '" + tmp + "': " + errno_text(errno));
-  if (std::rename(tmp.c_str(), path.c_str()) != 0)
-    fail(path, "cannot rename '" + tmp + "' over it: " + errno_text(errno));
-  guard.armed = false;
-  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
-  fsync_path(dir.empty() ? "." : dir.string(), true);
+  write_file_atomically(path, buf, "checkpoint");
 }
 
 CheckpointSections read_checkpoint_file(const std::string& path) {

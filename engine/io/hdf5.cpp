@@ -241,6 +241,20 @@ std::int64_t Object::int_attribute(const std::string& name) const {
 
 std::vector<hsize_t> Dataset::dims() const { return Dataspace(H5Dget_space(id()), path()).dims(); }
 
+ElementType Dataset::element_type() const {
+  const Handle type(H5Dget_type(id()), H5Tclose, "cannot get type of", path());
+  ElementType t;
+  t.cls = H5Tget_class(type.id());
+  t.size = H5Tget_size(type.id());
+  if (t.cls == H5T_NO_CLASS || t.size == 0) fail("cannot inspect type of", path());
+  if (t.cls == H5T_INTEGER) {
+    const H5T_sign_t sign = H5Tget_sign(type.id());
+    if (sign == H5T_SGN_ERROR) fail("cannot get sign of", path());
+    t.is_signed = sign != H5T_SGN_NONE;
+  }
+  return t;
+}
+
 template <class T>
 std::vector<T> Dataset::read(std::vector<hsize_t>* dims_out, int expected_rank) const {
   const Dataspace space(H5Dget_space(id()), path());
@@ -339,6 +353,7 @@ Dataset Group::open_dataset(const std::string& name) const {
   template Dataset Group::write<T>(const std::string&, std::span<const T>,    \
                                    std::span<const hsize_t>) const;
 TUBE_H5_INSTANTIATE(double)
+TUBE_H5_INSTANTIATE(float)
 TUBE_H5_INSTANTIATE(std::int64_t)
 TUBE_H5_INSTANTIATE(std::int32_t)
 TUBE_H5_INSTANTIATE(std::int8_t)

@@ -41,6 +41,11 @@ struct Element<double> {
   static hid_t file() { return H5T_IEEE_F64LE; }
 };
 template <>
+struct Element<float> {
+  static hid_t memory() { return H5T_NATIVE_FLOAT; }
+  static hid_t file() { return H5T_IEEE_F32LE; }
+};
+template <>
 struct Element<std::int64_t> {
   static hid_t memory() { return H5T_NATIVE_INT64; }
   static hid_t file() { return H5T_STD_I64LE; }
@@ -135,11 +140,19 @@ class Object : public Handle {
   Handle open_attribute(const std::string& name) const;
 };
 
+// What a dataset's elements are, as stored in the file.
+struct ElementType {
+  H5T_class_t cls = H5T_NO_CLASS;  // H5T_INTEGER, H5T_FLOAT, ...
+  std::size_t size = 0;            // bytes per element
+  bool is_signed = true;           // integers only
+};
+
 class Dataset : public Object {
  public:
   using Object::Object;
 
   std::vector<hsize_t> dims() const;
+  ElementType element_type() const;
 
   // Reads the whole dataset, converting to T. `expected_rank` is checked when >= 0.
   template <class T>

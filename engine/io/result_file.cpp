@@ -75,6 +75,8 @@ void check_state(const Snapshot& s, const std::string& where) {
   require_rows(s.velocity.size(), n, "velocity", where);
   require_rows(s.angular_velocity.size(), n, "angular_velocity", where);
   require_rows(s.cluster.size(), n, "cluster", where);
+  if (s.fragment) require_rows(s.fragment->size(), n, "fragment", where);
+  if (s.broken) require_rows(s.broken->size(), n, "broken", where);
 }
 
 void check_bodies(const BodyTable& b) {
@@ -112,6 +114,15 @@ void write_state(const h5::Group& g, const Snapshot& s) {
   write_vec3(g, "angular_velocity", s.angular_velocity);
   g.write("cluster", s.cluster);
   if (s.bond_state) g.write("bond_state", *s.bond_state);
+  if (s.fragment) g.write("fragment", *s.fragment);
+  if (s.broken) g.write("broken", *s.broken);
+  if (s.mesh) {
+    const hsize_t dims[2] = {s.mesh->points.size() / 3, 3};
+    g.write<float>("mesh_points", s.mesh->points, dims);
+    g.write<float>("mesh_velocity", s.mesh->velocity, dims);
+    g.write("mesh_fragment", s.mesh->fragment);
+    g.write("mesh_broken", s.mesh->broken);
+  }
 }
 
 // ---- reading (shape and row counts are checked: a wrong file is an error, not UB)
@@ -175,6 +186,20 @@ Snapshot read_state(const h5::Group& g) {
   s.angular_velocity = read_vec3(g, "angular_velocity", n);
   s.cluster = read_column<std::int64_t>(g, "cluster", n);
   if (g.contains("bond_state")) s.bond_state = read_column<std::int8_t>(g, "bond_state");
+  if (g.contains("fragment")) s.fragment = read_column<std::int64_t>(g, "fragment", n);
+  if (g.contains("broken")) s.broken = read_column<std::int8_t>(g, "broken", n);
+  if (g.contains("mesh_points")) {
+    Snapshot::Mesh m;
+    std::vector<hsize_t> dims;
+    m.points = g.open_dataset("mesh_points").read<float>(&dims, 2);
+    if (dims[1] != 3) bad_layout(g.child_path("mesh_points"), "not P x 3");
+    const std::size_t p = dims[0];
+    const std::vector<double> v = read_matrix(g, "mesh_velocity", 3, p);
+    m.velocity.assign(v.begin(), v.end());
+    m.fragment = read_column<std::int32_t>(g, "mesh_fragment", p);
+    m.broken = read_column<std::int8_t>(g, "mesh_broken", p);
+    s.mesh = std::move(m);
+  }
   return s;
 }
 
@@ -307,9 +332,70 @@ void ResultWriter::write_history(const std::vector<std::string>& names,
   }
 }
 
+void ResultWriter::check_mesh_state(const Snapshot& s, const std::string& where) const {
+  if (!s.mesh) return;
+  if (!mesh_points_) {
+    throw std::invalid_argument("result file: " + where + " has a mesh state but /mesh is not written");
+  }
+  const std::size_t p = *mesh_points_;
+  require_rows(s.mesh->points.size(), 3 * p, "mesh_points (3 x P values)", where);
+  require_rows(s.mesh->velocity.size(), 3 * p, "mesh_velocity (3 x P values)", where);
+  require_rows(s.mesh->fragment.size(), p, "mesh_fragment", where);
+  require_rows(s.mesh->broken.size(), p, "mesh_broken", where);
+}
+
+void ResultWriter::write_mesh(const MeshTable& m) {
+  const std::size_t p = m.point_count();
+  require_rows(m.point_vertex.size(), p, "point_vertex", "/mesh");
+  require_rows(m.body_points.size(), p, "body_points", "/mesh");
+  require_rows(m.point_cluster.size(), p, "point_cluster", "/mesh");
+  if (m.first_point.empty() || m.first_point.front() != 0 ||
+      static_cast<std::size_t>(m.first_point.back()) != p) {
+    throw std::invalid_argument("result file: /mesh: first_point does not span the " +
+                                std::to_string(p) + " points");
+  }
+  const std::size_t n = m.first_point.size() - 1;
+  for (std::size_t b = 0; b < n; ++b) {
+    if (m.first_point[b + 1] < m.first_point[b]) {
+      throw std::invalid_argument("result file: /mesh: first_point decreases at body " + std::to_string(b));
+    }
+    for (auto i = m.first_point[b]; i < m.first_point[b + 1]; ++i) {
+      if (m.point_body[static_cast<std::size_t>(i)] != static_cast<std::int32_t>(b)) {
+        throw std::invalid_argument("result file: /mesh: point " + std::to_string(i) +
+                                    " lies in body " + std::to_string(b) + "'s range but names body " +
+                                    std::to_string(m.point_body[static_cast<std::size_t>(i)]));
+      }
+    }
+  }
+  for (std::size_t t = 0; t < m.triangles.size(); ++t) {
+    for (const std::int32_t i : m.triangles[t]) {
+      if (i < 0 || static_cast<std::size_t>(i) >= p) {
+        throw std::invalid_argument("result file: /mesh: triangle " + std::to_string(t) +
+                                    " uses point " + std::to_string(i) + " of " + std::to_string(p));
+      }
+    }
+  }
+  const h5::Group g = file().root().create_group("mesh");
+  std::vector<std::int32_t> flat;
+  flat.reserve(3 * m.triangles.size());
+  for (const auto& t : m.triangles) flat.insert(flat.end(), t.begin(), t.end());
+  const hsize_t tdims[2] = {m.triangles.size(), 3};
+  g.write<std::int32_t>("triangles", flat, tdims);
+  g.write("point_body", m.point_body);
+  g.write("point_vertex", m.point_vertex);
+  write_vec3(g, "body_points", m.body_points);
+  g.write("point_cluster", m.point_cluster);
+  g.write("first_point", m.first_point);
+  std::vector<std::int32_t> index(n);
+  for (std::size_t b = 0; b < n; ++b) index[b] = static_cast<std::int32_t>(b);
+  g.write("body_index", index);
+  mesh_points_ = p;
+}
+
 void ResultWriter::write_snapshot(int index, const Snapshot& snapshot) {
   const std::string name = snapshot_name(index);
   check_state(snapshot, "/snapshots/" + name);
+  check_mesh_state(snapshot, "/snapshots/" + name);
   const h5::Group& root = file().root();
   const h5::Group snapshots =
       root.contains("snapshots") ? root.open_group("snapshots") : root.create_group("snapshots");
@@ -318,6 +404,7 @@ void ResultWriter::write_snapshot(int index, const Snapshot& snapshot) {
 
 void ResultWriter::write_final(const Snapshot& state) {
   check_state(state, "/final");
+  check_mesh_state(state, "/final");
   write_state(file().root().create_group("final"), state);
 }
 
@@ -512,6 +599,37 @@ Snapshot ResultReader::snapshot(int index) const {
 bool ResultReader::has_final() const { return file_->root().contains("final"); }
 
 Snapshot ResultReader::final_state() const { return read_state(file_->root().open_group("final")); }
+
+std::optional<MeshTable> ResultReader::mesh() const {
+  const h5::Group& root = file_->root();
+  if (!root.contains("mesh")) return std::nullopt;
+  const h5::Group g = root.open_group("mesh");
+  MeshTable m;
+  m.point_body = read_column<std::int32_t>(g, "point_body");
+  const std::size_t p = m.point_body.size();
+  m.point_vertex = read_column<std::int32_t>(g, "point_vertex", p);
+  m.body_points = read_vec3(g, "body_points", p);
+  m.point_cluster = read_column<std::int32_t>(g, "point_cluster", p);
+  m.first_point = read_column<std::int32_t>(g, "first_point");
+  if (m.first_point.empty() || m.first_point.front() != 0 ||
+      static_cast<std::size_t>(m.first_point.back()) != p) {
+    bad_layout(g.child_path("first_point"), "does not span the " + std::to_string(p) + " points");
+  }
+  std::vector<hsize_t> dims;
+  const std::vector<std::int32_t> flat = g.open_dataset("triangles").read<std::int32_t>(&dims, 2);
+  if (dims[1] != 3) bad_layout(g.child_path("triangles"), "not T x 3");
+  for (std::size_t t = 0; t < dims[0]; ++t) {
+    const std::array<std::int32_t, 3> tri = {flat[3 * t], flat[3 * t + 1], flat[3 * t + 2]};
+    for (const std::int32_t i : tri) {
+      if (i < 0 || static_cast<std::size_t>(i) >= p) {
+        bad_layout(g.child_path("triangles"), "point index " + std::to_string(i) + " outside the " +
+                                                  std::to_string(p) + " points");
+      }
+    }
+    m.triangles.push_back(tri);
+  }
+  return m;
+}
 
 std::vector<BondBreak> ResultReader::bond_breaks() const {
   const h5::Group& root = file_->root();

@@ -27,13 +27,45 @@
 //       velocity           (N x 3) float64, m/s
 //       angular_velocity   (N x 3) float64, world frame, rad/s
 //       cluster            (N) int64, as /bodies/cluster at that time
-//       bond_state         (M) int8, only when the run has bonds (meaning of the values
-//                          is the bond law's: see engine/law)
+//       bond_state         (M) int8, only when the run has bonds: 1 = the bond's
+//                          interface is intact, 0 = broken (World::interfaces())
+//       fragment           (N) int64, fragment of each body: connected components of
+//                          the bodies joined by intact bonds, numbered 0.. in order of
+//                          their lowest body (observe/fragments.hpp); a body without
+//                          intact bonds is a fragment of its own
+//       broken             (N) int8, 1 when the body's cluster has a broken bond (the
+//                          paper's broken cluster; a body of no cluster: a bond of its
+//                          own is broken), else 0
+//       mesh_points        (P x 3) float32, /mesh points in the world frame at that
+//                          time, m: position + R(orientation) . /mesh/body_points
+//       mesh_velocity      (P x 3) float32, rigid-body velocity of each mesh point,
+//                          v + omega x (R . body_point), m/s
+//       mesh_fragment      (P) int32, `fragment` of each point's body
+//       mesh_broken        (P) int8, `broken` of each point's body
+//                          (fragment .. mesh_broken and /mesh came with result.xdmf;
+//                          older files lack them and readers accept that, so
+//                          format_version stays 1)
 //   /bonds/                (M) one row per bond, in World order (the order of
 //                          bond_state): interface (int32), body_a, body_b (int32),
 //                          vertex_a, vertex_b (int32, core vertex indices of each body's
 //                          shape), fI_star, fII_star (float64, yield forces of the
 //                          bond, N; per interface, so equal within one)
+//   /mesh/                 triangle surface of every body for viewers (result.xdmf;
+//                          observe/surface_mesh.hpp): each polyhedral core with its
+//                          face planes pushed out by the rounding radius (not the bare
+//                          core; rounded edges drawn sharp), faces fan-triangulated; a
+//                          sphere as an icosahedron with its vertices on the sphere.
+//                          P points, each of one body, in body order; T triangles.
+//       triangles          (T x 3) int32, point indices, CCW seen from outside
+//       point_body         (P) int32, body of each point
+//       point_vertex       (P) int32, core vertex (of its body's shape) it is made from
+//       body_points        (P x 3) float64, each point in its body's frame, m
+//       point_cluster      (P) int32, /bodies/cluster of each point's body (clusters
+//                          are set up once and never change during a run)
+//       first_point        (N + 1) int32, body b owns points first_point[b] ..
+//                          first_point[b+1] - 1
+//       body_index         (N) int32, 0 .. N-1: the Polyvertex connectivity of the
+//                          body centres in result.xdmf
 //   /events/bond_breaks/   one row per broken interface (its 4 bonds break together);
 //                          datasets of length B (zero-length when none broke):
 //       time (float64, s), step (int64), cluster (int64), sector_a, sector_b (int32,
@@ -99,6 +131,28 @@ struct Snapshot {
   // (M) per-bond state; absent for runs without bonds (an empty vector that is
   // present means "bonded run, zero bonds" and is written as a zero-length dataset).
   std::optional<std::vector<std::int8_t>> bond_state;
+  // (N) fragment label and broken-cluster flag per body; absent in older files.
+  std::optional<std::vector<std::int64_t>> fragment;
+  std::optional<std::vector<std::int8_t>> broken;
+  // The /mesh surface at this time; absent in older files. Needs write_mesh first.
+  struct Mesh {
+    std::vector<float> points;             // (P x 3) row-major, world frame, m
+    std::vector<float> velocity;           // (P x 3) row-major, m/s
+    std::vector<std::int32_t> fragment;    // (P)
+    std::vector<std::int8_t> broken;       // (P)
+  };
+  std::optional<Mesh> mesh;
+};
+
+// The static part of the surface mesh (/mesh above).
+struct MeshTable {
+  std::vector<std::array<std::int32_t, 3>> triangles;  // (T) point indices
+  std::vector<std::int32_t> point_body;                // (P)
+  std::vector<std::int32_t> point_vertex;              // (P)
+  std::vector<Vec3> body_points;                       // (P) body frame, m
+  std::vector<std::int32_t> point_cluster;             // (P)
+  std::vector<std::int32_t> first_point;               // (N + 1)
+  std::size_t point_count() const { return point_body.size(); }
 };
 
 struct BondBreak {
@@ -155,8 +209,10 @@ class ResultWriter {
   void write_history(const std::vector<std::string>& names,
                      const std::vector<std::vector<double>>& columns,
                      const std::vector<std::string>& units);
+  // A snapshot with a mesh needs write_mesh() first, with the same point count.
   void write_snapshot(int index, const Snapshot& snapshot);
   void write_final(const Snapshot& state);
+  void write_mesh(const MeshTable& mesh);
   void write_bond_breaks(const std::vector<BondBreak>& breaks);
   void write_bonds(const BondTable& bonds);
   void write_summary(const nlohmann::json& summary);
@@ -171,8 +227,11 @@ class ResultWriter {
 
   std::string path_;
   std::string tmp_path_;
+  void check_mesh_state(const Snapshot& s, const std::string& where) const;
+
   std::unique_ptr<h5::File> file_;  // null once commit() has started
   bool committed_ = false;          // renamed into place: nothing left to remove
+  std::optional<std::size_t> mesh_points_;  // P, once write_mesh() has run
 };
 
 // Reads result.h5. Opening checks the file exists, is HDF5, opens, and carries
@@ -204,6 +263,9 @@ class ResultReader {
 
   bool has_final() const;
   Snapshot final_state() const;
+
+  // The /mesh group; nullopt for files written before it existed.
+  std::optional<MeshTable> mesh() const;
 
   std::vector<BondBreak> bond_breaks() const;  // empty when the group is absent
   BondTable bonds() const;                      // empty when the group is absent

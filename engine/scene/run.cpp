@@ -13,7 +13,10 @@
 #include "io/checkpoint_file.hpp"
 #include "io/ndjson.hpp"
 #include "io/result_file.hpp"
+#include "io/xdmf.hpp"
+#include "observe/fragments.hpp"
 #include "observe/history.hpp"
+#include "observe/surface_mesh.hpp"
 #include "scene/build.hpp"
 #include "scene/driver.hpp"
 #include "scene/radial.hpp"
@@ -204,6 +207,46 @@ BodyTable body_table(const World& w) {
     t.shape.push_back(w.body_shape(b));
   }
   return t;
+}
+
+// The surface mesh of the world's bodies (observe/surface_mesh.hpp).
+SurfaceMesh surface_mesh(const World& w) {
+  std::vector<Shape> shapes;
+  for (int s = 0; s < w.shape_count(); ++s) shapes.push_back(w.shape(s));
+  std::vector<int> body_shape;
+  for (int b = 0; b < w.body_count(); ++b) body_shape.push_back(w.body_shape(b));
+  return build_surface_mesh(shapes, body_shape);
+}
+
+MeshTable mesh_table(const SurfaceMesh& m, const World& w) {
+  MeshTable t;
+  t.triangles = m.triangles;
+  t.point_body = m.point_body;
+  t.point_vertex = m.point_vertex;
+  t.body_points = m.body_points;
+  t.first_point = m.first_point;
+  t.point_cluster.reserve(m.point_body.size());
+  for (const std::int32_t b : m.point_body) t.point_cluster.push_back(w.cluster(b));
+  return t;
+}
+
+// What a recorded state adds for viewers: fragments and broken clusters from its
+// bond states, and the mesh placed at its positions.
+void add_derived_fields(Snapshot& s, const BondTable& bonds, const SurfaceMesh& mesh) {
+  const std::vector<std::int8_t> none;
+  const std::vector<std::int8_t>& state = s.bond_state ? *s.bond_state : none;
+  s.fragment = fragment_labels(s.position.size(), bonds.body_a, bonds.body_b, state);
+  s.broken = broken_flags(s.cluster, bonds.body_a, bonds.body_b, state);
+  Snapshot::Mesh m;
+  place_surface_points(mesh, s.position, s.orientation, s.velocity, s.angular_velocity, &m.points,
+                       &m.velocity);
+  m.fragment.reserve(mesh.point_body.size());
+  m.broken.reserve(mesh.point_body.size());
+  for (const std::int32_t b : mesh.point_body) {
+    m.fragment.push_back(static_cast<std::int32_t>((*s.fragment)[b]));
+    m.broken.push_back((*s.broken)[b]);
+  }
+  s.mesh = std::move(m);
 }
 
 // When to record something done every `every` simulated seconds (0 = every
@@ -458,22 +501,37 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
   root.kind = spec.kind;
   root.engine_version = engine_version();
   root.spec = spec.resolved;
+  // A result.xdmf of an earlier run in this folder would describe the wrong file.
+  const std::string xdmf_path = (std::filesystem::path(opt.out_dir) / "result.xdmf").string();
+  std::error_code ec;
+  std::filesystem::remove(xdmf_path, ec);
+  const BondTable bonds = bond_table(w);
+  const SurfaceMesh mesh = surface_mesh(w);
   out.write_root(root);
   out.write_bodies(body_table(w));
+  out.write_mesh(mesh_table(mesh, w));
   out.write_history(driver->names(), columns, driver->units());
-  for (size_t k = 0; k < snapshots.size(); ++k) out.write_snapshot(static_cast<int>(k), snapshots[k]);
-  out.write_final(take_snapshot(w));
-  if (!w.bonds().empty()) out.write_bonds(bond_table(w));
+  for (size_t k = 0; k < snapshots.size(); ++k) {
+    add_derived_fields(snapshots[k], bonds, mesh);
+    out.write_snapshot(static_cast<int>(k), snapshots[k]);
+    snapshots[k].mesh.reset();  // one snapshot's mesh in memory at a time
+  }
+  Snapshot fin = take_snapshot(w);
+  add_derived_fields(fin, bonds, mesh);
+  out.write_final(fin);
+  if (!w.bonds().empty()) out.write_bonds(bonds);
   out.write_bond_breaks(breaks);
   out.write_summary(summary);
   out.commit();
+  // After the commit: the XDMF refers to result.h5 datasets that now exist.
+  write_result_xdmf(path, xdmf_path);
   // The result is complete: the checkpoint has nothing left to resume.
-  std::error_code ec;
   std::filesystem::remove(ckpt_path, ec);
 
   sink.summary(summary);
   log << "done: " << w.step_count() << " steps in " << wall_s << " s ("
-      << summary["steps_per_second"].get<double>() << " steps/s); result " << path << "\n";
+      << summary["steps_per_second"].get<double>() << " steps/s); result " << path << " and "
+      << xdmf_path << "\n";
   return summary;
 }
 

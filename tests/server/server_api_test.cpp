@@ -133,6 +133,7 @@ TEST(server_api, ErrorCodesAreProblemDocuments) {
   EXPECT_EQ(c.Post(("/runs/" + b + "/cancel").c_str())->status, 200);
   expect_problem(c.Post(("/runs/" + b + "/cancel").c_str()), 409, "finished");
   expect_problem(c.Get(("/runs/" + b + "/result.h5").c_str()), 404, "no result");
+  expect_problem(c.Get(("/runs/" + b + "/result.xdmf").c_str()), 404, "no XDMF file yet");
   expect_problem(c.Get(("/runs/" + a + "/history?columns=step,nonsense").c_str()), 400, "nonsense");
   expect_problem(c.Get(("/runs/" + a + "/history?format=xml").c_str()), 400);
   EXPECT_EQ(c.Post(("/runs/" + a + "/cancel").c_str())->status, 202);
@@ -305,7 +306,7 @@ TEST(server_api, OpenApiDocumentValidates) {
   EXPECT_EQ(doc["openapi"].get<std::string>().substr(0, 2), "3.");
   for (const char* p : {"/health", "/service-info", "/metrics", "/openapi.json", "/schemas/{kind}", "/runs", "/runs/{id}",
                         "/runs/{id}/cancel", "/runs/{id}/history", "/runs/{id}/events", "/runs/{id}/result.h5",
-                        "/runs/{id}/log"})
+                        "/runs/{id}/result.xdmf", "/runs/{id}/log"})
     EXPECT_TRUE(doc["paths"].contains(p)) << p;
   std::ofstream(dir.path() / "openapi.json") << r->body;
   // The validator comes from the npm registry into the build folder once.

@@ -20,6 +20,31 @@ std::vector<std::string> contract(const std::string& kind) {
   return c;
 }
 
+// The run's result.xdmf, as served: linked from the run, XML, and every DataItem
+// of it reads `<id>.h5:/...`, the name the result.h5 download suggests (the
+// engine's file says `result.h5:/...`, as the run folder holds it).
+void expect_xdmf(httplib::Client& c, const std::string& id) {
+  const json run = body_json(c.Get(("/runs/" + id).c_str()));
+  EXPECT_EQ(run["links"]["xdmf"], "/runs/" + id + "/result.xdmf");
+  auto x = c.Get(("/runs/" + id + "/result.xdmf").c_str());
+  ASSERT_TRUE(x);
+  ASSERT_EQ(x->status, 200) << x->body;
+  EXPECT_EQ(x->get_header_value("Content-Type"), "application/xml");
+  EXPECT_EQ(x->get_header_value("Content-Disposition"), "attachment; filename=\"" + id + ".xdmf\"");
+  EXPECT_EQ(x->body.rfind("<?xml", 0), 0u) << x->body.substr(0, 200);
+  EXPECT_NE(x->body.find("CollectionType=\"Temporal\""), std::string::npos);
+  EXPECT_EQ(x->body.find("result.h5"), std::string::npos) << "a reference left unrenamed";
+  std::size_t items = 0, renamed = 0;
+  for (std::size_t at = x->body.find("Format=\"HDF\">"); at != std::string::npos;
+       at = x->body.find("Format=\"HDF\">", at + 1)) {
+    ++items;
+    const std::size_t text = at + std::string("Format=\"HDF\">").size();
+    if (x->body.compare(text, id.size() + 5, id + ".h5:/") == 0) ++renamed;
+  }
+  EXPECT_GT(items, 5u);
+  EXPECT_EQ(renamed, items);
+}
+
 // The run's result file is an HDF5 file of plausible size; its history has the
 // contract columns with steps strictly increasing.
 void expect_results(httplib::Client& c, const std::string& id, const std::string& kind) {
@@ -54,6 +79,7 @@ void expect_results(httplib::Client& c, const std::string& id, const std::string
   auto log = c.Get(("/runs/" + id + "/log").c_str());
   EXPECT_EQ(log->status, 200);
   EXPECT_NE(log->body.find("tube-dem"), std::string::npos) << log->body;
+  expect_xdmf(c, id);
 }
 
 }  // namespace
@@ -113,6 +139,7 @@ TEST(server_runs, FailingRunIsFailedWithItsReason) {
   EXPECT_EQ(run["exit_status"], 1);
   EXPECT_NE(run["error"].get<std::string>().find("overlap"), std::string::npos) << run.dump(2);
   EXPECT_EQ(c.Get(("/runs/" + id + "/result.h5").c_str())->status, 404);
+  EXPECT_EQ(c.Get(("/runs/" + id + "/result.xdmf").c_str())->status, 404);
   EXPECT_EQ(c.Get("/health")->status, 200);  // the server goes on
 }
 

@@ -68,6 +68,15 @@ void expect_same(const Snapshot& a, const Snapshot& b) {
   expect_same_bits(a.angular_velocity, b.angular_velocity);
   EXPECT_EQ(a.cluster, b.cluster);
   EXPECT_EQ(a.bond_state, b.bond_state);
+  EXPECT_EQ(a.fragment, b.fragment);
+  EXPECT_EQ(a.broken, b.broken);
+  ASSERT_EQ(a.mesh.has_value(), b.mesh.has_value());
+  if (a.mesh) {
+    EXPECT_EQ(a.mesh->points, b.mesh->points);  // float32 both ways: exact
+    EXPECT_EQ(a.mesh->velocity, b.mesh->velocity);
+    EXPECT_EQ(a.mesh->fragment, b.mesh->fragment);
+    EXPECT_EQ(a.mesh->broken, b.mesh->broken);
+  }
 }
 
 // Values with awkward bits: full-precision randoms, -0, subnormals, extremes.
@@ -293,6 +302,7 @@ TEST_F(ResultFileTest, AbsentOptionalGroupsReadAsEmpty) {
   EXPECT_FALSE(r.has_final());
   EXPECT_TRUE(r.bond_breaks().empty());
   EXPECT_FALSE(r.summary().has_value());
+  EXPECT_FALSE(r.mesh().has_value());
   expect_error_naming([&] { r.final_state(); }, "/final");
   expect_error_naming([&] { r.bodies(); }, "/bodies");
 }
@@ -474,6 +484,115 @@ TEST_F(ResultFileTest, InconsistentInputThrows) {
   // Writing the same snapshot twice is an HDF5 error naming the object.
   w.write_snapshot(1, make_state(4, 1, false));
   expect_error_naming([&] { w.write_snapshot(1, make_state(4, 1, false)); }, "/snapshots/000001");
+}
+
+// A mesh of two bodies (3 + 2 points) for the layout tests; not a real surface.
+MeshTable make_mesh() {
+  MeshTable m;
+  m.triangles = {{0, 1, 2}, {3, 4, 3}};
+  m.point_body = {0, 0, 0, 1, 1};
+  m.point_vertex = {0, 1, 2, 0, 1};
+  m.body_points = vec3s(5, 21);
+  m.point_cluster = {-1, -1, -1, 7, 7};
+  m.first_point = {0, 3, 5};
+  return m;
+}
+
+Snapshot::Mesh make_mesh_state(std::size_t p, float seed) {
+  Snapshot::Mesh m;
+  for (std::size_t i = 0; i < 3 * p; ++i) {
+    m.points.push_back(seed + 0.1f * static_cast<float>(i));
+    m.velocity.push_back(-seed * static_cast<float>(i));
+  }
+  for (std::size_t i = 0; i < p; ++i) {
+    m.fragment.push_back(static_cast<std::int32_t>(i / 3));
+    m.broken.push_back(static_cast<std::int8_t>(i % 2));
+  }
+  return m;
+}
+
+TEST_F(ResultFileTest, MeshFragmentsAndMeshStatesRoundTrip) {
+  const std::string path = file("result.h5");
+  Snapshot s = make_state(2, 3, true);
+  s.fragment = std::vector<std::int64_t>{0, 1};
+  s.broken = std::vector<std::int8_t>{1, 0};
+  s.mesh = make_mesh_state(5, 0.5f);
+  Snapshot fin = make_state(2, 4, true);
+  fin.fragment = std::vector<std::int64_t>{0, 0};
+  fin.broken = std::vector<std::int8_t>{0, 0};
+  fin.mesh = make_mesh_state(5, 2.5f);
+  {
+    ResultWriter w(path);
+    w.write_root(make_root("m"));
+    w.write_mesh(make_mesh());
+    w.write_snapshot(0, s);
+    w.write_final(fin);
+    w.commit();
+  }
+  const ResultReader r(path);
+  const std::optional<MeshTable> m = r.mesh();
+  ASSERT_TRUE(m.has_value());
+  const MeshTable want = make_mesh();
+  EXPECT_EQ(m->triangles, want.triangles);
+  EXPECT_EQ(m->point_body, want.point_body);
+  EXPECT_EQ(m->point_vertex, want.point_vertex);
+  expect_same_bits(m->body_points, want.body_points);
+  EXPECT_EQ(m->point_cluster, want.point_cluster);
+  EXPECT_EQ(m->first_point, want.first_point);
+  expect_same(r.snapshot(0), s);
+  expect_same(r.final_state(), fin);
+  // The layout: shapes and element types as the comment in result_file.hpp says.
+  const h5::File f = h5::File::open_read_only(path);
+  const h5::Group g = f.root().open_group("snapshots").open_group("000000");
+  EXPECT_EQ(g.open_dataset("mesh_points").dims(), (std::vector<hsize_t>{5, 3}));
+  const h5::ElementType pt = g.open_dataset("mesh_points").element_type();
+  EXPECT_EQ(pt.cls, H5T_FLOAT);
+  EXPECT_EQ(pt.size, 4u);
+  EXPECT_EQ(g.open_dataset("mesh_broken").element_type().size, 1u);
+  EXPECT_EQ(g.open_dataset("fragment").element_type().size, 8u);
+  EXPECT_EQ(f.root().open_group("mesh").open_dataset("triangles").dims(), (std::vector<hsize_t>{2, 3}));
+  EXPECT_EQ(f.root().open_group("mesh").open_dataset("body_index").read<std::int32_t>(),
+            (std::vector<std::int32_t>{0, 1}));
+}
+
+TEST_F(ResultFileTest, StatesWithoutTheNewerDatasetsReadAsAbsent) {
+  const std::string path = file("result.h5");
+  {
+    ResultWriter w(path);
+    w.write_root(make_root("old"));
+    w.write_final(make_state(3, 1, false));  // as engines before result.xdmf wrote it
+    w.commit();
+  }
+  const ResultReader r(path);
+  const Snapshot fin = r.final_state();
+  EXPECT_FALSE(fin.fragment.has_value());
+  EXPECT_FALSE(fin.broken.has_value());
+  EXPECT_FALSE(fin.mesh.has_value());
+  EXPECT_FALSE(r.mesh().has_value());
+}
+
+TEST_F(ResultFileTest, InconsistentMeshInputThrows) {
+  ResultWriter w(file("result.h5"));
+  Snapshot s = make_state(2, 1, false);
+  s.mesh = make_mesh_state(5, 1);
+  EXPECT_THROW(w.write_final(s), std::invalid_argument);  // no /mesh yet
+  MeshTable bad = make_mesh();
+  bad.triangles[1][2] = 5;  // point out of range
+  EXPECT_THROW(w.write_mesh(bad), std::invalid_argument);
+  bad = make_mesh();
+  bad.point_body[3] = 0;  // point of body 1 naming body 0
+  EXPECT_THROW(w.write_mesh(bad), std::invalid_argument);
+  bad = make_mesh();
+  bad.first_point.back() = 4;
+  EXPECT_THROW(w.write_mesh(bad), std::invalid_argument);
+  w.write_mesh(make_mesh());
+  s.mesh = make_mesh_state(4, 1);  // 4 points, the mesh has 5
+  EXPECT_THROW(w.write_final(s), std::invalid_argument);
+  s.mesh = make_mesh_state(5, 1);
+  s.fragment = std::vector<std::int64_t>{0};  // 1 label for 2 bodies
+  EXPECT_THROW(w.write_final(s), std::invalid_argument);
+  s.fragment.reset();
+  w.write_final(s);
 }
 
 TEST_F(ResultFileTest, InconsistentFaceIndexThrows) {
