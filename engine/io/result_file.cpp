@@ -356,8 +356,9 @@ void ResultWriter::write_mesh(const MeshTable& m) {
   }
   const std::size_t n = m.first_point.size() - 1;
   for (std::size_t b = 0; b < n; ++b) {
-    if (m.first_point[b + 1] < m.first_point[b]) {
-      throw std::invalid_argument("result file: /mesh: first_point decreases at body " + std::to_string(b));
+    if (m.first_point[b + 1] < m.first_point[b] || static_cast<std::size_t>(m.first_point[b + 1]) > p) {
+      throw std::invalid_argument("result file: /mesh: first_point decreases or leaves 0.." +
+                                  std::to_string(p) + " at body " + std::to_string(b));
     }
     for (auto i = m.first_point[b]; i < m.first_point[b + 1]; ++i) {
       if (m.point_body[static_cast<std::size_t>(i)] != static_cast<std::int32_t>(b)) {

@@ -505,33 +505,44 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
   const std::string xdmf_path = (std::filesystem::path(opt.out_dir) / "result.xdmf").string();
   std::error_code ec;
   std::filesystem::remove(xdmf_path, ec);
+  const auto write_t0 = Clock::now();
   const BondTable bonds = bond_table(w);
   const SurfaceMesh mesh = surface_mesh(w);
+  double derived_s = 0;  // fragments and mesh placement (s), apart from the HDF5 writes
+  auto derive = [&](Snapshot& sn) {
+    const auto t = Clock::now();
+    add_derived_fields(sn, bonds, mesh);
+    derived_s += std::chrono::duration<double>(Clock::now() - t).count();
+  };
   out.write_root(root);
   out.write_bodies(body_table(w));
   out.write_mesh(mesh_table(mesh, w));
   out.write_history(driver->names(), columns, driver->units());
   for (size_t k = 0; k < snapshots.size(); ++k) {
-    add_derived_fields(snapshots[k], bonds, mesh);
+    derive(snapshots[k]);
     out.write_snapshot(static_cast<int>(k), snapshots[k]);
     snapshots[k].mesh.reset();  // one snapshot's mesh in memory at a time
   }
   Snapshot fin = take_snapshot(w);
-  add_derived_fields(fin, bonds, mesh);
+  derive(fin);
   out.write_final(fin);
   if (!w.bonds().empty()) out.write_bonds(bonds);
   out.write_bond_breaks(breaks);
   out.write_summary(summary);
   out.commit();
   // After the commit: the XDMF refers to result.h5 datasets that now exist.
+  const auto xdmf_t0 = Clock::now();
   write_result_xdmf(path, xdmf_path);
+  const auto write_t1 = Clock::now();
   // The result is complete: the checkpoint has nothing left to resume.
   std::filesystem::remove(ckpt_path, ec);
 
   sink.summary(summary);
   log << "done: " << w.step_count() << " steps in " << wall_s << " s ("
       << summary["steps_per_second"].get<double>() << " steps/s); result " << path << " and "
-      << xdmf_path << "\n";
+      << xdmf_path << " (written in " << std::chrono::duration<double>(write_t1 - write_t0).count()
+      << " s: fragments and mesh " << derived_s << " s, result.xdmf "
+      << std::chrono::duration<double>(write_t1 - xdmf_t0).count() << " s)\n";
   return summary;
 }
 

@@ -11,6 +11,7 @@
 
 #include "cli_util.hpp"
 #include "io/result_file.hpp"
+#include "xdmf_check.hpp"
 
 namespace tube::cli_test {
 namespace {
@@ -39,7 +40,20 @@ const nlohmann::json kDeposition = {
     {"deposition",
      {{"clusters", 5}, {"mould_diameter", 0.05}, {"initial_speed", 0.0}, {"max_time", 0.8}, {"orientations", "horizontal"},
       {"rest_kinetic_energy", 1e-3}, {"rest_time", 0.005}}},
-    {"output", {{"history_every", 0.005}}}};
+    {"output", {{"history_every", 0.005}, {"snapshot_every", 0.1}}}};
+
+// result.xdmf passes the independent checker, with a step per snapshot and the
+// final state (a run stops between two snapshots).
+void expect_xdmf_opens(const fs::path& out, std::size_t snapshots, std::size_t bodies) {
+  const xdmf_check::Report r = xdmf_check::check_file(out / "result.xdmf");
+  EXPECT_TRUE(r.problems.empty()) << r.describe();
+  ASSERT_EQ(r.collections.size(), 2u);
+  for (const auto& c : r.collections) {
+    ASSERT_EQ(c.grids.size(), snapshots + 1) << c.name;
+    EXPECT_EQ(c.grids.back().group, "/final");
+  }
+  EXPECT_EQ(r.collections[1].grids[0].points, bodies);
+}
 
 class SampleRuns : public ::testing::Test {
  protected:
@@ -93,6 +107,12 @@ TEST_F(SampleRuns, DepositionSettlesWithoutDeepOverlapsOrBreaks) {
   const Snapshot fin = file.final_state();
   ASSERT_TRUE(fin.bond_state.has_value());
   EXPECT_EQ(std::count(fin.bond_state->begin(), fin.bond_state->end(), 1), 240);
+  // Five intact shells: five fragments, none broken.
+  ASSERT_TRUE(fin.fragment.has_value());
+  EXPECT_EQ(*std::max_element(fin.fragment->begin(), fin.fragment->end()), 4);
+  EXPECT_EQ(std::count(fin.broken->begin(), fin.broken->end(), 1), 0);
+  EXPECT_GT(file.snapshot_indices().size(), 2u);
+  expect_xdmf_opens(dir_->path() / "dep", file.snapshot_indices().size(), 60);
 }
 
 TEST_F(SampleRuns, OedometerFromTheDepositedSampleBreaksBondsAndFollowsThePlate) {
@@ -103,7 +123,7 @@ TEST_F(SampleRuns, OedometerFromTheDepositedSampleBreaksBondsAndFollowsThePlate)
        {{"sample", {{"file", (dir_->path() / "dep" / "result.h5").string()}}},
         {"plate_velocity", 0.5},
         {"max_strain", 0.3}}},
-      {"output", {{"history_every", 2e-4}}}};
+      {"output", {{"history_every", 2e-4}, {"snapshot_every", 2e-3}}}};
   const fs::path p = write_spec(*dir_, "oedometer.json", spec);
   const CliResult r = run_dem({"run", p.string(), "--out", (dir_->path() / "oed").string(), "--threads", "1"}, *dir_);
   ASSERT_EQ(r.exit_code, 0) << r.describe();
@@ -136,6 +156,12 @@ TEST_F(SampleRuns, OedometerFromTheDepositedSampleBreaksBondsAndFollowsThePlate)
   const ResultReader file((dir_->path() / "oed" / "result.h5").string());
   EXPECT_EQ(static_cast<int>(file.bond_breaks().size()), events);
   EXPECT_GT(events, 0);
+  // Broken shells are flagged in the last state, and the XDMF opens.
+  const Snapshot fin = file.final_state();
+  ASSERT_TRUE(fin.broken.has_value());
+  EXPECT_GT(std::count(fin.broken->begin(), fin.broken->end(), 1), 0);
+  EXPECT_GT(file.snapshot_indices().size(), 2u);
+  expect_xdmf_opens(dir_->path() / "oed", file.snapshot_indices().size(), 60);
 }
 
 TEST(SampleSpecs, BadSamplesAreSpecErrorsWithThePointer) {

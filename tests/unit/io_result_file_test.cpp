@@ -585,6 +585,9 @@ TEST_F(ResultFileTest, InconsistentMeshInputThrows) {
   bad = make_mesh();
   bad.first_point.back() = 4;
   EXPECT_THROW(w.write_mesh(bad), std::invalid_argument);
+  bad = make_mesh();
+  bad.first_point = {0, 9, 5};  // past the 5 points, then back
+  EXPECT_THROW(w.write_mesh(bad), std::invalid_argument);
   w.write_mesh(make_mesh());
   s.mesh = make_mesh_state(4, 1);  // 4 points, the mesh has 5
   EXPECT_THROW(w.write_final(s), std::invalid_argument);
