@@ -73,7 +73,9 @@
 //       fII_ratio (|f_II| / f_II*) (float64)
 //
 // A file is complete or absent: ResultWriter writes to `<path>.tmp` and renames on
-// commit(). Observers compute these values; this file only records them.
+// commit(). Observers compute these values; this file only records them. Once it is
+// committed, `dem run` writes result.xdmf beside it (io/xdmf.hpp), which shows the
+// snapshots and /final in ParaView through /mesh and the datasets above.
 #pragma once
 
 #include <array>

@@ -1,6 +1,7 @@
 // result.xdmf: an XDMF 3 description of a result.h5 (XML "light data" whose
-// arrays stay in the HDF5 file), so that ParaView, VisIt and meshio open the
-// snapshots of a run as a time series.
+// arrays stay in the HDF5 file), so that ParaView (its Xdmf3 Reader S / T and
+// the older Xdmf Reader; checked with 5.11) opens the snapshots of a run as a
+// time series.
 //
 //   <Xdmf Version="3.0"><Domain>
 //     <Grid Name="surface" GridType="Collection" CollectionType="Temporal">
