@@ -276,6 +276,9 @@ void ResultWriter::write_bodies(const BodyTable& b) {
   write_vec3(g, "inertia", b.inertia);
   g.write("cluster", b.cluster);
   g.write("shape", b.shape);
+  std::vector<std::int32_t> index(b.mass.size());
+  for (std::size_t i = 0; i < index.size(); ++i) index[i] = static_cast<std::int32_t>(i);
+  g.write("index", index);
 
   const h5::Group shapes = g.create_group("shapes");
   for (std::size_t k = 0; k < b.shapes.size(); ++k) {
@@ -387,9 +390,6 @@ void ResultWriter::write_mesh(const MeshTable& m) {
   write_vec3(g, "body_points", m.body_points);
   g.write("point_cluster", m.point_cluster);
   g.write("first_point", m.first_point);
-  std::vector<std::int32_t> index(n);
-  for (std::size_t b = 0; b < n; ++b) index[b] = static_cast<std::int32_t>(b);
-  g.write("body_index", index);
   mesh_points_ = p;
 }
 

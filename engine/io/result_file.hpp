@@ -13,6 +13,8 @@
 //   /bodies/inertia        (N x 3) float64, principal moments, kg m^2
 //   /bodies/cluster        (N) int64, cluster (tube) index, -1 = no cluster
 //   /bodies/shape          (N) int32, index k into /bodies/shapes
+//   /bodies/index          (N) int32, 0 .. N-1 (the Polyvertex connectivity of the
+//                          body centres in result.xdmf; absent in older files)
 //   /bodies/shapes/<k>/    attributes kind (string), radius (float64, rounding radius m)
 //       vertices           (nv x 3) float64, core vertices in the body frame, m
 //       faces              (sum of face sizes) int32, vertex indices of all faces,
@@ -42,20 +44,22 @@
 //                          v + omega x (R . body_point), m/s
 //       mesh_fragment      (P) int32, `fragment` of each point's body
 //       mesh_broken        (P) int8, `broken` of each point's body
-//                          (fragment .. mesh_broken and /mesh came with result.xdmf;
-//                          older files lack them and readers accept that, so
-//                          format_version stays 1)
+//                          (mesh_* only with /mesh, i.e. the spec's output.mesh;
+//                          fragment .. mesh_broken, /mesh and /bodies/index came
+//                          with result.xdmf: older files lack them and readers
+//                          accept that, so format_version stays 1)
 //   /bonds/                (M) one row per bond, in World order (the order of
 //                          bond_state): interface (int32), body_a, body_b (int32),
 //                          vertex_a, vertex_b (int32, core vertex indices of each body's
 //                          shape), fI_star, fII_star (float64, yield forces of the
 //                          bond, N; per interface, so equal within one)
-//   /mesh/                 triangle surface of every body for viewers (result.xdmf;
-//                          observe/surface_mesh.hpp): each polyhedral core with its
-//                          face planes pushed out by the rounding radius (not the bare
-//                          core; rounded edges drawn sharp), faces fan-triangulated; a
-//                          sphere as an icosahedron with its vertices on the sphere.
-//                          P points, each of one body, in body order; T triangles.
+//   /mesh/                 (when output.mesh) triangle surface of every body for
+//                          viewers (result.xdmf; observe/surface_mesh.hpp): each
+//                          polyhedral core with its face planes pushed out by the
+//                          rounding radius (not the bare core; rounded edges drawn
+//                          sharp), faces fan-triangulated; a sphere as an icosahedron
+//                          with its vertices on the sphere. P points, each of one
+//                          body, in body order; T triangles.
 //       triangles          (T x 3) int32, point indices, CCW seen from outside
 //       point_body         (P) int32, body of each point
 //       point_vertex       (P) int32, core vertex (of its body's shape) it is made from
@@ -64,8 +68,6 @@
 //                          are set up once and never change during a run)
 //       first_point        (N + 1) int32, body b owns points first_point[b] ..
 //                          first_point[b+1] - 1
-//       body_index         (N) int32, 0 .. N-1: the Polyvertex connectivity of the
-//                          body centres in result.xdmf
 //   /events/bond_breaks/   one row per broken interface (its 4 bonds break together);
 //                          datasets of length B (zero-length when none broke):
 //       time (float64, s), step (int64), cluster (int64), sector_a, sector_b (int32,

@@ -125,22 +125,28 @@ std::string result_xdmf(const std::string& h5_path, const std::string& heavy_nam
   if (!root.has_attribute("format") || root.string_attribute("format") != kResultFormat) {
     throw std::runtime_error("XDMF: '" + h5_path + "' is not a " + kResultFormat + " file");
   }
-  if (!root.contains("mesh")) {
+  if (!root.contains("bodies") || !root.open_group("bodies").contains("index")) {
     throw std::runtime_error("XDMF: '" + h5_path +
-                             "' has no /mesh (it was written by an engine older than result.xdmf)");
+                             "' has no /bodies/index (it was written by an engine older than result.xdmf)");
   }
-  const h5::Group mesh = root.open_group("mesh");
   const h5::Group bodies = root.open_group("bodies");
-  const Item triangles = required(mesh, "/mesh", "triangles");
-  const Item body_index = required(mesh, "/mesh", "body_index");
-  const std::optional<Item> point_body = item(mesh, "/mesh", "point_body");
-  const std::optional<Item> point_cluster = item(mesh, "/mesh", "point_cluster");
+  const Item body_index = required(bodies, "/bodies", "index");
   const std::optional<Item> mass = item(bodies, "/bodies", "mass");
   const std::optional<Item> volume = item(bodies, "/bodies", "volume");
-  const hsize_t points = required(mesh, "/mesh", "point_body").dims.at(0);
   const hsize_t n = body_index.dims.at(0);
-  if (triangles.dims.size() != 2 || triangles.dims[1] != 3) {
-    throw std::runtime_error("XDMF: '/mesh/triangles' of '" + h5_path + "' is not T x 3");
+  // The surface series needs /mesh (the spec's output.mesh).
+  const bool surface = root.contains("mesh");
+  std::optional<Item> triangles, point_body, point_cluster;
+  hsize_t points = 0;
+  if (surface) {
+    const h5::Group mesh = root.open_group("mesh");
+    triangles = required(mesh, "/mesh", "triangles");
+    point_body = required(mesh, "/mesh", "point_body");
+    point_cluster = item(mesh, "/mesh", "point_cluster");
+    points = point_body->dims.at(0);
+    if (triangles->dims.size() != 2 || triangles->dims[1] != 3) {
+      throw std::runtime_error("XDMF: '/mesh/triangles' of '" + h5_path + "' is not T x 3");
+    }
   }
 
   // Time steps: the snapshots in index order, then /final when later.
@@ -171,30 +177,32 @@ std::string result_xdmf(const std::string& h5_path, const std::string& heavy_nam
   x.line(0, "<Xdmf Version=\"3.0\">");
   x.line(1, "<Domain>");
   // Grid 1: the bodies' surfaces.
-  x.line(2, "<Grid Name=\"surface\" GridType=\"Collection\" CollectionType=\"Temporal\">");
-  for (const Step& s : steps) {
-    const h5::Group g = root.open_group(s.path.substr(1));
-    const Item pts = required(g, s.path, "mesh_points");
-    if (pts.dims.size() != 2 || pts.dims[0] != points || pts.dims[1] != 3) {
-      throw std::runtime_error("XDMF: '" + pts.path + "' of '" + h5_path + "' is not P x 3 with P = " +
-                               std::to_string(points));
+  if (surface) {
+    x.line(2, "<Grid Name=\"surface\" GridType=\"Collection\" CollectionType=\"Temporal\">");
+    for (const Step& s : steps) {
+      const h5::Group g = root.open_group(s.path.substr(1));
+      const Item pts = required(g, s.path, "mesh_points");
+      if (pts.dims.size() != 2 || pts.dims[0] != points || pts.dims[1] != 3) {
+        throw std::runtime_error("XDMF: '" + pts.path + "' of '" + h5_path + "' is not P x 3 with P = " +
+                                 std::to_string(points));
+      }
+      x.line(3, "<Grid Name=\"surface_" + s.name + "\" GridType=\"Uniform\">");
+      x.line(4, "<Time Value=\"" + number_text(s.time) + "\"/>");
+      x.line(4, "<Topology TopologyType=\"Triangle\" NumberOfElements=\"" + std::to_string(triangles->dims[0]) + "\">");
+      x.data_item(5, *triangles);
+      x.line(4, "</Topology>");
+      x.line(4, "<Geometry GeometryType=\"XYZ\">");
+      x.data_item(5, pts);
+      x.line(4, "</Geometry>");
+      x.attribute(4, "body", point_body, points, "mesh point");
+      x.attribute(4, "cluster", point_cluster, points, "mesh point");
+      x.attribute(4, "fragment", item(g, s.path, "mesh_fragment"), points, "mesh point");
+      x.attribute(4, "broken", item(g, s.path, "mesh_broken"), points, "mesh point");
+      x.attribute(4, "velocity", item(g, s.path, "mesh_velocity"), points, "mesh point");
+      x.line(3, "</Grid>");
     }
-    x.line(3, "<Grid Name=\"surface_" + s.name + "\" GridType=\"Uniform\">");
-    x.line(4, "<Time Value=\"" + number_text(s.time) + "\"/>");
-    x.line(4, "<Topology TopologyType=\"Triangle\" NumberOfElements=\"" + std::to_string(triangles.dims[0]) + "\">");
-    x.data_item(5, triangles);
-    x.line(4, "</Topology>");
-    x.line(4, "<Geometry GeometryType=\"XYZ\">");
-    x.data_item(5, pts);
-    x.line(4, "</Geometry>");
-    x.attribute(4, "body", point_body, points, "mesh point");
-    x.attribute(4, "cluster", point_cluster, points, "mesh point");
-    x.attribute(4, "fragment", item(g, s.path, "mesh_fragment"), points, "mesh point");
-    x.attribute(4, "broken", item(g, s.path, "mesh_broken"), points, "mesh point");
-    x.attribute(4, "velocity", item(g, s.path, "mesh_velocity"), points, "mesh point");
-    x.line(3, "</Grid>");
+    x.line(2, "</Grid>");
   }
-  x.line(2, "</Grid>");
   // Grid 2: the bodies' centres of mass.
   x.line(2, "<Grid Name=\"centres\" GridType=\"Collection\" CollectionType=\"Temporal\">");
   for (const Step& s : steps) {

@@ -5,6 +5,7 @@
 //
 //   <Xdmf Version="3.0"><Domain>
 //     <Grid Name="surface" GridType="Collection" CollectionType="Temporal">
+//       (only when the file has /mesh, the spec's output.mesh)
 //       one Uniform grid per time step: <Time Value=t/>, Topology Triangle
 //       (/mesh/triangles), Geometry XYZ (<step>/mesh_points), and per point
 //       (Center="Node"): body, cluster (/mesh/point_body, point_cluster),
@@ -12,7 +13,7 @@
 //       mesh_velocity)
 //     <Grid Name="centres" ...Temporal>
 //       the same time steps: one Polyvertex per body at its centre of mass
-//       (<step>/position, connectivity /mesh/body_index), and per body: cluster,
+//       (<step>/position, connectivity /bodies/index), and per body: cluster,
 //       fragment, broken, velocity, angular_velocity (<step>/...), mass, volume
 //       (/bodies/...)
 //
@@ -31,8 +32,8 @@ namespace tube {
 // The XDMF text for the result file at `h5_path`, naming it `heavy_name` in the
 // DataItems (a bare file name: no '/', not empty). Reads only metadata
 // (attributes, shapes and types). Throws std::runtime_error naming the path when
-// the file is not a result file or has no /mesh (files of engines older than
-// result.xdmf), std::invalid_argument for a bad heavy_name.
+// the file is not a result file or has no /bodies/index (files of engines older
+// than result.xdmf), std::invalid_argument for a bad heavy_name.
 std::string result_xdmf(const std::string& h5_path, const std::string& heavy_name);
 
 // Writes result_xdmf(h5_path, <file name of h5_path>) to `xdmf_path`, complete or

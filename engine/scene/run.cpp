@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <sstream>
 
 #include <omp.h>
@@ -231,18 +232,19 @@ MeshTable mesh_table(const SurfaceMesh& m, const World& w) {
 }
 
 // What a recorded state adds for viewers: fragments and broken clusters from its
-// bond states, and the mesh placed at its positions.
-void add_derived_fields(Snapshot& s, const BondTable& bonds, const SurfaceMesh& mesh) {
+// bond states, and the mesh (when there is one) placed at its positions.
+void add_derived_fields(Snapshot& s, const BondTable& bonds, const std::optional<SurfaceMesh>& mesh) {
   const std::vector<std::int8_t> none;
   const std::vector<std::int8_t>& state = s.bond_state ? *s.bond_state : none;
   s.fragment = fragment_labels(s.position.size(), bonds.body_a, bonds.body_b, state);
   s.broken = broken_flags(s.cluster, bonds.body_a, bonds.body_b, state);
+  if (!mesh) return;
   Snapshot::Mesh m;
-  place_surface_points(mesh, s.position, s.orientation, s.velocity, s.angular_velocity, &m.points,
+  place_surface_points(*mesh, s.position, s.orientation, s.velocity, s.angular_velocity, &m.points,
                        &m.velocity);
-  m.fragment.reserve(mesh.point_body.size());
-  m.broken.reserve(mesh.point_body.size());
-  for (const std::int32_t b : mesh.point_body) {
+  m.fragment.reserve(mesh->point_body.size());
+  m.broken.reserve(mesh->point_body.size());
+  for (const std::int32_t b : mesh->point_body) {
     m.fragment.push_back(static_cast<std::int32_t>((*s.fragment)[b]));
     m.broken.push_back((*s.broken)[b]);
   }
@@ -507,7 +509,8 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
   std::filesystem::remove(xdmf_path, ec);
   const auto write_t0 = Clock::now();
   const BondTable bonds = bond_table(w);
-  const SurfaceMesh mesh = surface_mesh(w);
+  std::optional<SurfaceMesh> mesh;
+  if (spec.output.mesh) mesh = surface_mesh(w);
   double derived_s = 0;  // fragments and mesh placement (s), apart from the HDF5 writes
   auto derive = [&](Snapshot& sn) {
     const auto t = Clock::now();
@@ -516,7 +519,7 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
   };
   out.write_root(root);
   out.write_bodies(body_table(w));
-  out.write_mesh(mesh_table(mesh, w));
+  if (mesh) out.write_mesh(mesh_table(*mesh, w));
   out.write_history(driver->names(), columns, driver->units());
   for (size_t k = 0; k < snapshots.size(); ++k) {
     derive(snapshots[k]);

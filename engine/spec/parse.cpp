@@ -636,6 +636,7 @@ void fill_common(const json& r, RunSpec& spec) {
   const json& o = r.at("output");
   spec.output.history_every = o.at("history_every").get<double>();
   spec.output.snapshot_every = o.at("snapshot_every").get<double>();
+  spec.output.mesh = o.at("mesh").get<bool>();
 
   const json& s = r.at("shell");
   spec.shell.outer_radius = s.at("outer_radius").get<double>();

@@ -45,6 +45,7 @@ struct TimeSettings {
 struct OutputSettings {
   double history_every = 0;   // simulated seconds between history rows (0 = every step)
   double snapshot_every = 0;  // simulated seconds between snapshots (0 = none) (s)
+  bool mesh = true;           // record the surface mesh for result.xdmf (result_file.hpp /mesh)
 };
 
 struct ShapeSpec {

@@ -151,6 +151,7 @@ void expect_defaults_applied(const json& input, const json& r, const std::string
   dflt("/bond/weibull_modulus", 0);
   dflt("/time/numerical_damping", 0);
   dflt("/output/snapshot_every", 0);
+  dflt("/output/mesh", true);
   dflt("/output/history_every", input.at("duration").get<double>() / 1000);
   dflt("/shell/outer_radius", 8.5e-3);
   dflt("/shell/inner_radius", 6.1e-3);

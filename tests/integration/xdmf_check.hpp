@@ -510,7 +510,11 @@ class Checker {
     const auto it = files_.find(name);
     if (it != files_.end()) return it->second;
     const std::filesystem::path p = xdmf_.parent_path() / name;
-    const hid_t f = std::filesystem::exists(p) ? H5Fopen(p.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT) : -1;
+    // The close degree of the engine's own readers: HDF5 refuses a second open of
+    // a file with another one, and a test may still hold a ResultReader on it.
+    const H5Id fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
+    H5Pset_fclose_degree(fapl.id, H5F_CLOSE_STRONG);
+    const hid_t f = std::filesystem::exists(p) ? H5Fopen(p.c_str(), H5F_ACC_RDONLY, fapl.id) : -1;
     if (f < 0) problem(where + ": cannot open HDF5 file '" + p.string() + "' (next to the XDMF file)");
     else files_[name] = f;
     return f;

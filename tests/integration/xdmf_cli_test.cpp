@@ -247,6 +247,24 @@ TEST(Xdmf, SceneWithoutSnapshotsHasItsFinalStateAsOneStep) {
   expect_mesh_follows_state(out / "result.h5", "/final");
 }
 
+TEST(Xdmf, WithoutTheMeshTheCentresRemain) {
+  TempDir dir;
+  nlohmann::json spec = nlohmann::json::parse(read_text(example_spec("scene_two_spheres.json")));
+  spec["output"]["mesh"] = false;
+  spec["output"]["snapshot_every"] = 0.004;
+  const fs::path out = run_ok(dir, "spheres", spec);
+  const Report r = xdmf_check::check_file(out / "result.xdmf");
+  EXPECT_TRUE(r.problems.empty()) << r.describe();
+  ASSERT_EQ(r.collections.size(), 1u);
+  EXPECT_EQ(r.collections[0].name, "centres");
+  EXPECT_EQ(r.collections[0].grids.size(), 3u + 1u);  // t = 0, 0.004, 0.008, then /final (0.01)
+  const hid_t f = H5Fopen((out / "result.h5").c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  EXPECT_EQ(H5Lexists(f, "/mesh", H5P_DEFAULT), 0);
+  EXPECT_EQ(H5Lexists(f, "/final/mesh_points", H5P_DEFAULT), 0);
+  EXPECT_GT(H5Lexists(f, "/final/fragment", H5P_DEFAULT), 0);  // fragments do not need the mesh
+  H5Fclose(f);
+}
+
 // The checker can fail: each defect planted in a good file is reported.
 TEST(Xdmf, CheckerReportsEveryPlantedDefect) {
   TempDir dir;

@@ -253,12 +253,15 @@ TEST_F(ResultFileTest, LayoutFollowsTheContract) {
   {
     ResultWriter w(path);
     w.write_root(make_root("r"));
+    w.write_bodies(make_bodies(5));
     w.write_final(make_state(5, 1, true));
     w.write_snapshot(3, make_state(5, 2, false));
     w.commit();
   }
   h5::File f = h5::File::open_read_only(path);
   EXPECT_EQ(f.root().string_attribute("format"), "tube-dem-result");
+  EXPECT_EQ(f.root().open_group("bodies").open_dataset("index").read<std::int32_t>(),
+            (std::vector<std::int32_t>{0, 1, 2, 3, 4}));  // result.xdmf's Polyvertex connectivity
   EXPECT_EQ(f.root().int_attribute("format_version"), 1);
   const h5::Group fin = f.root().open_group("final");
   EXPECT_EQ(fin.open_dataset("position").dims(), (std::vector<hsize_t>{5, 3}));
@@ -551,8 +554,6 @@ TEST_F(ResultFileTest, MeshFragmentsAndMeshStatesRoundTrip) {
   EXPECT_EQ(g.open_dataset("mesh_broken").element_type().size, 1u);
   EXPECT_EQ(g.open_dataset("fragment").element_type().size, 8u);
   EXPECT_EQ(f.root().open_group("mesh").open_dataset("triangles").dims(), (std::vector<hsize_t>{2, 3}));
-  EXPECT_EQ(f.root().open_group("mesh").open_dataset("body_index").read<std::int32_t>(),
-            (std::vector<std::int32_t>{0, 1}));
 }
 
 TEST_F(ResultFileTest, StatesWithoutTheNewerDatasetsReadAsAbsent) {

@@ -131,14 +131,34 @@ TEST_F(XdmfTest, WithoutSnapshotsTheFinalStateIsTheOneStep) {
   EXPECT_EQ(r.collections[0].grids[0].time, 0.5);
 }
 
+TEST_F(XdmfTest, WithoutTheMeshOnlyTheCentresAreShown) {
+  const std::string h5 = file("result.h5"), x = file("result.xdmf");
+  write(h5, {0.0, 0.1}, 0.2, /*with_mesh=*/false);  // output.mesh = false
+  write_result_xdmf(h5, x);
+  const xdmf_check::Report r = xdmf_check::check_file(x);
+  ASSERT_TRUE(r.problems.empty()) << r.describe();
+  ASSERT_EQ(r.collections.size(), 1u);
+  EXPECT_EQ(r.collections[0].name, "centres");
+  EXPECT_EQ(r.collections[0].grids.size(), 3u);
+}
+
 TEST_F(XdmfTest, FilesItCannotDescribeAreErrors) {
   const std::string h5 = file("result.h5");
-  write(h5, {0.0}, 0.1, /*with_mesh=*/false);
+  {
+    ResultWriter w(h5);  // no /bodies: as no engine writes it, or one older than result.xdmf
+    RootInfo root;
+    root.kind = "scene";
+    w.write_root(root);
+    Snapshot fin = state(0.1);
+    fin.mesh.reset();
+    w.write_final(fin);
+    w.commit();
+  }
   try {
     result_xdmf(h5, "result.h5");
-    ADD_FAILURE() << "no error for a file without /mesh";
+    ADD_FAILURE() << "no error for a file without /bodies/index";
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("/mesh"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("/bodies/index"), std::string::npos) << e.what();
   }
   write(h5, {0.2, 0.1}, 0.3);  // snapshot times out of order
   EXPECT_THROW(result_xdmf(h5, "result.h5"), std::runtime_error);

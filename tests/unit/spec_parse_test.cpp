@@ -50,6 +50,7 @@ TEST(SpecParse, MinimalSceneGetsEveryDefault) {
   EXPECT_EQ(r["time"]["numerical_damping"], 0);
   EXPECT_DOUBLE_EQ(r["output"]["history_every"].get<double>(), 0.5 / 1000);
   EXPECT_EQ(r["output"]["snapshot_every"], 0);
+  EXPECT_EQ(r["output"]["mesh"], true);
   EXPECT_EQ(r["shell"]["outer_radius"], 8.5e-3);
   EXPECT_EQ(r["shell"]["inner_radius"], 6.1e-3);
   EXPECT_EQ(r["shell"]["length"], 17e-3);
@@ -112,6 +113,7 @@ TEST(SpecParse, StructDefaultsEqualSchemaDefaults) {
   EXPECT_EQ(spec.time.numerical_damping, def.time.numerical_damping);
   // history_every has no fixed default (duration / 1000).
   EXPECT_EQ(spec.output.snapshot_every, def.output.snapshot_every);
+  EXPECT_EQ(spec.output.mesh, def.output.mesh);
   EXPECT_EQ(spec.shell.outer_radius, def.shell.outer_radius);
   EXPECT_EQ(spec.shell.inner_radius, def.shell.inner_radius);
   EXPECT_EQ(spec.shell.length, def.shell.length);
