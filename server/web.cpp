@@ -1,6 +1,7 @@
 #include "web.hpp"
 
 // Before httplib.h: it brings <resolv.h>, whose `_res` macro breaks Eigen (io/ uses it).
+#include "io/fragments.hpp"
 #include "io/hdf5.hpp"
 #include "io/result_file.hpp"
 
@@ -196,49 +197,43 @@ std::string snapshot_list(const fs::path& file) {
   });
 }
 
-// Union-find over the intact bonds: fragment ids (the smallest body index of each
-// component), and per body whether its cluster has a broken bond.
+// Fragment label and broken-cluster flag of each body: as recorded in the state
+// (result.h5 since the XDMF change), else labelled here by the engine's own rule
+// (io/fragments.hpp) from the recorded bonds, so older files read the same.
 struct Breakage {
   std::vector<std::int64_t> fragment;
-  std::vector<int> broken;
+  std::vector<std::int8_t> broken;
   int clusters = 0, clusters_broken = 0;
 };
 
 Breakage breakage(const Snapshot& s, const BondTable& bonds) {
   const std::size_t n = s.position.size();
   Breakage b;
-  std::vector<std::size_t> parent(n);
-  std::iota(parent.begin(), parent.end(), std::size_t{0});
-  auto find = [&](std::size_t x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  };
-  std::map<std::int64_t, bool> cluster_broken;
-  for (std::size_t k = 0; k < n; ++k)
-    if (s.cluster[k] >= 0) cluster_broken.emplace(s.cluster[k], false);
-  const std::vector<std::int8_t>* state = s.bond_state ? &*s.bond_state : nullptr;
-  for (std::size_t k = 0; k < bonds.body_a.size(); ++k) {
-    const auto a = static_cast<std::size_t>(bonds.body_a[k]), c = static_cast<std::size_t>(bonds.body_b[k]);
-    if (a >= n || c >= n) continue;
-    const bool intact = !state || k >= state->size() || (*state)[k] != 0;
-    if (intact) {
-      const std::size_t ra = find(a), rc = find(c);
-      if (ra != rc) parent[std::max(ra, rc)] = std::min(ra, rc);
-    } else if (s.cluster[a] >= 0) {
-      cluster_broken[s.cluster[a]] = true;
-    }
-  }
   if (bonds.body_a.empty()) {
-    // No bonds recorded (a run of rigid or loose bodies): a cluster is one piece.
-    std::map<std::int64_t, std::size_t> first;
-    for (std::size_t k = 0; k < n; ++k)
-      if (s.cluster[k] >= 0) parent[k] = first.emplace(s.cluster[k], k).first->second;
+    // No bonds recorded (a run of rigid or loose bodies): a cluster is one piece,
+    // numbered as fragment_labels would, in order of its lowest body.
+    std::map<std::int64_t, std::int64_t> label;
+    b.fragment.resize(n);
+    std::int64_t next = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+      b.fragment[k] = s.cluster[k] >= 0 ? label.emplace(s.cluster[k], next).first->second : next;
+      if (b.fragment[k] == next) ++next;
+    }
+    b.broken.assign(n, 0);
+  } else if (s.fragment && s.broken) {
+    b.fragment = *s.fragment;
+    b.broken = *s.broken;
+  } else {
+    const std::vector<std::int8_t> intact =
+        s.bond_state ? *s.bond_state : std::vector<std::int8_t>(bonds.body_a.size(), 1);
+    b.fragment = fragment_labels(n, bonds.body_a, bonds.body_b, intact);
+    b.broken = broken_flags(s.cluster, bonds.body_a, bonds.body_b, intact);
   }
-  b.fragment.resize(n);
-  b.broken.resize(n);
+  std::map<std::int64_t, bool> cluster_broken;
   for (std::size_t k = 0; k < n; ++k) {
-    b.fragment[k] = static_cast<std::int64_t>(find(k));
-    b.broken[k] = s.cluster[k] >= 0 && cluster_broken[s.cluster[k]] ? 1 : 0;
+    if (s.cluster[k] < 0) continue;
+    bool& br = cluster_broken[s.cluster[k]];
+    br = br || b.broken[k] != 0;
   }
   b.clusters = static_cast<int>(cluster_broken.size());
   for (const auto& [c, br] : cluster_broken) b.clusters_broken += br ? 1 : 0;

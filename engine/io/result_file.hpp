@@ -33,7 +33,7 @@
 //                          interface is intact, 0 = broken (World::interfaces())
 //       fragment           (N) int64, fragment of each body: connected components of
 //                          the bodies joined by intact bonds, numbered 0.. in order of
-//                          their lowest body (observe/fragments.hpp); a body without
+//                          their lowest body (io/fragments.hpp); a body without
 //                          intact bonds is a fragment of its own
 //       broken             (N) int8, 1 when the body's cluster has a broken bond (the
 //                          paper's broken cluster; a body of no cluster: a bond of its

@@ -15,7 +15,7 @@
 #include "io/ndjson.hpp"
 #include "io/result_file.hpp"
 #include "io/xdmf.hpp"
-#include "observe/fragments.hpp"
+#include "io/fragments.hpp"
 #include "observe/history.hpp"
 #include "observe/surface_mesh.hpp"
 #include "scene/build.hpp"

@@ -1,4 +1,4 @@
-#include "observe/fragments.hpp"
+#include "io/fragments.hpp"
 
 #include <algorithm>
 #include <numeric>

@@ -1,6 +1,6 @@
 // Fragment labels and broken-cluster flags from a hand-built bond set with known
-// components (observe/fragments.hpp).
-#include "observe/fragments.hpp"
+// components (io/fragments.hpp).
+#include "io/fragments.hpp"
 
 #include <gtest/gtest.h>
 
