@@ -21,7 +21,9 @@ const char* const kHelp =
     "  cancel ID                 cancel a queued or running run\n"
     "  history ID [--csv] [--columns a,b,...]\n"
     "                            the run's history rows (JSON, or CSV with --csv)\n"
-    "  download ID [-o FILE]     the run's result.h5 (default FILE: ID.h5; written atomically)\n"
+    "  download ID [-o FILE] [--xdmf]\n"
+    "                            the run's result.h5 (default FILE: ID.h5; written atomically);\n"
+    "                            --xdmf: also its result.xdmf beside it (FILE with .xdmf, for ParaView)\n"
     "  log ID                    the run's log (the engine's stderr)\n"
     "  delete ID                 delete a finished run and its files\n"
     "  health                    is the server up\n"
@@ -64,7 +66,7 @@ const std::array<CommandSpec, 13>& commands() {
       {"watch", 1, {}, {}},
       {"cancel", 1, {}, {}},
       {"history", 1, {"--columns"}, {"--csv"}},
-      {"download", 1, {"--output"}, {}},
+      {"download", 1, {"--output"}, {"--xdmf"}},
       {"log", 1, {}, {}},
       {"delete", 1, {}, {}},
       {"health", 0, {}, {}},

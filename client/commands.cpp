@@ -339,6 +339,32 @@ class AtomicFile {
   bool committed_ = false;
 };
 
+// `download --xdmf`: result.xdmf beside the downloaded result.h5, as FILE with the
+// extension .xdmf. The server names the HDF5 file `<id>.h5` in its references; they
+// are renamed to FILE's own name so that the pair opens in ParaView wherever it is.
+int download_xdmf(const std::string& id, const std::string& h5, Transport& t, Io& io) {
+  const HttpResponse r = t.send(get(run_path(id) + "/result.xdmf"));
+  if (!ok(r.status)) return report(r, io, "download " + id + " (result.xdmf)");
+  std::string text = r.body;
+  const std::string from = ">" + id + ".h5:/";
+  const std::string to = ">" + std::filesystem::path(h5).filename().string() + ":/";
+  if (from != to) {
+    for (size_t at = text.find(from); at != std::string::npos; at = text.find(from, at + to.size())) {
+      text.replace(at, from.size(), to);
+    }
+  }
+  const std::string out = std::filesystem::path(h5).replace_extension(".xdmf").string();
+  AtomicFile file(out);
+  std::string why;
+  if (!file.is_open() || !file.write(text) || !file.commit(why)) {
+    io.err << "demctl: cannot write " << out << (why.empty() ? "" : ": " + why) << "\n";
+    return kExitUsage;
+  }
+  io.err << "demctl: wrote " << out << " (" << file.bytes() << " bytes; open it in ParaView beside "
+         << std::filesystem::path(h5).filename().string() << ")\n";
+  return kExitOk;
+}
+
 int download(const Args& a, Transport& t, Io& io) {
   const std::string& id = a.positional[0];
   const std::string out = a.value("--output").value_or(id + ".h5");
@@ -366,6 +392,7 @@ int download(const Args& a, Transport& t, Io& io) {
     return kExitUsage;
   }
   io.err << "demctl: wrote " << out << " (" << file.bytes() << " bytes)\n";
+  if (a.flag("--xdmf")) return download_xdmf(id, out, t, io);
   return kExitOk;
 }
 

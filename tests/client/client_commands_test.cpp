@@ -254,6 +254,30 @@ TEST_F(ClientCommands, DownloadIsAtomic) {
   EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator()), 1);
 }
 
+TEST_F(ClientCommands, DownloadXdmfRenamesItsReferencesToTheFileWritten) {
+  server.on("GET /runs/r1/result.h5",
+            Scripted{{200, "", "application/x-hdf5", ""}, {std::string("\x89HDF\r\n\x1a\n", 8)}, false});
+  server.on("GET /runs/r1/result.xdmf", 200,
+            "<DataItem>r1.h5:/mesh/triangles</DataItem>\n<DataItem>r1.h5:/final/position</DataItem>\n",
+            "application/xml");
+  const fs::path out = dir / "sample.h5";
+  const Outcome r = run({"download", "r1", "-o", out.string(), "--xdmf"});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  std::ifstream f(dir / "sample.xdmf", std::ios::binary);
+  const std::string got((std::istreambuf_iterator<char>(f)), {});
+  EXPECT_EQ(got, "<DataItem>sample.h5:/mesh/triangles</DataItem>\n<DataItem>sample.h5:/final/position</DataItem>\n");
+  // Without -o the server's names are kept; a run without an XDMF file is a 404 (exit 4),
+  // and only its result.h5 is written.
+  server.on("GET /runs/r2/result.h5",
+            Scripted{{200, "", "application/x-hdf5", ""}, {std::string("\x89HDF\r\n\x1a\n", 8)}, false});
+  server.on("GET /runs/r2/result.xdmf", 404, R"({"title":"Not Found","status":404,"detail":"run r2 has no result.xdmf"})");
+  const fs::path out2 = dir / "r2.h5";
+  const Outcome missing = run({"download", "r2", "-o", out2.string(), "--xdmf"});
+  EXPECT_EQ(missing.rc, kExitNotFound) << missing.err;
+  EXPECT_TRUE(fs::exists(out2));
+  EXPECT_FALSE(fs::exists(dir / "r2.xdmf"));
+}
+
 TEST_F(ClientCommands, ShowLogHealthAndIdsAreEncoded) {
   server.on("GET /runs/a%2Fb", 200, R"({"id":"a/b","state":"queued"})");
   EXPECT_EQ(run({"show", "a/b"}).out, "{\n  \"id\": \"a/b\",\n  \"state\": \"queued\"\n}\n");

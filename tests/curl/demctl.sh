@@ -39,6 +39,9 @@ demctl history "$id" | jq -e '.rows | length > 10' >/dev/null || fail "demctl hi
 (cd "$work" && demctl download "$id" 2>/dev/null) || fail "demctl download"
 [[ "$(head -c 4 "$work/$id.h5" | od -An -tx1 | tr -d ' \n')" == "89484446" ]] || fail "$id.h5 is not HDF5"
 demctl download "$id" -o "$work/copy.h5" 2>/dev/null && cmp -s "$work/$id.h5" "$work/copy.h5" || fail "download -o"
+demctl download "$id" -o "$work/pair.h5" --xdmf 2>/dev/null || fail "download --xdmf"
+grep -q '>pair.h5:/' "$work/pair.xdmf" && ! grep -q ">$id.h5:/" "$work/pair.xdmf" ||
+  fail "download --xdmf: the references do not name pair.h5"
 compgen -G "$work/*.part-*" >/dev/null && fail "a download left its temporary file"
 demctl log "$id" >"$work/run.log"
 grep -q 'radial' "$work/run.log" || fail "demctl log"
