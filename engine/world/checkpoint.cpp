@@ -39,7 +39,8 @@
 // (dissolve_rigid_groups changes them during a run).
 // Not saved (structural: read-only after setup, recreated identically by the
 // same builder code, covered by the counts and the structure hash below):
-//   shapes_, shape_rot_mobility_ (from the shapes), shape_, mass_, inv_mass_,
+//   shapes_, shape_rot_mobility_ and shape_capsule_ (from the shapes), shape_,
+//   mass_, inv_mass_,
 //   inertia_, inv_inertia_, driven_, radius_, bound_, voff_, eoff_, foff_,
 //   vbody_, vnbr_start_, vnbr_, edge_, ewl2_, fstart_, fcount_, fidx_, eface_.
 // Not saved (no influence on results):
@@ -77,7 +78,7 @@ namespace tube {
 // before this file compiles again: update the field list, then the size. The
 // sizes are those of GCC/libstdc++ on x86-64, the platform CI builds on.
 #if defined(__GLIBCXX__) && defined(__x86_64__)
-static_assert(sizeof(World) == 2312, "World changed: classify its new member in checkpoint.cpp");
+static_assert(sizeof(World) == 2336, "World changed: classify its new member in checkpoint.cpp");
 static_assert(sizeof(WorldSettings) == 144, "WorldSettings changed: update checkpoint.cpp");
 static_assert(sizeof(Wall) == 168, "Wall changed: update checkpoint.cpp");
 static_assert(sizeof(VertexContact) == 56, "VertexContact changed: update checkpoint.cpp");

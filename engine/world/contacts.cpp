@@ -155,6 +155,21 @@ void World::rebuild_neighbor_list() {
     }
   }
   const long long ncell = dims[0] * dims[1] * dims[2];
+
+  // Each body's capsule in the world frame (CoreCapsule): segment cap0..cap1 and
+  // radius capr (core radius + rounding radius). Every test below that uses it
+  // only drops features that the exact distance tests of the narrow phase would
+  // drop too (the core lies in its capsule), so the lists are the same as with
+  // the bounding spheres alone, in the same order: only cheaper to build.
+  std::vector<Vec3> cap0(n), cap1(n);
+  std::vector<double> capr(n);
+  for (int b = 0; b < n; ++b) {
+    const CoreCapsule& c = shape_capsule_[shape_[b]];
+    const Vec3 mid = x_[b] + q_[b] * c.centre, half = q_[b] * c.half;
+    cap0[b] = mid - half;
+    cap1[b] = mid + half;
+    capr[b] = c.core_radius * (1 + 1e-9) + radius_[b];
+  }
   std::vector<std::array<int, 3>> bc(n);
   std::vector<int> cstart(ncell + 1, 0), cbody(n);
   auto cell_of = [&](const std::array<int, 3>& c) {
@@ -190,7 +205,10 @@ void World::rebuild_neighbor_list() {
               if (bonded(i, j)) continue;  // the bonds carry the pair's interaction
               if (same_group(i, j)) continue;  // one rigid body
               const double reach = bound_[i] + bound_[j] + skin;
-              if ((x_[i] - x_[j]).squaredNorm() < reach * reach) js.push_back(j);
+              if (!((x_[i] - x_[j]).squaredNorm() < reach * reach)) continue;
+              const double creach = capr[i] + capr[j] + skin;
+              if (segment_segment_dist2(cap0[i], cap1[i], cap0[j], cap1[j]) < creach * creach)
+                js.push_back(j);
             }
           }
       std::sort(js.begin(), js.end());
@@ -220,19 +238,26 @@ void World::rebuild_neighbor_list() {
     auto near_vertices = [&](int self, int other, std::vector<int>& out_v) {
       out_v.clear();
       const double reach = bound_[other] + radius_[self] + skin;
+      const double creach = capr[other] + radius_[self] + skin;
       const int nv = static_cast<int>(shapes_[shape_[self]].vertices.size());
       for (int k = 0; k < nv; ++k) {
         const int g = voff_[self] + k;
-        if ((wv_[g] - x_[other]).squaredNorm() < reach * reach) out_v.push_back(g);
+        if ((wv_[g] - x_[other]).squaredNorm() < reach * reach &&
+            point_segment_dist2(wv_[g], cap0[other], cap1[other]) < creach * creach)
+          out_v.push_back(g);
       }
     };
     auto near_edges = [&](int self, int other, std::vector<int>& out_e) {
       out_e.clear();
       const double reach = bound_[other] + radius_[self] + skin;
+      const double creach = capr[other] + radius_[self] + skin;
       const int ne = static_cast<int>(shapes_[shape_[self]].edges.size());
       for (int k = 0; k < ne; ++k) {
         const int g = eoff_[self] + k;
-        if (point_segment_dist2(x_[other], wv_[edge_[g][0]], wv_[edge_[g][1]]) < reach * reach)
+        const Vec3& e0 = wv_[edge_[g][0]];
+        const Vec3& e1 = wv_[edge_[g][1]];
+        if (point_segment_dist2(x_[other], e0, e1) < reach * reach &&
+            segment_segment_dist2(e0, e1, cap0[other], cap1[other]) < creach * creach)
           out_e.push_back(g);
       }
     };
@@ -241,12 +266,16 @@ void World::rebuild_neighbor_list() {
     auto vertex_contacts = [&](int self, int other, const std::vector<int>& verts,
                                const std::vector<int>& other_edges, double cut2) {
       const Shape& so = shapes_[shape_[other]];
+      const double plane_cut2 = cut2 * (1 + 1e-9);
       for (int g : verts) {
         const Vec3& p = wv_[g];
         const int start = static_cast<int>(out.cand.size());
         int nf = 0, ne = 0, nv = 0;
         for (size_t k = 0; k < so.faces.size(); ++k) {
           const int gf = foff_[other] + static_cast<int>(k);
+          // The distance to a face is at least the distance to its plane.
+          const double h = fw_[gf].n.dot(p) - fw_[gf].d;
+          if (h * h > plane_cut2) continue;
           if (point_polygon_dist2(p, wv_.data(), &fidx_[fstart_[gf]], fcount_[gf], fw_[gf].n) < cut2) {
             out.cand.push_back(gf);
             ++nf;

@@ -20,6 +20,39 @@ World::World(const WorldSettings& settings) : settings_(settings) {
   if (!(settings_.dt > 0)) throw std::invalid_argument("time step must be > 0");
 }
 
+namespace {
+
+// The capsule of a core (CoreCapsule): its segment runs along the body axis
+// of the largest vertex extent, between the extreme vertex projections, through
+// the centre of the vertices' bounding box in the two other axes; its radius is
+// the largest vertex distance from the segment, so the convex core lies inside.
+// Grown by 1e-9 of the shape's size, so that round-off in the culling tests
+// can never reject a feature that the exact tests would keep.
+CoreCapsule core_capsule(const Shape& shape) {
+  CoreCapsule c;
+  if (shape.vertices.empty()) return c;
+  Vec3 lo = shape.vertices.front(), hi = lo;
+  for (const Vec3& v : shape.vertices) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  int axis = 0;
+  const Vec3 ext = hi - lo;
+  for (int k = 1; k < 3; ++k)
+    if (ext[k] > ext[axis]) axis = k;
+  c.centre = 0.5 * (lo + hi);
+  c.half = Vec3::Zero();
+  c.half[axis] = 0.5 * ext[axis];
+  const Vec3 p0 = c.centre - c.half, p1 = c.centre + c.half;
+  double r2 = 0;
+  for (const Vec3& v : shape.vertices) r2 = std::max(r2, point_segment_dist2(v, p0, p1));
+  const double size = ext.norm() + shape.radius;
+  c.core_radius = std::sqrt(r2) + 1e-9 * size;
+  return c;
+}
+
+}  // namespace
+
 int World::add_shape(Shape shape) {
   // Rotational mobility at the contact points, for the time-step estimate: for a
   // unit force at lever arm p (body frame, principal axes), the angular
@@ -46,6 +79,7 @@ int World::add_shape(Shape shape) {
       lever(dir.unitOrthogonal() * (len + shape.radius));
     }
   }
+  shape_capsule_.push_back(core_capsule(shape));
   shapes_.push_back(std::move(shape));
   shape_rot_mobility_.push_back(worst);
   return static_cast<int>(shapes_.size()) - 1;

@@ -60,6 +60,17 @@ struct EdgeContact {
 };
 
 // The contacts of one body pair (a < b), contiguous in the lists.
+// A capsule holding a body's core, for the neighbour list's culling (tighter
+// than the bounding sphere for elongated bodies such as shell sectors). Body
+// frame: the segment from centre - half to centre + half, and the largest
+// distance of a core vertex from it (m; the rounding radius not included). A
+// one-vertex core (a sphere) has half = 0.
+struct CoreCapsule {
+  Vec3 centre = Vec3::Zero();
+  Vec3 half = Vec3::Zero();
+  double core_radius = 0;
+};
+
 struct BodyPair {
   std::int32_t a, b;
   std::int32_t v0, v1;    // range of vertex contacts
@@ -414,6 +425,8 @@ class World {
   // Per shape: the largest rotational mobility at its contact points (1/(kg)),
   // used by the time-step estimate.
   std::vector<double> shape_rot_mobility_;
+  // Per shape: the capsule holding its core (neighbour-list culling).
+  std::vector<CoreCapsule> shape_capsule_;
 
   // Per body (nbody).
   std::vector<int> shape_;            // shape index
