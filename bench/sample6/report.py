@@ -913,6 +913,28 @@ def oedometer_sections(w, notes, out, oh, oed, os_, eps, paper_row, ds, shells, 
               "once all bonds are broken (eps_a >= 50 %%). Here the stress grows by a factor %.2f from "
               "40 %% to 50 %% and %.2f from 50 %% to 60 %%." % (s50 / s40, s60 / s50))
             w("")
+        ev = pairs(eps, e)
+        if ev and s60 is not None:
+            # Equal density: the strain is measured from each sample's own h0, and
+            # a looser start (a larger e0) reaches a given e later. The paper's
+            # sample at eps_a follows e = (1 + e0_paper) exp(-eps_a) - 1 (Eq. 3.3's
+            # first part), with e0_paper from Table 1.
+            e0p = paper_row[6]
+            e_end = ev[-1][1]
+            x0, y0 = ev[0]
+            e0r = (1 + y0) * math.exp(x0) - 1
+            e_p60 = (1 + e0p) * math.exp(-0.6) - 1
+            w("At equal density: this run starts at e0 = %.3f, Table 1's sample %d at %.3f, so the "
+              "same strain finds the two samples at different densities. This run ends (eps_a = %.3f) "
+              "at e = %.3f, which the paper's sample reaches at eps_a = %.3f; the paper's sample is at "
+              "e = %.3f at 60 %%, which this run would reach at eps_a = %.3f. The paper's rapid rise "
+              "(\"once all the initial bonds are broken, eps_a >= 50 %%\") and its 18.17 MPa are "
+              "therefore beyond the density this run reached: compare the end stress only once a run "
+              "has been taken to e = %.3f (`oedometer.max_strain` %.2f)."
+              % (e0r, paper_row[0], e0p, ev[-1][0], e_end, math.log((1 + e0p) / (1 + e_end)),
+                 e_p60, math.log((1 + e0r) / (1 + e_p60)), e_p60,
+                 math.ceil(100 * math.log((1 + e0r) / (1 + e_p60))) / 100))
+            w("")
         if bpp:
             ratios = [sbv / sav for (x, sav), (_, sbv) in zip(ap, bpp)
                       if sav and abs(sav) > 0 and x >= 0.05]
