@@ -15,11 +15,28 @@
 //    list is rebuilt almost every step during the approach. The collision must
 //    still happen in full: undamped, restitution 1 to 1e-3, and the contact lasts
 //    pi sqrt(m_eff / k_n) to 2 dt.
+//
+// 3. The list holds every feature pair within reach. Sixty bodies of five kinds
+//    (shell sectors, boxes, thin plates, spheres, tetrahedra) at random poses in
+//    a 3.6 cm cube, lists built with a large and a small skin, against a brute-force
+//    enumeration over every vertex, face and edge: a vertex is listed against a
+//    body exactly when a face or edge (a vertex, for a sphere) of that body lies
+//    within r_a + r_b + skin, with exactly those candidates; every edge pair whose
+//    closest points are inside both segments and within reach is listed, and no
+//    listed edge pair is out of reach. The culling by bounding spheres and by the
+//    cores' capsules may only skip work, never a feature.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <map>
+#include <random>
+#include <set>
+#include <utility>
+#include <vector>
+
+#include "collision/distance.hpp"
 
 #include "physics_util.hpp"
 
@@ -125,6 +142,137 @@ TEST(Neighbor, FastApproachNeverMissesTheContact) {
   EXPECT_NEAR(e, 1.0, 1e-3);
   EXPECT_NEAR(active_steps * s.dt, tc, 2 * s.dt);
   expect_clean(w);
+}
+
+// World-frame core of every body, from its public pose: vertices, edges and
+// faces with the global numbering the World uses (bodies in order).
+struct WorldCores {
+  std::vector<std::vector<Vec3>> v;  // per body
+  std::vector<int> voff, eoff;
+};
+
+WorldCores world_cores(const World& w) {
+  WorldCores c;
+  int nv = 0, ne = 0;
+  for (int b = 0; b < w.body_count(); ++b) {
+    const Shape& sh = w.shape(w.body_shape(b));
+    std::vector<Vec3> pts;
+    for (const Vec3& p : sh.vertices) pts.push_back(w.position(b) + w.body_orientation(b) * p);
+    c.v.push_back(pts);
+    c.voff.push_back(nv);
+    c.eoff.push_back(ne);
+    nv += static_cast<int>(sh.vertices.size());
+    ne += static_cast<int>(sh.edges.size());
+  }
+  return c;
+}
+
+void check_list_against_brute_force(double skin, std::uint32_t seed) {
+  WorldSettings s = phys::base_settings(kKn, 1e-7);
+  s.neighbor_skin = skin;
+  World w(s);
+  ShellGeometry g;
+  const int sector = w.add_shape(make_shell_sector(g));
+  const int box = w.add_shape(make_box(Vec3(0.012, 0.008, 0.005), 0.0008));
+  const int plate = w.add_shape(make_box(Vec3(0.02, 0.015, 0.0012), 0.0005));
+  const int sphere = w.add_shape(make_sphere(0.003));
+  const int tet = w.add_shape(make_convex_polyhedron(
+      {Vec3(0, 0, 0), Vec3(0.01, 0, 0), Vec3(0, 0.01, 0), Vec3(0, 0, 0.01)},
+      {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}}, 0.0005));
+  const int kinds[] = {sector, sector, sector, sector, sector, sector, box, plate, sphere, tet};
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-0.018, 0.018), a(-1, 1);
+  for (int k = 0; k < 60; ++k) {
+    Quat q(a(rng), a(rng), a(rng), a(rng));
+    q.normalize();
+    w.add_body(kinds[k % 10], kRho, Vec3(u(rng), u(rng), u(rng)), q, Vec3::Zero(), Vec3::Zero(),
+               false);
+  }
+  w.prepare();
+  const WorldCores c = world_cores(w);
+  const int n = w.body_count();
+
+  // Brute force, vertex contacts: (vertex, other body) -> (faces, edges) within reach.
+  std::map<std::pair<int, int>, std::pair<int, int>> want_v;
+  std::set<std::pair<int, int>> must_e, may_e;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      if (i == j) continue;
+      const Shape& si = w.shape(w.body_shape(i));
+      const Shape& sj = w.shape(w.body_shape(j));
+      const double cut = si.radius + sj.radius + skin, cut2 = cut * cut;
+      for (size_t k = 0; k < si.vertices.size(); ++k) {
+        const Vec3& p = c.v[i][k];
+        int nf = 0, ned = 0;
+        for (size_t f = 0; f < sj.faces.size(); ++f) {
+          std::vector<Vec3> poly;
+          for (int vi : sj.faces[f]) poly.push_back(c.v[j][vi]);
+          std::vector<int> idx(poly.size());
+          for (size_t m = 0; m < idx.size(); ++m) idx[m] = static_cast<int>(m);
+          const Vec3 nrm = w.body_orientation(j) * sj.face_normals[f];
+          if (point_polygon_dist2(p, poly.data(), idx.data(), static_cast<int>(idx.size()), nrm) < cut2)
+            ++nf;
+        }
+        for (const auto& e : sj.edges)
+          if (point_segment_dist2(p, c.v[j][e[0]], c.v[j][e[1]]) < cut2) ++ned;
+        if (sj.edges.empty())
+          for (const Vec3& q : c.v[j])
+            if ((q - p).squaredNorm() < cut2) ++ned;
+        if (nf + ned > 0) want_v[{c.voff[i] + static_cast<int>(k), j}] = {nf, ned};
+      }
+      if (j < i) continue;
+      for (size_t ea = 0; ea < si.edges.size(); ++ea)
+        for (size_t eb = 0; eb < sj.edges.size(); ++eb) {
+          const Vec3 &a0 = c.v[i][si.edges[ea][0]], &a1 = c.v[i][si.edges[ea][1]];
+          const Vec3 &b0 = c.v[j][sj.edges[eb][0]], &b1 = c.v[j][sj.edges[eb][1]];
+          const double d2 = segment_segment_dist2(a0, a1, b0, b1);
+          const std::pair<int, int> key{c.eoff[i] + static_cast<int>(ea), c.eoff[j] + static_cast<int>(eb)};
+          if (d2 < cut2 * (1 + 1e-9)) may_e.insert(key);
+          const Vec3 da = a1 - a0, db = b1 - b0, r = b0 - a0, cr = da.cross(db);
+          const double cc = cr.squaredNorm();
+          if (cc < 0.01 * da.squaredNorm() * db.squaredNorm()) continue;  // near-parallel
+          const double sp = r.cross(db).dot(cr) / cc, tp = r.cross(da).dot(cr) / cc;
+          if (sp > 0.01 && sp < 0.99 && tp > 0.01 && tp < 0.99 && d2 < cut2 * (1 - 1e-6))
+            must_e.insert(key);
+        }
+    }
+
+  std::map<std::pair<int, int>, std::pair<int, int>> got_v;
+  for (const VertexContact& vc : w.vertex_contacts())
+    got_v[{vc.vertex, vc.j}] = {vc.nface, vc.nedge + vc.nvert};
+  std::set<std::pair<int, int>> got_e;
+  for (const EdgeContact& ec : w.edge_contacts()) got_e.insert({ec.ea, ec.eb});
+
+  EXPECT_GT(want_v.size(), 50u) << "the scene must be dense enough to test anything";
+  EXPECT_GT(must_e.size(), 20u);
+  EXPECT_EQ(got_v.size(), want_v.size());
+  int missing_v = 0, wrong_counts = 0, extra_v = 0;
+  for (const auto& [key, counts] : want_v) {
+    auto it = got_v.find(key);
+    if (it == got_v.end()) {
+      ++missing_v;
+    } else if (it->second != counts) {
+      ++wrong_counts;
+    }
+  }
+  for (const auto& [key, counts] : got_v) extra_v += want_v.count(key) ? 0 : 1;
+  int missing_e = 0, extra_e = 0;
+  for (const auto& key : must_e) missing_e += got_e.count(key) ? 0 : 1;
+  for (const auto& key : got_e) extra_e += may_e.count(key) ? 0 : 1;
+  std::printf("skin %.1e: %zu vertex contacts (brute force %zu), %zu edge contacts (%zu must, %zu may), "
+              "%zu body pairs\n",
+              skin, got_v.size(), want_v.size(), got_e.size(), must_e.size(), may_e.size(),
+              w.body_pairs().size());
+  EXPECT_EQ(missing_v, 0);
+  EXPECT_EQ(wrong_counts, 0);
+  EXPECT_EQ(extra_v, 0);
+  EXPECT_EQ(missing_e, 0);
+  EXPECT_EQ(extra_e, 0);
+}
+
+TEST(Neighbor, ListHoldsEveryFeaturePairWithinReach) {
+  check_list_against_brute_force(2e-3, 11);  // skin 4 r: far-reaching lists
+  check_list_against_brute_force(1e-4, 12);  // the oedometer's skin (0.2 r)
 }
 
 }  // namespace
