@@ -10,9 +10,12 @@
 # Usage: bench/same_bits.sh DEM_A DEM_B SPEC.json [THREADS] [OUT_DIR]
 #   THREADS  dem run --threads (default 1)
 #   OUT_DIR  default: data/bench/same_bits (git-ignored)
+#   IGNORE   (environment) more summary keys to leave out, comma-separated, for a
+#            change that is meant to alter them: IGNORE=neighbor_rebuilds for
+#            another rebuild trigger (the trajectory must still be the same bits)
 # Exit status 0 if the outputs are the same, 1 if they differ, 2 on bad usage.
 set -euo pipefail
-[ $# -ge 3 ] && [ $# -le 5 ] || { sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; exit 2; }
+[ $# -ge 3 ] && [ $# -le 5 ] || { sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; exit 2; }
 a="$1" b="$2" spec="$3" threads="${4:-1}"
 out="${5:-$(cd "$(dirname "$0")/.." && pwd)/data/bench/same_bits}"
 for bin in "$a" "$b"; do [ -x "$bin" ] || { echo "same_bits.sh: $bin is not an executable" >&2; exit 2; }; done
@@ -29,13 +32,14 @@ for side in a b; do
   echo "$t0 $t1" > "$out/$side.time"
   echo "$side: $("$bin" version 2>/dev/null | head -n 1): $(python3 -c "print('%.2f' % ($t1 - $t0))") s wall"
 done
-python3 - "$out" <<'PY'
+python3 - "$out" "${IGNORE:-}" <<'PY'
 import json, sys
 out = sys.argv[1]
+extra = {k.strip() for k in sys.argv[2].split(",") if k.strip()}
 # Fields that measure the machine or name the build, not the simulation.
 VOLATILE = {"wall_time_s", "steps_per_second", "eta_seconds", "active_contacts_per_second",
             "ns_per_active_contact_step", "engine", "engine_version", "threads", "profile",
-            "result_files_s", "elapsed_s"}
+            "result_files_s", "elapsed_s"} | extra
 def records(side):
     recs = []
     for line in open(f"{out}/{side}.ndjson"):

@@ -45,6 +45,9 @@
 //   vbody_, vnbr_start_, vnbr_, edge_, ewl2_, fstart_, fcount_, fidx_, eface_.
 // Not saved (no influence on results):
 //   profile_            wall-clock phase timings of this process
+//   pair_cache_, x_pairs_, pair_skin_   the broad phase's body-pair cache: a
+//                       resumed run builds it again, and any cache that holds
+//                       the pairs in reach gives the same list
 //   the thread_local edge-geometry scratch of compute_contact_forces.
 //
 // Blob layout (version kWorldStateVersion; integers little-endian, doubles as
@@ -78,7 +81,7 @@ namespace tube {
 // before this file compiles again: update the field list, then the size. The
 // sizes are those of GCC/libstdc++ on x86-64, the platform CI builds on.
 #if defined(__GLIBCXX__) && defined(__x86_64__)
-static_assert(sizeof(World) == 2336, "World changed: classify its new member in checkpoint.cpp");
+static_assert(sizeof(World) == 2400, "World changed: classify its new member in checkpoint.cpp");
 static_assert(sizeof(WorldSettings) == 144, "WorldSettings changed: update checkpoint.cpp");
 static_assert(sizeof(Wall) == 168, "Wall changed: update checkpoint.cpp");
 static_assert(sizeof(VertexContact) == 56, "VertexContact changed: update checkpoint.cpp");

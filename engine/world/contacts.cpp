@@ -96,10 +96,11 @@ inline bool edge_pair_may_touch(const Vec3& a0, const Vec3& a1, const Vec3& b0, 
 }  // namespace
 
 double World::motion_bound(int b) const {
-  // |dx| + bound * angle, with the rotation angle since the rebuild <= pi |dq.vec|
-  // (2 asin(s) <= pi s): no trigonometry.
+  // |dx| + the largest displacement a rotation by theta gives a point at most
+  // `bound` from the centre: the chord 2 bound sin(theta / 2) = 2 bound |dq.vec|
+  // (dq the rotation since the rebuild, a unit quaternion): no trigonometry.
   const Quat dq = q_[b] * q_ref_[b].conjugate();
-  return (x_[b] - x_ref_[b]).norm() + bound_[b] * M_PI * dq.vec().norm();
+  return (x_[b] - x_ref_[b]).norm() + 2 * bound_[b] * dq.vec().norm();
 }
 
 bool World::neighbor_list_stale() const {
@@ -121,21 +122,10 @@ bool World::neighbor_list_stale() const {
   return d1 + std::max(d2, dw) >= skin_;
 }
 
-void World::rebuild_neighbor_list() {
-  if (!bonds_indexed_) index_bonds();
+void World::build_pair_cache(double skin) {
+  // The cache's own skin: wide enough to serve many rebuilds (a tenth of the
+  // largest bounding diameter), and always wider than the list's skin.
   const int n = body_count();
-  if (skin_ <= 0) {
-    if (settings_.neighbor_skin > 0) {
-      skin_ = settings_.neighbor_skin;
-    } else {
-      double rmin = std::numeric_limits<double>::infinity();
-      for (int b = 0; b < n; ++b) rmin = std::min(rmin, radius_[b]);
-      skin_ = n > 0 ? 0.2 * rmin : 0;
-    }
-  }
-  const double skin = skin_;
-
-  // --- broad phase: body pairs, through a uniform grid of cells ---------------
   double bmax = 0;
   Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity());
   Vec3 hi = -lo;
@@ -144,7 +134,8 @@ void World::rebuild_neighbor_list() {
     lo = lo.cwiseMin(x_[b]);
     hi = hi.cwiseMax(x_[b]);
   }
-  double cell = 2 * bmax + skin;
+  const double pskin = skin + std::max(skin, 0.2 * bmax);
+  double cell = 2 * bmax + pskin;
   std::array<long long, 3> dims{1, 1, 1};
   if (n > 0) {
     // Grow the cell until the grid has at most ~4 cells per body.
@@ -155,21 +146,6 @@ void World::rebuild_neighbor_list() {
     }
   }
   const long long ncell = dims[0] * dims[1] * dims[2];
-
-  // Each body's capsule in the world frame (CoreCapsule): segment cap0..cap1 and
-  // radius capr (core radius + rounding radius). Every test below that uses it
-  // only drops features that the exact distance tests of the narrow phase would
-  // drop too (the core lies in its capsule), so the lists are the same as with
-  // the bounding spheres alone, in the same order: only cheaper to build.
-  std::vector<Vec3> cap0(n), cap1(n);
-  std::vector<double> capr(n);
-  for (int b = 0; b < n; ++b) {
-    const CoreCapsule& c = shape_capsule_[shape_[b]];
-    const Vec3 mid = x_[b] + q_[b] * c.centre, half = q_[b] * c.half;
-    cap0[b] = mid - half;
-    cap1[b] = mid + half;
-    capr[b] = c.core_radius * (1 + 1e-9) + radius_[b];
-  }
   std::vector<std::array<int, 3>> bc(n);
   std::vector<int> cstart(ncell + 1, 0), cbody(n);
   auto cell_of = [&](const std::array<int, 3>& c) {
@@ -186,7 +162,7 @@ void World::rebuild_neighbor_list() {
     std::vector<int> fill(cstart.begin(), cstart.end() - 1);
     for (int b = 0; b < n; ++b) cbody[fill[cell_of(bc[b])]++] = b;
   }
-  const auto pairs = collect_in_order<std::array<int, 2>>(n, settings_.parallel_min, [&](int b0, int b1, auto& out) {
+  pair_cache_ = collect_in_order<std::array<int, 2>>(n, settings_.parallel_min, [&](int b0, int b1, auto& out) {
     std::vector<int> js;
     for (int i = b0; i < b1; ++i) {
       js.clear();
@@ -202,19 +178,82 @@ void World::rebuild_neighbor_list() {
               const int j = cbody[s];
               if (j <= i) continue;
               if (driven_[i] && driven_[j]) continue;  // imposed motions: no forces needed
-              if (bonded(i, j)) continue;  // the bonds carry the pair's interaction
-              if (same_group(i, j)) continue;  // one rigid body
-              const double reach = bound_[i] + bound_[j] + skin;
-              if (!((x_[i] - x_[j]).squaredNorm() < reach * reach)) continue;
-              const double creach = capr[i] + capr[j] + skin;
-              if (segment_segment_dist2(cap0[i], cap1[i], cap0[j], cap1[j]) < creach * creach)
-                js.push_back(j);
+              const double reach = bound_[i] + bound_[j] + pskin;
+              if ((x_[i] - x_[j]).squaredNorm() < reach * reach) js.push_back(j);
             }
           }
       std::sort(js.begin(), js.end());
       for (int j : js) out.push_back({i, j});
     }
   });
+  x_pairs_ = x_;
+  pair_skin_ = pskin;
+  ++profile_.pair_cache_builds;
+}
+
+void World::rebuild_neighbor_list() {
+  if (!bonds_indexed_) index_bonds();
+  const int n = body_count();
+  if (skin_ <= 0) {
+    if (settings_.neighbor_skin > 0) {
+      skin_ = settings_.neighbor_skin;
+    } else {
+      double rmin = std::numeric_limits<double>::infinity();
+      for (int b = 0; b < n; ++b) rmin = std::min(rmin, radius_[b]);
+      skin_ = n > 0 ? 0.2 * rmin : 0;
+    }
+  }
+  const double skin = skin_;
+
+  // --- broad phase: body pairs -------------------------------------------------
+  // Each body's capsule in the world frame (CoreCapsule): segment cap0..cap1 and
+  // radius capr (core radius + rounding radius). Every test below that uses it
+  // only drops features that the exact distance tests of the narrow phase would
+  // drop too (the core lies in its capsule), so the lists are the same as with
+  // the bounding spheres alone, in the same order: only cheaper to build.
+  std::vector<Vec3> cap0(n), cap1(n);
+  std::vector<double> capr(n);
+  for (int b = 0; b < n; ++b) {
+    const CoreCapsule& c = shape_capsule_[shape_[b]];
+    const Vec3 mid = x_[b] + q_[b] * c.centre, half = q_[b] * c.half;
+    cap0[b] = mid - half;
+    cap1[b] = mid + half;
+    capr[b] = c.core_radius * (1 + 1e-9) + radius_[b];
+  }
+  // The body-pair cache (pair_cache_) holds every pair whose bounding spheres
+  // can be within the skin now if no two centres have moved more than
+  // pair_skin_ - skin in total since it was built (rotation moves no centre);
+  // otherwise it is built again from a uniform grid of cells.
+  {
+    bool fresh = x_pairs_.size() == static_cast<size_t>(n) && pair_skin_ > skin;
+    if (fresh) {
+      double d1 = 0, d2 = 0;
+      for (int b = 0; b < n; ++b) {
+        const double d = (x_[b] - x_pairs_[b]).norm();
+        if (d > d1) {
+          d2 = d1;
+          d1 = d;
+        } else if (d > d2) {
+          d2 = d;
+        }
+      }
+      fresh = d1 + d2 < pair_skin_ - skin;
+    }
+    if (!fresh) build_pair_cache(skin);
+  }
+  const auto pairs = collect_in_order<std::array<int, 2>>(
+      static_cast<int>(pair_cache_.size()), settings_.parallel_min, [&](int k0, int k1, auto& out) {
+        for (int k = k0; k < k1; ++k) {
+          const int i = pair_cache_[k][0], j = pair_cache_[k][1];
+          if (same_group(i, j)) continue;  // one rigid body
+          const double reach = bound_[i] + bound_[j] + skin;
+          if (!((x_[i] - x_[j]).squaredNorm() < reach * reach)) continue;
+          if (bonded(i, j)) continue;  // the bonds carry the pair's interaction
+          const double creach = capr[i] + capr[j] + skin;
+          if (segment_segment_dist2(cap0[i], cap1[i], cap0[j], cap1[j]) < creach * creach)
+            out.push_back({i, j});
+        }
+      });
 
   // --- narrow phase: vertex contacts and edge contacts of each pair ----------
   // Each thread takes a contiguous block of pairs; the blocks are concatenated

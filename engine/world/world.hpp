@@ -132,6 +132,7 @@ struct StepProfile {
   double kick = 0;      // second half kick, finite check
   double breaks = 0;    // interface failures
   std::int64_t steps = 0;
+  std::int64_t pair_cache_builds = 0;  // grid searches for the body-pair cache
 };
 
 struct StepStats {
@@ -353,6 +354,8 @@ class World {
   void update_features();                 // world positions of vertices, normals
   bool neighbor_list_stale() const;
   void rebuild_neighbor_list();
+  // The body-pair cache from a grid search (see pair_cache_).
+  void build_pair_cache(double skin);
   void compute_contact_forces();
   void compute_wall_forces();
   void sum_body_forces();
@@ -490,6 +493,16 @@ class World {
   std::vector<Quat> q_ref_;
   std::vector<Vec3> wall_ref_;
   std::vector<double> motion_;  // per body: motion_bound at this step (m)
+  // Body-pair cache of the broad phase (rebuild_neighbor_list): every pair
+  // (i < j, sorted) whose centres were within bound_i + bound_j + pair_skin_
+  // when the cache was built, at positions x_pairs_. It holds every pair a
+  // rebuild's sphere test can pass while no two centres have moved more than
+  // pair_skin_ - skin_ in total, so most rebuilds filter it instead of searching
+  // the grid. Derived data (not saved: an empty cache is rebuilt, and the list
+  // built from it is the same).
+  std::vector<std::array<int, 2>> pair_cache_;
+  std::vector<Vec3> x_pairs_;
+  double pair_skin_ = 0;
 
   // Bonds.
   std::vector<Bond> bonds_;
