@@ -28,13 +28,14 @@ void NdjsonSink::write(const char* type, const nlohmann::ordered_json& body) {
 }
 
 void NdjsonSink::progress(double fraction, long step, double time, double eta_seconds,
-                          double steps_per_second) {
+                          double steps_per_second, double wall_time_s) {
   nlohmann::ordered_json body;
   body["fraction"] = fraction;
   body["step"] = step;
   body["time"] = time;
   body["eta_seconds"] = eta_seconds;
   body["steps_per_second"] = steps_per_second;
+  body["wall_time_s"] = wall_time_s;
   write("progress", body);
 }
 

@@ -29,9 +29,11 @@ class NdjsonSink {
  public:
   explicit NdjsonSink(std::ostream& out);
 
-  // fraction in [0, 1]; eta_seconds NaN when not yet known (written as null).
+  // fraction in [0, 1]; eta_seconds NaN when not yet known (written as null);
+  // wall_time_s: the run's wall time so far, earlier segments of a resumed run
+  // included (the same sum as the summary's wall_time_s).
   void progress(double fraction, long step, double time, double eta_seconds,
-                double steps_per_second);
+                double steps_per_second, double wall_time_s);
   // One history row: names[i] -> row[i]. The column "step" is written as an integer
   // (it is a counter; 1000 rather than 1000.0); the others as numbers. Throws
   // std::invalid_argument if the lengths differ, a name repeats or is "type".

@@ -468,7 +468,7 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
       const double eta = frac > start_fraction && elapsed > 0
                              ? elapsed * (1 - frac) / (frac - start_fraction)
                              : NAN;
-      sink.progress(frac, s, w.time(), eta, rate);
+      sink.progress(frac, s, w.time(), eta, rate, earlier_wall_s + elapsed);
     }
     if (done) break;
     w.step();

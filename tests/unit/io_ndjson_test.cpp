@@ -34,7 +34,7 @@ class CountingBuf : public std::stringbuf {
 TEST(NdjsonSink, EachRecordIsOneParseableLineWithType) {
   std::ostringstream out;
   NdjsonSink sink(out);
-  sink.progress(0.25, 1000, 0.01, 30.5, 3300.0);
+  sink.progress(0.25, 1000, 0.01, 30.5, 3300.0, 12.5);
   sink.history({"step", "time", "kinetic_energy"}, {1000, 0.01, 1.5e-7});
   sink.event({{"event", "bond_break"}, {"cluster", 3}, {"fI_ratio", 1.02}});
   sink.summary({{"bonds_broken_fraction", 0.1}, {"fragments", 4}});
@@ -58,6 +58,7 @@ TEST(NdjsonSink, EachRecordIsOneParseableLineWithType) {
   EXPECT_EQ(p.at("time"), 0.01);
   EXPECT_EQ(p.at("eta_seconds"), 30.5);
   EXPECT_EQ(p.at("steps_per_second"), 3300.0);
+  EXPECT_EQ(p.at("wall_time_s"), 12.5);
 
   const json h = json::parse(lines[1]);
   EXPECT_TRUE(h.at("step").is_number_integer());
@@ -95,7 +96,7 @@ TEST(NdjsonSink, NonFiniteNumbersAreNull) {
   NdjsonSink sink(out);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const double inf = std::numeric_limits<double>::infinity();
-  sink.progress(0.0, 0, 0.0, nan, inf);
+  sink.progress(0.0, 0, 0.0, nan, inf, 0.0);
   sink.history({"step", "kinetic_energy"}, {nan, -inf});
   sink.event({{"event", "x"}, {"value", nan}});
   const std::vector<std::string> lines = lines_of(out.str());
@@ -130,7 +131,7 @@ TEST(NdjsonSink, EveryRecordIsFlushed) {
   CountingBuf buf;
   std::ostream out(&buf);
   NdjsonSink sink(out);
-  sink.progress(0.5, 1, 0.0, 1.0, 1.0);
+  sink.progress(0.5, 1, 0.0, 1.0, 1.0, 1.0);
   EXPECT_GE(buf.syncs, 1);
   const int after_one = buf.syncs;
   sink.summary({{"ok", true}});
