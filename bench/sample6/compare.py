@@ -36,7 +36,7 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import report  # noqa: E402  (the readers and the SVG plots of the sample-6 report)
 
-STRESS_TOL = 0.02       # the issue: stress-strain within 2 %
+STRESS_TOL = 0.020      # the issue: stress-strain within 2 %
 BREAKAGE_TOL = 0.02     # the issue: breakage within 0.02
 WINDOW = 0.05
 GRID = 0.01
@@ -147,8 +147,17 @@ def compare(ref, run):
     return out
 
 
-def verdict(value, tol):
-    return "within" if value <= tol else "outside"
+def verdict(value, tol, where, kind="stress"):
+    if where is None:
+        return "nothing to compare yet"
+    limit = "%g %%" % (100 * tol) if kind == "stress" else "%g" % tol
+    return ("within " if value <= tol else "outside ") + limit
+
+
+def cell(value, where, pct=True):
+    if where is None:
+        return "-"
+    return "%.2f %%" % (100 * value) if pct else "%.4f" % value
 
 
 def main(argv):
@@ -190,15 +199,19 @@ def main(argv):
         lines += ["", "## %s against %s, over eps_a in [0, %.3f]" % (n, names[0], c["emax"]), ""]
         lines.append("| measure | largest difference | where | criterion |")
         lines.append("|---|---|---|---|")
-        lines.append("| stress at eps_a = 0.01, 0.02, ... (where ref > %d %% of its max) | %.2f %% | eps_a = %s | %s 2 %% |"
-                     % (100 * LOAD_FLOOR, 100 * c["worst_s"], c["at_s"], verdict(c["worst_s"], STRESS_TOL)))
-        lines.append("| mean stress over windows of %.2f | %.2f %% | %s | %s 2 %% |"
-                     % (WINDOW, 100 * c["worst_w"], "[%.2f, %.2f]" % c["at_w"] if c["at_w"] else "-",
-                        verdict(c["worst_w"], STRESS_TOL)))
-        lines.append("| work W = integral of stress d eps_a from 0 (eps_a >= 0.1) | %.2f %% | eps_a = %s | %s 2 %% |"
-                     % (100 * c["worst_work"], c["at_work"], verdict(c["worst_work"], STRESS_TOL)))
-        lines.append("| broken-cluster fraction at eps_a = 0.01, 0.02, ... | %.4f | eps_a = %s | %s 0.02 |"
-                     % (c["worst_d"], c["at_d"], verdict(c["worst_d"], BREAKAGE_TOL)))
+        lines.append("| stress at eps_a = 0.01, 0.02, ... (where ref > %d %% of its max) | %s | eps_a = %s | %s |"
+                     % (100 * LOAD_FLOOR, cell(c["worst_s"], c["at_s"]), c["at_s"],
+                        verdict(c["worst_s"], STRESS_TOL, c["at_s"])))
+        lines.append("| mean stress over windows of %.2f (where ref > %d %% of its max) | %s | %s | %s |"
+                     % (WINDOW, 100 * LOAD_FLOOR, cell(c["worst_w"], c["at_w"]),
+                        "[%.2f, %.2f]" % c["at_w"] if c["at_w"] else "-",
+                        verdict(c["worst_w"], STRESS_TOL, c["at_w"])))
+        lines.append("| work W = integral of stress d eps_a from 0 (eps_a >= 0.1) | %s | eps_a = %s | %s |"
+                     % (cell(c["worst_work"], c["at_work"]), c["at_work"],
+                        verdict(c["worst_work"], STRESS_TOL, c["at_work"])))
+        lines.append("| broken-cluster fraction at eps_a = 0.01, 0.02, ... | %s | eps_a = %s | %s |"
+                     % (cell(c["worst_d"], c["at_d"] or (c["points"] and "all"), pct=False), c["at_d"],
+                        verdict(c["worst_d"], BREAKAGE_TOL, c["at_d"] or (c["points"] and "all"), "breakage")))
         if c["rate_ref"] and c["rate_run"]:
             lines.append("| breakage rate on [0.15, %.2f] | %.3f vs %.3f (R^2 %.3f, %.3f) | | |"
                          % (c["rate_ref"][1], c["rate_ref"][0], c["rate_run"][0], c["rate_ref"][2],
