@@ -570,75 +570,90 @@ void HttpApi::history(Ctx& c) {
   }
 }
 
-void HttpApi::events(Ctx& c) {
-  const RunRecord r = visible_run(c, c.match[1]);
+void HttpApi::event_stream(Ctx& c, StreamPart first, StreamPart next) {
   if (!hub_.acquire(cfg_.max_sse))
     throw HttpError(503, "too many event streams are open (" + std::to_string(cfg_.max_sse) +
                              ", --max-sse): try again later")
         .header("Retry-After", "5");
+  using clock = std::chrono::steady_clock;
   struct Stream {
-    std::uint64_t cursor = 0;
     bool started = false;
-    std::chrono::steady_clock::time_point last_write, last_check;
+    clock::time_point last_write;
   };
   auto st = std::make_shared<Stream>();
-  st->cursor = hub_.current_seq();  // before the store is read: nothing is missed
-  const std::string id = r.id;
   const auto heartbeat = std::chrono::duration<double>(cfg_.heartbeat);
   c.res.set_header("Cache-Control", "no-cache");
   c.res.set_header("X-Accel-Buffering", "no");
+  c.res.set_chunked_content_provider(
+      "text/event-stream",
+      [this, st, heartbeat, first = std::move(first), next = std::move(next)](std::size_t,
+                                                                              httplib::DataSink& sink) {
+        bool end = false;
+        std::string out;
+        if (!st->started) {
+          st->started = true;
+          out = first(&end);
+        } else {
+          out = next(&end);
+          if (out.empty() && clock::now() - st->last_write >= heartbeat) out = ": heartbeat\n\n";
+        }
+        if (!out.empty()) {
+          st->last_write = clock::now();
+          if (!sink.write(out.data(), out.size())) return false;
+        }
+        if (end || hub_.stopping()) sink.done();
+        return true;
+      },
+      [this](bool) { hub_.release(); });
+}
+
+void HttpApi::events(Ctx& c) {
+  const RunRecord r = visible_run(c, c.match[1]);
+  struct Cursor {
+    std::uint64_t seq = 0;
+    std::chrono::steady_clock::time_point last_check = std::chrono::steady_clock::now();
+  };
+  auto cur = std::make_shared<Cursor>();
+  cur->seq = hub_.current_seq();  // before the store is read: nothing is missed
+  const std::string id = r.id;
   auto state_event = [](const RunRecord& rr) {
     json j = {{"id", rr.id}, {"state", rr.state}, {"progress", rr.progress}};
     if (rr.error) j["error"] = *rr.error;
     return "event: state\ndata: " + j.dump() + "\n\n";
   };
-  c.res.set_chunked_content_provider(
-      "text/event-stream",
-      [this, st, id, heartbeat, state_event](std::size_t, httplib::DataSink& sink) {
-        using clock = std::chrono::steady_clock;
-        auto write = [&](const std::string& s) {
-          st->last_write = clock::now();
-          return sink.write(s.data(), s.size());
-        };
-        if (!st->started) {
-          st->started = true;
-          st->last_check = clock::now();
-          const auto now = store_.get_run(id);
-          if (!now) {
-            sink.done();
-            return true;
-          }
-          std::string first = "retry: 3000\n\n";
-          if (now->progress_detail) first += "event: progress\ndata: " + *now->progress_detail + "\n\n";
-          first += state_event(*now);  // last: a final state ends the stream
-          if (!write(first)) return false;
-          if (is_final_state(now->state)) sink.done();
-          return true;
+  event_stream(
+      c,
+      [this, id, state_event](bool* end) -> std::string {
+        const auto now = store_.get_run(id);
+        if (!now) {
+          *end = true;
+          return {};
         }
-        const auto msgs = hub_.wait(id, st->cursor, std::chrono::milliseconds(500));
+        std::string first = "retry: 3000\n\n";
+        if (now->progress_detail) first += "event: progress\ndata: " + *now->progress_detail + "\n\n";
+        first += state_event(*now);  // last: a final state ends the stream
+        *end = is_final_state(now->state);
+        return first;
+      },
+      [this, cur, id, state_event](bool* end) {
         std::string out;
-        bool final = false;
-        for (const HubMessage& m : msgs) {
-          st->cursor = m.seq;
+        for (const HubMessage& m : hub_.wait(id, cur->seq, std::chrono::milliseconds(500))) {
+          cur->seq = m.seq;
           out += "id: " + std::to_string(m.seq) + "\nevent: " + m.event + "\ndata: " + m.data + "\n\n";
-          final = final || m.final;
+          *end = *end || m.final;
         }
         // Safety net: a state reached while the hub did not see it (deleted run,
         // or a message dropped past kKeep) is read from the store now and then.
-        if (!final && clock::now() - st->last_check > std::chrono::seconds(5)) {
-          st->last_check = clock::now();
+        if (!*end && std::chrono::steady_clock::now() - cur->last_check > std::chrono::seconds(5)) {
+          cur->last_check = std::chrono::steady_clock::now();
           const auto now = store_.get_run(id);
           if (!now || is_final_state(now->state)) {
             if (now) out += state_event(*now);
-            final = true;
+            *end = true;
           }
         }
-        if (out.empty() && clock::now() - st->last_write >= heartbeat) out = ": heartbeat\n\n";
-        if (!out.empty() && !write(out)) return false;
-        if (final || hub_.stopping()) sink.done();
-        return true;
-      },
-      [this](bool) { hub_.release(); });
+        return out;
+      });
 }
 
 void HttpApi::result(Ctx& c) {

@@ -69,6 +69,13 @@ class HttpApi {
                 const httplib::ContentReader* reader);
   std::string read_body(Ctx& c);
   RunRecord visible_run(Ctx& c, const std::string& id);
+  // Answers with a Server-Sent Events stream: takes a listener slot (503 past
+  // --max-sse), then writes first() once and next() again and again (next waits
+  // on the hub, up to ~0.5 s, for something to say); either sets *end to close
+  // the stream. A heartbeat comment goes out after --heartbeat seconds without a
+  // write; the slot is released when the connection closes.
+  using StreamPart = std::function<std::string(bool* end)>;
+  void event_stream(Ctx& c, StreamPart first, StreamPart next);
 
   void health(Ctx& c);
   void service_info(Ctx& c);

@@ -363,42 +363,23 @@ void add_web_routes(HttpApi& api) {
   // the run's JSON event with its "id"; the first event, "ready", tells the page to
   // (re)read the list now: nothing after it is missed.
   api.route("GET", "/events", [&api](Ctx& c) {
-    if (!api.hub_.acquire(api.cfg_.max_sse))
-      throw HttpError(503, "too many event streams are open (" + std::to_string(api.cfg_.max_sse) +
-                               ", --max-sse): try again later")
-          .header("Retry-After", "5");
-    struct Stream {
+    struct Seen {
       std::uint64_t cursor = 0;
-      bool started = false;
-      std::chrono::steady_clock::time_point last_write;
       std::map<std::string, bool> visible;  // run id -> the caller may see it
     };
-    auto st = std::make_shared<Stream>();
-    st->cursor = api.hub_.current_seq();
+    auto seen = std::make_shared<Seen>();
+    seen->cursor = api.hub_.current_seq();
     const Caller caller = c.caller;
-    const auto heartbeat = std::chrono::duration<double>(api.cfg_.heartbeat);
-    c.res.set_header("Cache-Control", "no-cache");
-    c.res.set_header("X-Accel-Buffering", "no");
-    c.res.set_chunked_content_provider(
-        "text/event-stream",
-        [&api, st, caller, heartbeat](std::size_t, httplib::DataSink& sink) {
-          using clock = std::chrono::steady_clock;
-          auto write = [&](const std::string& s) {
-            st->last_write = clock::now();
-            return sink.write(s.data(), s.size());
-          };
-          if (!st->started) {
-            st->started = true;
-            return write("retry: 3000\n\nevent: ready\ndata: {}\n\n");
-          }
-          const auto msgs = api.hub_.wait_any(st->cursor, std::chrono::milliseconds(500));
+    api.event_stream(
+        c, [](bool*) { return std::string("retry: 3000\n\nevent: ready\ndata: {}\n\n"); },
+        [&api, seen, caller](bool*) {
           std::string out;
-          for (const auto& [run_id, m] : msgs) {
+          for (const auto& [run_id, m] : api.hub_.wait_any(seen->cursor, std::chrono::milliseconds(500))) {
             if (m.event != "state" && m.event != "progress") continue;  // bond breaks: the run page's
-            auto vis = st->visible.find(run_id);
-            if (vis == st->visible.end()) {
+            auto vis = seen->visible.find(run_id);
+            if (vis == seen->visible.end()) {
               const auto r = api.store_.get_run(run_id);
-              vis = st->visible.emplace(run_id, r && caller.may_see(r->owner)).first;
+              vis = seen->visible.emplace(run_id, r && caller.may_see(r->owner)).first;
             }
             if (!vis->second) continue;
             json data;
@@ -411,12 +392,8 @@ void add_web_routes(HttpApi& api) {
             data["id"] = run_id;
             out += "event: " + m.event + "\ndata: " + data.dump() + "\n\n";
           }
-          if (out.empty() && clock::now() - st->last_write >= heartbeat) out = ": heartbeat\n\n";
-          if (!out.empty() && !write(out)) return false;
-          if (api.hub_.stopping()) sink.done();
-          return true;
-        },
-        [&api](bool) { api.hub_.release(); });
+          return out;
+        });
   });
 }
 
