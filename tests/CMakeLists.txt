@@ -18,6 +18,7 @@ foreach(src ${test_srcs})
     continue()
   endif()
   add_executable(${name} ${src})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common)
   target_link_libraries(${name} PRIVATE ${lib} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     TUBE_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TUBE_BIN_DIR="${CMAKE_BINARY_DIR}/bin")

@@ -19,6 +19,8 @@
 #include <string>
 #include <vector>
 
+#include "temp_dir.hpp"
+
 extern char** environ;
 
 namespace tube::cli_test {
@@ -34,35 +36,8 @@ inline fs::path test_spec(const std::string& name) {
   return fs::path(TUBE_SOURCE_DIR) / "tests/integration/specs" / name;
 }
 
-inline std::string read_text(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream os;
-  os << in.rdbuf();
-  return os.str();
-}
-
-// A fresh directory under the system's temporary folder, removed when the object
-// goes out of scope (kept when TUBE_KEEP_TEST_DIRS is set, to look at the files).
-class TempDir {
- public:
-  TempDir() {
-    std::string tmpl = (fs::temp_directory_path() / "tube-cli-test-XXXXXX").string();
-    if (!mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed: " + std::string(strerror(errno)));
-    path_ = tmpl;
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  ~TempDir() {
-    if (std::getenv("TUBE_KEEP_TEST_DIRS")) return;
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
-  fs::path operator/(const std::string& name) const { return path_ / name; }
-
- private:
-  fs::path path_;
-};
+using test::read_text;
+using test::TempDir;
 
 // Writes `spec` as JSON to dir/name and returns the path.
 inline fs::path write_spec(const TempDir& dir, const std::string& name, const nlohmann::json& spec) {

@@ -177,7 +177,7 @@ TEST(server_api, TwoUsersCannotSeeEachOthersRuns) {
   const std::string ta = ann.out.substr(0, ann.out.find('\n')), tb = bob.out.substr(0, bob.out.find('\n')),
                     tadm = boss.out.substr(0, boss.out.find('\n'));
   EXPECT_EQ(ta.size(), 68u);  // tdm_ + 256 bits in hex
-  EXPECT_EQ(read_file(data / "server.db").find(ta), std::string::npos);  // only the hash is kept
+  EXPECT_EQ(read_text(data / "server.db").find(ta), std::string::npos);  // only the hash is kept
   Server srv(data);
   auto anon = srv.client();
   EXPECT_EQ(anon.Get("/health")->status, 200);
@@ -318,7 +318,7 @@ TEST(server_api, OpenApiDocumentValidates) {
                             "' && npm install --no-audit --no-fund --silent @apidevtools/swagger-parser@10 "
                             ">npm.log 2>&1";
     if (std::system(cmd.c_str()) != 0 || !fs::exists(pkg)) {
-      const std::string log = read_file(tools / "npm.log");
+      const std::string log = read_text(tools / "npm.log");
       if (log.find("ENOTFOUND") != std::string::npos || log.find("EAI_AGAIN") != std::string::npos ||
           log.find("ECONNREFUSED") != std::string::npos || log.find("ETIMEDOUT") != std::string::npos ||
           std::system("command -v npm >/dev/null 2>&1") != 0)
@@ -334,5 +334,5 @@ TEST(server_api, OpenApiDocumentValidates) {
   const std::string cmd = "cd '" + tools.string() + "' && node validate.js '" + (dir.path() / "openapi.json").string() +
                           "' >'" + out.string() + "' 2>&1";
   const int rc = std::system(cmd.c_str());
-  EXPECT_EQ(rc, 0) << read_file(out);
+  EXPECT_EQ(rc, 0) << read_text(out);
 }

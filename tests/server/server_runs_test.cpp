@@ -90,7 +90,7 @@ TEST(server_runs, EachKindRunsToSuccess) {
   auto c = srv.client();
   const std::string radial = submit(c, radial_spec());
   const std::string dep = submit(c, deposition_spec());
-  const std::string scene = submit(c, json::parse(read_file(fs::path(TUBE_SOURCE_DIR) / "schemas/examples/scene_two_spheres.json")));
+  const std::string scene = submit(c, json::parse(read_text(fs::path(TUBE_SOURCE_DIR) / "schemas/examples/scene_two_spheres.json")));
   auto run = wait_state(c, radial, {"succeeded", "failed"});
   EXPECT_EQ(run["state"], "succeeded") << run.dump(2);
   EXPECT_EQ(run["progress"], 1.0);
@@ -133,7 +133,7 @@ TEST(server_runs, FailingRunIsFailedWithItsReason) {
   TempDir dir;
   Server srv(dir.path() / "data");
   auto c = srv.client();
-  const std::string id = submit(c, json::parse(read_file(fs::path(TUBE_SOURCE_DIR) / "tests/integration/specs/run_fails_overlap.json")));
+  const std::string id = submit(c, json::parse(read_text(fs::path(TUBE_SOURCE_DIR) / "tests/integration/specs/run_fails_overlap.json")));
   const auto run = wait_state(c, id, {"succeeded", "failed"});
   EXPECT_EQ(run["state"], "failed");
   EXPECT_EQ(run["exit_status"], 1);

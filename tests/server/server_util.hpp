@@ -22,6 +22,8 @@
 #include <thread>
 #include <vector>
 
+#include "temp_dir.hpp"
+
 namespace tube::server_test {
 
 namespace fs = std::filesystem;
@@ -30,32 +32,8 @@ using namespace std::chrono_literals;
 
 inline fs::path bin(const std::string& name) { return fs::path(TUBE_BIN_DIR) / name; }
 
-inline std::string read_file(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream os;
-  os << in.rdbuf();
-  return os.str();
-}
-
-class TempDir {
- public:
-  TempDir() {
-    std::string t = (fs::temp_directory_path() / "tube-server-test-XXXXXX").string();
-    if (!mkdtemp(t.data())) throw std::runtime_error("mkdtemp failed");
-    path_ = t;
-  }
-  ~TempDir() {
-    if (std::getenv("TUBE_KEEP_TEST_DIRS")) return;
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
+using test::TempDir;
+using test::read_text;
 
 // A port nobody listens on now (the kernel's pick for port 0).
 inline int free_port() {
@@ -89,7 +67,7 @@ inline Output run_server_command(const std::vector<std::string>& args, const fs:
   const fs::path o = tmp / "cmd.out", e = tmp / "cmd.err";
   cmd.append(" >").append(quoted(o.string())).append(" 2>").append(quoted(e.string()));
   const int st = std::system(cmd.c_str());
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, read_file(o), read_file(e)};
+  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, read_text(o), read_text(e)};
 }
 
 // A dem-server child process with its data folder.
@@ -127,7 +105,7 @@ class Server {
     // The port from the log line, then ready when /health answers.
     const std::string tag = "listening on http://127.0.0.1:";
     for (int k = 0; k < 300; ++k) {
-      const std::string all = read_file(log_);
+      const std::string all = read_text(log_);
       const std::string text = all.size() > log_start ? all.substr(log_start) : std::string();
       const auto at = text.rfind(tag);
       if (at != std::string::npos) {
@@ -148,11 +126,11 @@ class Server {
       int st = 0;
       if (::waitpid(pid_, &st, WNOHANG) == pid_) {
         pid_ = -1;
-        throw std::runtime_error("dem-server exited at start:\n" + read_file(log_));
+        throw std::runtime_error("dem-server exited at start:\n" + read_text(log_));
       }
       std::this_thread::sleep_for(50ms);
     }
-    throw std::runtime_error("dem-server did not answer /health:\n" + read_file(log_));
+    throw std::runtime_error("dem-server did not answer /health:\n" + read_text(log_));
   }
   // Graceful stop (SIGTERM); returns the exit code.
   int stop() {
@@ -178,7 +156,7 @@ class Server {
   }
   int port() const { return port_; }
   const fs::path& data() const { return data_; }
-  std::string log() const { return read_file(log_); }
+  std::string log() const { return read_text(log_); }
 
  private:
   fs::path data_;

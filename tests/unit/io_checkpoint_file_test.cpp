@@ -11,6 +11,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "temp_dir.hpp"
 #include "io/checkpoint_file.hpp"
 
 namespace tube {
@@ -20,25 +21,13 @@ namespace fs = std::filesystem;
 
 class CheckpointFileTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    std::random_device rd;
-    dir_ = fs::temp_directory_path() /
-           ("tube-ckpt-test-" + std::to_string(::getpid()) + "-" + std::to_string(rd()));
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  std::string file(const std::string& name) const { return (dir_ / name).string(); }
+  std::string file(const std::string& name) const { return tmp_.file(name); }
 
-  fs::path dir_;
+  test::TempDir tmp_{"tube-ckpt-test"};
 };
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
+using test::read_text;
+
 void spit(const std::string& path, const std::string& bytes) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
@@ -72,7 +61,7 @@ TEST_F(CheckpointFileTest, RoundTripsEverySectionByteForByte) {
   EXPECT_EQ(read_checkpoint_file(p), in);
   EXPECT_FALSE(fs::exists(p + ".tmp"));
   // The documented layout: magic, version 1, count, ..., CRC of all before it.
-  const std::string bytes = slurp(p);
+  const std::string bytes = read_text(p);
   EXPECT_EQ(bytes.substr(0, 8), "TUBECKPT");
   EXPECT_EQ(bytes.substr(8, 8), std::string("\x01\0\0\0\x04\0\0\0", 8));
   const std::uint32_t crc = crc32(bytes.data(), bytes.size() - 4);
@@ -87,7 +76,7 @@ TEST_F(CheckpointFileTest, RoundTripsEverySectionByteForByte) {
 TEST_F(CheckpointFileTest, EveryTruncationIsAnError) {
   const std::string p = file("a.ckpt"), q = file("cut.ckpt");
   write_checkpoint_file(p, sample());
-  const std::string bytes = slurp(p);
+  const std::string bytes = read_text(p);
   for (std::size_t n = 0; n < bytes.size(); ++n) {
     spit(q, bytes.substr(0, n));
     const std::string e = read_error(q);
@@ -105,7 +94,7 @@ TEST_F(CheckpointFileTest, EveryTruncationIsAnError) {
 TEST_F(CheckpointFileTest, FlippedByteIsAChecksumMismatch) {
   const std::string p = file("a.ckpt");
   write_checkpoint_file(p, sample());
-  const std::string good = slurp(p);
+  const std::string good = read_text(p);
   // Any byte of a section's data, or of the checksum itself.
   for (std::size_t at : {std::size_t{40}, std::size_t{500}, good.size() - 1}) {
     std::string bad = good;
@@ -119,7 +108,7 @@ TEST_F(CheckpointFileTest, FlippedByteIsAChecksumMismatch) {
 TEST_F(CheckpointFileTest, AbsurdLengthsAreRejectedWithoutAllocating) {
   const std::string p = file("a.ckpt");
   write_checkpoint_file(p, {{"world", "abc"}});
-  const std::string good = slurp(p);
+  const std::string good = read_text(p);
   std::string bad = good;
   bad.replace(12, 4, std::string("\xff\xff\xff\x7f", 4));  // section count ~2e9
   spit(p, bad);
@@ -137,7 +126,7 @@ TEST_F(CheckpointFileTest, WrongMagicVersionOrMissingFile) {
   spit(p, "");
   EXPECT_NE(read_error(p).find("not a tube-dem checkpoint"), std::string::npos) << read_error(p);
   write_checkpoint_file(p, sample());
-  std::string bytes = slurp(p);
+  std::string bytes = read_text(p);
   bytes[8] = 2;
   spit(p, bytes);
   EXPECT_NE(read_error(p).find("format version 2 not supported"), std::string::npos)
@@ -146,7 +135,7 @@ TEST_F(CheckpointFileTest, WrongMagicVersionOrMissingFile) {
   EXPECT_NE(read_error(missing).find("checkpoint '" + missing + "': cannot open"),
             std::string::npos)
       << read_error(missing);
-  EXPECT_NE(read_error(dir_.string()), "");  // a directory
+  EXPECT_NE(read_error(tmp_.path().string()), "");  // a directory
 }
 
 TEST_F(CheckpointFileTest, LeftoverTmpNeverReplacesAGoodFile) {
@@ -154,7 +143,7 @@ TEST_F(CheckpointFileTest, LeftoverTmpNeverReplacesAGoodFile) {
   const CheckpointSections good = sample();
   write_checkpoint_file(p, good);
   // A run killed while writing leaves a partial .tmp: reads ignore it.
-  spit(p + ".tmp", slurp(p).substr(0, 30));
+  spit(p + ".tmp", read_text(p).substr(0, 30));
   EXPECT_EQ(read_checkpoint_file(p), good);
   // A write that cannot complete (here the .tmp cannot be created) leaves the
   // good file as it was.

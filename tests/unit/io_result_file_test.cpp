@@ -1,5 +1,6 @@
 // result.h5 writer and reader: every group round-trips bit for bit, a file is
 // complete or absent, and every kind of bad file is a std::runtime_error naming it.
+#include "temp_dir.hpp"
 #include "io/result_file.hpp"
 
 #include <gtest/gtest.h>
@@ -24,19 +25,9 @@ namespace fs = std::filesystem;
 // A fresh directory per test, removed afterwards.
 class ResultFileTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    std::random_device rd;
-    dir_ = fs::temp_directory_path() /
-           ("tube-io-test-" + std::to_string(::getpid()) + "-" + std::to_string(rd()));
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  std::string file(const std::string& name) const { return (dir_ / name).string(); }
+  std::string file(const std::string& name) const { return tmp_.file(name); }
 
-  fs::path dir_;
+  test::TempDir tmp_{"tube-io-test"};
 };
 
 // Doubles compared by their bits: a round trip must not even flip a NaN payload

@@ -1,6 +1,7 @@
 // result.xdmf from a hand-built result.h5 (engine/io/xdmf.hpp): the time steps
 // are the snapshots then a later /final, the file passes the independent checker
 // of tests/integration/xdmf_check.hpp, and files it cannot describe are errors.
+#include "temp_dir.hpp"
 #include "io/xdmf.hpp"
 
 #include <gtest/gtest.h>
@@ -19,17 +20,9 @@ namespace fs = std::filesystem;
 
 class XdmfTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    std::random_device rd;
-    dir_ = fs::temp_directory_path() / ("tube-xdmf-test-" + std::to_string(::getpid()) + "-" + std::to_string(rd()));
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  std::string file(const std::string& name) const { return (dir_ / name).string(); }
-  fs::path dir_;
+  std::string file(const std::string& name) const { return tmp_.file(name); }
+
+  test::TempDir tmp_{"tube-xdmf-test"};
 };
 
 // Two bodies: a tetrahedron (4 points, 4 triangles) and a "sphere" of 3 points.
