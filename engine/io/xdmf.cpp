@@ -176,24 +176,36 @@ std::string result_xdmf(const std::string& h5_path, const std::string& heavy_nam
   x.line(0, "<?xml version=\"1.0\" encoding=\"utf-8\"?>");
   x.line(0, "<Xdmf Version=\"3.0\">");
   x.line(1, "<Domain>");
+  // One step's uniform grid, up to its geometry: the step's group, whose
+  // `positions` dataset (rows x 3) places the grid's points; the topology's
+  // connectivity is `cells` (its opening tag given). The caller adds the
+  // attributes and closes the grid.
+  auto step_grid = [&](const Step& s, const std::string& grid, const char* positions, hsize_t rows,
+                       const char* row_name, const std::string& topology, const Item& cells) {
+    h5::Group g = root.open_group(s.path.substr(1));
+    const Item pos = required(g, s.path, positions);
+    if (pos.dims.size() != 2 || pos.dims[0] != rows || pos.dims[1] != 3) {
+      throw std::runtime_error("XDMF: '" + pos.path + "' of '" + h5_path + "' is not " + row_name +
+                               " x 3 with " + row_name + " = " + std::to_string(rows));
+    }
+    x.line(3, "<Grid Name=\"" + grid + "_" + s.name + "\" GridType=\"Uniform\">");
+    x.line(4, "<Time Value=\"" + number_text(s.time) + "\"/>");
+    x.line(4, topology);
+    x.data_item(5, cells);
+    x.line(4, "</Topology>");
+    x.line(4, "<Geometry GeometryType=\"XYZ\">");
+    x.data_item(5, pos);
+    x.line(4, "</Geometry>");
+    return g;
+  };
   // Grid 1: the bodies' surfaces.
   if (surface) {
     x.line(2, "<Grid Name=\"surface\" GridType=\"Collection\" CollectionType=\"Temporal\">");
     for (const Step& s : steps) {
-      const h5::Group g = root.open_group(s.path.substr(1));
-      const Item pts = required(g, s.path, "mesh_points");
-      if (pts.dims.size() != 2 || pts.dims[0] != points || pts.dims[1] != 3) {
-        throw std::runtime_error("XDMF: '" + pts.path + "' of '" + h5_path + "' is not P x 3 with P = " +
-                                 std::to_string(points));
-      }
-      x.line(3, "<Grid Name=\"surface_" + s.name + "\" GridType=\"Uniform\">");
-      x.line(4, "<Time Value=\"" + number_text(s.time) + "\"/>");
-      x.line(4, "<Topology TopologyType=\"Triangle\" NumberOfElements=\"" + std::to_string(triangles->dims[0]) + "\">");
-      x.data_item(5, *triangles);
-      x.line(4, "</Topology>");
-      x.line(4, "<Geometry GeometryType=\"XYZ\">");
-      x.data_item(5, pts);
-      x.line(4, "</Geometry>");
+      const h5::Group g = step_grid(s, "surface", "mesh_points", points, "P",
+                                    "<Topology TopologyType=\"Triangle\" NumberOfElements=\"" +
+                                        std::to_string(triangles->dims[0]) + "\">",
+                                    *triangles);
       x.attribute(4, "body", point_body, points, "mesh point");
       x.attribute(4, "cluster", point_cluster, points, "mesh point");
       x.attribute(4, "fragment", item(g, s.path, "mesh_fragment"), points, "mesh point");
@@ -206,21 +218,10 @@ std::string result_xdmf(const std::string& h5_path, const std::string& heavy_nam
   // Grid 2: the bodies' centres of mass.
   x.line(2, "<Grid Name=\"centres\" GridType=\"Collection\" CollectionType=\"Temporal\">");
   for (const Step& s : steps) {
-    const h5::Group g = root.open_group(s.path.substr(1));
-    const Item pos = required(g, s.path, "position");
-    if (pos.dims.size() != 2 || pos.dims[0] != n || pos.dims[1] != 3) {
-      throw std::runtime_error("XDMF: '" + pos.path + "' of '" + h5_path + "' is not N x 3 with N = " +
-                               std::to_string(n));
-    }
-    x.line(3, "<Grid Name=\"centres_" + s.name + "\" GridType=\"Uniform\">");
-    x.line(4, "<Time Value=\"" + number_text(s.time) + "\"/>");
-    x.line(4, "<Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" + std::to_string(n) +
-                  "\" NodesPerElement=\"1\">");
-    x.data_item(5, body_index);
-    x.line(4, "</Topology>");
-    x.line(4, "<Geometry GeometryType=\"XYZ\">");
-    x.data_item(5, pos);
-    x.line(4, "</Geometry>");
+    const h5::Group g = step_grid(s, "centres", "position", n, "N",
+                                  "<Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" +
+                                      std::to_string(n) + "\" NodesPerElement=\"1\">",
+                                  body_index);
     x.attribute(4, "cluster", item(g, s.path, "cluster"), n, "body");
     x.attribute(4, "fragment", item(g, s.path, "fragment"), n, "body");
     x.attribute(4, "broken", item(g, s.path, "broken"), n, "body");
