@@ -30,7 +30,7 @@ constexpr int kExitInvalid = 3;
 const char* kUsage =
     "usage:\n"
     "  dem run SPEC.json --out DIR [--threads N] [--run-id ID] [--parallel-min N]\n"
-    "          [--checkpoint-every SECONDS (default 600, 0 = none)] [--resume]\n"
+    "          [--checkpoint-every SECONDS (default 600, 0 = none)] [--resume [--resume-any-engine]]\n"
     "  dem validate SPEC.json\n"
     "  dem version\n"
     "SPEC.json may be '-' for standard input.\n";
@@ -86,7 +86,7 @@ int dem_main(int argc, char** argv) {
 
   std::string spec_path, out_dir, run_id = "local";
   int threads = 0, parallel_min = 0;
-  bool resume = false;
+  bool resume = false, resume_any_engine = false;
   double checkpoint_every = 600;
   for (size_t k = 1; k < args.size(); ++k) {
     const std::string& a = args[k];
@@ -117,6 +117,8 @@ int dem_main(int argc, char** argv) {
       parallel_min = static_cast<int>(t);
     } else if (a == "--resume" && cmd == "run") {
       resume = true;
+    } else if (a == "--resume-any-engine" && cmd == "run") {
+      resume_any_engine = true;
     } else if (a == "--checkpoint-every" && cmd == "run") {
       const std::string* v = value("--checkpoint-every");
       if (!v) return usage("--checkpoint-every needs a number of seconds");
@@ -138,6 +140,7 @@ int dem_main(int argc, char** argv) {
     }
   }
   if (spec_path.empty()) return usage("missing SPEC.json");
+  if (resume_any_engine && !resume) return usage("--resume-any-engine goes with --resume");
   if (cmd == "run" && out_dir.empty()) return usage("missing --out DIR");
 
   std::string text;
@@ -184,6 +187,7 @@ int dem_main(int argc, char** argv) {
   opt.run_id = run_id;
   opt.parallel_min = parallel_min;
   opt.resume = resume;
+  opt.resume_any_engine = resume_any_engine;
   opt.checkpoint_every_s = checkpoint_every;
   try {
     run_spec(spec, opt);

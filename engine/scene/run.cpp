@@ -383,8 +383,13 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
       throw RunFailed("checkpoint " + ckpt_path + " belongs to another spec: resume with the spec the run was started with");
     }
     if (sec["engine"] != engine_version()) {
-      throw RunFailed("checkpoint " + ckpt_path + " was written by engine " + sec["engine"] +
-                      ", this is " + engine_version() + ": a resumed run would not give the same bits");
+      if (!opt.resume_any_engine) {
+        throw RunFailed("checkpoint " + ckpt_path + " was written by engine " + sec["engine"] +
+                        ", this is " + engine_version() +
+                        ": a resumed run would not give the same bits (--resume-any-engine resumes it anyway)");
+      }
+      log << "resuming a checkpoint of engine " << sec["engine"] << " with engine " << engine_version()
+                << " (--resume-any-engine): the results will not be the bits of an uninterrupted run\n";
     }
     w.load_state(sec["world"]);
     BlobReader drv(sec["driver"], "checkpoint " + ckpt_path + " (driver)");

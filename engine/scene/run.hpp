@@ -25,6 +25,12 @@ struct RunOptions {
   // out_dir/checkpoint (atomically); 0 = never. resume: continue from it.
   double checkpoint_every_s = 600;
   bool resume = false;
+  // resume_any_engine: resume a checkpoint written by another engine build (an
+  // upgrade in the middle of a long run). The state format and the scene must
+  // still match; the results are then not the bits of an uninterrupted run of
+  // either build (round-off differs between builds, and a granular sample
+  // amplifies it), which the log says.
+  bool resume_any_engine = false;
 };
 
 // A run that could not finish: the physics went wrong (non-finite values,

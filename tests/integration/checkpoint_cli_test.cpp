@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "cli_util.hpp"
+#include "io/checkpoint_file.hpp"
 #include "io/result_file.hpp"
 
 namespace tube::cli_test {
@@ -170,6 +171,61 @@ TEST(Checkpoint, ResumeIsRefusedWithoutACheckpointOrWithAnotherSpec) {
   const CliResult corrupt = run_dem({"run", spec.string(), "--out", out.string(), "--resume"}, dir);
   EXPECT_EQ(corrupt.exit_code, 1) << corrupt.describe();
   EXPECT_NE(corrupt.err.find("checkpoint"), std::string::npos) << corrupt.describe();
+}
+
+// A checkpoint of another engine build (its "engine" section rewritten, as an
+// upgrade in the middle of a run leaves it) is refused by --resume, with the
+// way out named, and resumed by --resume --resume-any-engine, which says the
+// bits are not promised. (The build is really the same here, so the resumed
+// run's result is still the uninterrupted one's; only the label changed.)
+TEST(Checkpoint, AnotherEngineBuildResumesOnlyWhenAskedTo) {
+  TempDir dir;
+  const fs::path spec = write_spec(dir, "radial.json", {{"kind", "radial"}, {"output", {{"history_every", 0}}}});
+  const CliResult through =
+      run_dem({"run", spec.string(), "--out", (dir / "through").string(), "--threads", "1",
+               "--checkpoint-every", "0"},
+              dir);
+  ASSERT_EQ(through.exit_code, 0) << through.describe();
+  const fs::path out = dir / "upgraded";
+  const fs::path ndjson = dir / "upgraded.ndjson";
+  const pid_t pid = start_dem({"run", spec.string(), "--out", out.string(), "--threads", "1",
+                               "--checkpoint-every", "3600"},
+                              ndjson.string());
+  // Stopped once its loop runs (its first progress record is out).
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (read_text(ndjson).find("\"type\":\"progress\"") == std::string::npos &&
+         std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  kill(pid, SIGTERM);  // checkpoints at once
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(fs::exists(out / "checkpoint")) << "the run ended before it could be stopped";
+  CheckpointSections sections = read_checkpoint_file((out / "checkpoint").string());
+  bool relabelled = false;
+  for (auto& [name, bytes] : sections)
+    if (name == "engine") {
+      bytes = "0.0.1 (git 0000000)";
+      relabelled = true;
+    }
+  ASSERT_TRUE(relabelled);
+  write_checkpoint_file((out / "checkpoint").string(), sections);
+
+  const CliResult refused = run_dem({"run", spec.string(), "--out", out.string(), "--resume"}, dir);
+  EXPECT_EQ(refused.exit_code, 1) << refused.describe();
+  EXPECT_NE(refused.err.find("was written by engine 0.0.1 (git 0000000)"), std::string::npos) << refused.err;
+  EXPECT_NE(refused.err.find("--resume-any-engine"), std::string::npos) << refused.err;
+  EXPECT_TRUE(fs::exists(out / "checkpoint"));  // a refusal leaves it for the next try
+
+  const CliResult alone = run_dem({"run", spec.string(), "--out", out.string(), "--resume-any-engine"}, dir);
+  EXPECT_EQ(alone.exit_code, 2) << alone.describe();  // usage: it goes with --resume
+
+  const CliResult resumed = run_dem(
+      {"run", spec.string(), "--out", out.string(), "--threads", "1", "--resume", "--resume-any-engine"}, dir);
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.describe();
+  EXPECT_NE(resumed.err.find("resuming a checkpoint of engine 0.0.1 (git 0000000)"), std::string::npos)
+      << resumed.err;
+  EXPECT_NE(resumed.err.find("not be the bits"), std::string::npos) << resumed.err;
+  expect_same_results(dir / "through" / "result.h5", out / "result.h5");
 }
 
 }  // namespace
