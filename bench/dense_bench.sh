@@ -10,8 +10,8 @@
 # Usage: bench/dense_bench.sh CHECKPOINT_DIR SECONDS TURNS THREADS DEM [DEM ...]
 #   CHECKPOINT_DIR  holds `checkpoint` and `spec.json` (the spec it was written with)
 # Making a state (once; kill it with SIGTERM when it is far enough: it checkpoints):
-#   dem run data/bench/dense/fast.json --out data/bench/dense/run --checkpoint-every 60
-#   cp data/bench/dense/fast.json data/bench/dense/run/spec.json
+#   dem run bench/specs/sample6_fast_oedometer.json --out data/bench/dense/run --checkpoint-every 60
+#   cp bench/specs/sample6_fast_oedometer.json data/bench/dense/run/spec.json
 set -euo pipefail
 [ $# -ge 5 ] || { sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; exit 2; }
 src="$1" seconds="$2" turns="$3" threads="$4"
