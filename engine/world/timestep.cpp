@@ -212,9 +212,88 @@ double block_bound(const SpringSums& s, double m, const Vec3& inertia, const Mat
 
 }  // namespace
 
+// The same bound, each body's springs summed by the body itself: its pairs in
+// pair order (body_pentries_), in each the vertex contacts then the edge
+// contacts in list order, then its wall contacts. That is the order in which the
+// pair loop of contact_omega2_of adds them to the body, so every sum has the
+// same bits; only the order in which the bodies are visited changes, and the
+// largest bound does not depend on it (the exact solve runs for every body the
+// cheap tiers cannot rule out against the first exact value, a superset of the
+// pair loop's). Bodies in parallel; no rigid groups (their owners gather
+// several bodies' pairs).
+double World::contact_omega2_by_body() const {
+  const int n = body_count();
+  const double k = std::max(settings_.kn, settings_.kt);
+  // Scratch of the calling thread, shared with the parallel loops below through
+  // these references (inside them the names would be each thread's own copy).
+  static thread_local std::vector<SpringSums> sums_scratch;
+  static thread_local std::vector<double> cheap_scratch;
+  std::vector<SpringSums>& sums = sums_scratch;
+  std::vector<double>& cheap = cheap_scratch;
+  sums.assign(n, SpringSums{});
+  cheap.assign(n, -1.0);  // < 0: untouched
+  auto tier0 = [&](int b) {
+    const SpringSums& q = sums[b];
+    const double m = mass_[b], imin = inertia_[b].minCoeff();
+    const double a = q.k0 / m, c = q.j.trace() / imin;
+    const double half = 0.5 * (a - c);
+    const double main = 0.5 * (a + c) + std::sqrt(half * half + 2 * q.p1.squaredNorm() / (m * imin));
+    return std::pow(std::sqrt(main) + std::sqrt(q.e / imin), 2) * (1 + 1e-9);
+  };
+  auto bound_with = [&](int b, double (*block)(const SpringSums&, double, const Vec3&, const Mat3&)) {
+    const double main = block(sums[b], mass_[b], inertia_[b], q_[b].toRotationMatrix());
+    return std::pow(std::sqrt(main) + std::sqrt(sums[b].e / inertia_[b].minCoeff()), 2);
+  };
+#pragma omp parallel for schedule(static) if (n >= settings_.parallel_min)
+  for (int b = 0; b < n; ++b) {
+    if (driven_[b]) continue;
+    SpringSums& s = sums[b];
+    bool touched = false;
+    auto add = [&](double weight, const Vec3& p, double rho) {
+      s.add(weight * k, p - x_[b]);
+      s.e += weight * k * rho * rho;
+      touched = true;
+    };
+    for (int e = body_pstart_[b]; e < body_pstart_[b + 1]; ++e) {
+      const BodyPair& bp = pairs_[body_pentries_[e] / 2];
+      if (!bp.live) continue;
+      for (int q = bp.v0; q < bp.v1; ++q) {
+        const VertexContact& c = vcon_[q];
+        if (c.active && (c.i == b || c.j == b)) add(2.0, wv_[c.vertex], radius_[c.i] + radius_[c.j]);
+      }
+      for (int q = bp.e0; q < bp.e1; ++q) {
+        const EdgeContact& c = econ_[q];
+        if (!c.active) continue;
+        const int edge = c.i == b ? c.ea : c.eb;
+        add(2.0, wv_[edge_[edge][0]], radius_[c.i] + radius_[c.j]);
+        add(2.0, wv_[edge_[edge][1]], 0.0);
+      }
+    }
+    for (int w = body_wstart_[b]; w < body_wstart_[b + 1]; ++w) {
+      const WallContact& c = wall_contacts_[w];
+      if (c.active) add(1.0, wv_[c.vertex], radius_[b]);
+    }
+    if (touched) cheap[b] = tier0(b);
+  }
+  int top = -1;
+  for (int b = 0; b < n; ++b)
+    if (cheap[b] >= 0 && (top < 0 || cheap[b] > cheap[top])) top = b;
+  if (top < 0) return 0;
+  const double first = bound_with(top, scaled_max_eigen);
+  double best = first;
+#pragma omp parallel for schedule(dynamic, 64) reduction(max : best) if (n >= settings_.parallel_min)
+  for (int b = 0; b < n; ++b)
+    if (b != top && cheap[b] > first && bound_with(b, block_bound) > first)
+      best = std::max(best, bound_with(b, scaled_max_eigen));
+  return best;
+}
+
 double World::contact_omega2_of(bool active_only) const {
   const int n = body_count();
   const int ng = static_cast<int>(gmass_.size());
+  if (active_only && ng == 0 && static_cast<int>(body_pstart_.size()) == n + 1 &&
+      static_cast<int>(body_wstart_.size()) == n + 1)
+    return contact_omega2_by_body();
   // Degrees of freedom: a free body, or a rigid group (index n + g); -1 = driven.
   auto owner = [&](int b) { return driven_[b] ? -1 : (group_of_[b] >= 0 ? n + group_of_[b] : b); };
   auto centre = [&](int o) -> const Vec3& { return o < n ? x_[o] : gx_[o - n]; };

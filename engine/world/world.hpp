@@ -241,6 +241,9 @@ class World {
   // Bound on omega_max^2 (rad^2/s^2) of the contacts active now (active_only) or
   // of every contact in the neighbour list: what the adaptive step uses.
   double contact_omega2_of(bool active_only) const;
+  // contact_omega2_of(true) for a world without rigid groups, body by body in
+  // parallel (the same value, bit for bit: see timestep.cpp).
+  double contact_omega2_by_body() const;
 
   // --- stepping --------------------------------------------------------------
   // Computes the contacts and forces of the current state (done by the first
