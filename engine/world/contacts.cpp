@@ -93,6 +93,22 @@ inline bool edge_pair_may_touch(const Vec3& a0, const Vec3& a1, const Vec3& b0, 
   return s > -ms && s < 1 + ms && t > -mt && t < 1 + mt;
 }
 
+// The largest and second largest of the values f(0), ..., f(n - 1) (0 when fewer).
+template <class F>
+std::pair<double, double> two_largest(int n, F f) {
+  double d1 = 0, d2 = 0;
+  for (int i = 0; i < n; ++i) {
+    const double d = f(i);
+    if (d > d1) {
+      d2 = d1;
+      d1 = d;
+    } else if (d > d2) {
+      d2 = d;
+    }
+  }
+  return {d1, d2};
+}
+
 }  // namespace
 
 double World::motion_bound(int b) const {
@@ -108,15 +124,7 @@ bool World::neighbor_list_stale() const {
   // a body and a wall by the sum of theirs: the list holds while the two largest
   // body motions (or the largest body and wall motions) add up to less than the
   // skin. motion_ is filled by the drift stage of step().
-  double d1 = 0, d2 = 0;
-  for (double d : motion_) {
-    if (d > d1) {
-      d2 = d1;
-      d1 = d;
-    } else if (d > d2) {
-      d2 = d;
-    }
-  }
+  const auto [d1, d2] = two_largest(static_cast<int>(motion_.size()), [&](int b) { return motion_[b]; });
   double dw = 0;
   for (size_t w = 0; w < walls_.size(); ++w) dw = std::max(dw, (walls_[w].point - wall_ref_[w]).norm());
   return d1 + std::max(d2, dw) >= skin_;
@@ -227,16 +235,7 @@ void World::rebuild_neighbor_list() {
   {
     bool fresh = x_pairs_.size() == static_cast<size_t>(n) && pair_skin_ > skin;
     if (fresh) {
-      double d1 = 0, d2 = 0;
-      for (int b = 0; b < n; ++b) {
-        const double d = (x_[b] - x_pairs_[b]).norm();
-        if (d > d1) {
-          d2 = d1;
-          d1 = d;
-        } else if (d > d2) {
-          d2 = d;
-        }
-      }
+      const auto [d1, d2] = two_largest(n, [&](int b) { return (x_[b] - x_pairs_[b]).norm(); });
       fresh = d1 + d2 < pair_skin_ - skin;
     }
     if (!fresh) build_pair_cache(skin);

@@ -68,17 +68,22 @@ void expect_same_results(const fs::path& a, const fs::path& b) {
     EXPECT_EQ(sa[key], sb[key]) << key;
 }
 
+// The reference: SPEC run straight through into DIR/through, one thread, no checkpoint.
+void run_through(const TempDir& dir, const fs::path& spec) {
+  const CliResult through =
+      run_dem({"run", spec.string(), "--out", (dir / "through").string(), "--threads", "1",
+               "--checkpoint-every", "0"},
+              dir);
+  ASSERT_EQ(through.exit_code, 0) << through.describe();
+}
+
 // SIGTERM (a job service stopping its children): the run writes a checkpoint at
 // once, exits with 128 + 15, and the resumed run gives the bits of one that ran
 // through. No periodic checkpoint can be due: --checkpoint-every is an hour.
 TEST(Checkpoint, TerminatedRunCheckpointsAtOnceAndResumesToTheSameBits) {
   TempDir dir;
   const fs::path spec = write_spec(dir, "radial.json", {{"kind", "radial"}});
-  const CliResult through =
-      run_dem({"run", spec.string(), "--out", (dir / "through").string(), "--threads", "1",
-               "--checkpoint-every", "0"},
-              dir);
-  ASSERT_EQ(through.exit_code, 0) << through.describe();
+  ASSERT_NO_FATAL_FAILURE(run_through(dir, spec));
 
   const fs::path out = dir / "stopped";
   const fs::path ndjson = dir / "stopped.ndjson";
@@ -113,11 +118,7 @@ TEST(Checkpoint, KilledAndResumedRunGivesTheSameBits) {
   // The default radial run: ~265k steps, several seconds; a checkpoint every
   // 0.3 s of wall time.
   const fs::path spec = write_spec(dir, "radial.json", {{"kind", "radial"}, {"output", {{"history_every", 0}}}});
-  const CliResult through =
-      run_dem({"run", spec.string(), "--out", (dir / "through").string(), "--threads", "1",
-               "--checkpoint-every", "0"},
-              dir);
-  ASSERT_EQ(through.exit_code, 0) << through.describe();
+  ASSERT_NO_FATAL_FAILURE(run_through(dir, spec));
 
   const fs::path out = dir / "killed";
   const pid_t pid = start_dem({"run", spec.string(), "--out", out.string(), "--threads", "1",
@@ -181,11 +182,7 @@ TEST(Checkpoint, ResumeIsRefusedWithoutACheckpointOrWithAnotherSpec) {
 TEST(Checkpoint, AnotherEngineBuildResumesOnlyWhenAskedTo) {
   TempDir dir;
   const fs::path spec = write_spec(dir, "radial.json", {{"kind", "radial"}, {"output", {{"history_every", 0}}}});
-  const CliResult through =
-      run_dem({"run", spec.string(), "--out", (dir / "through").string(), "--threads", "1",
-               "--checkpoint-every", "0"},
-              dir);
-  ASSERT_EQ(through.exit_code, 0) << through.describe();
+  ASSERT_NO_FATAL_FAILURE(run_through(dir, spec));
   const fs::path out = dir / "upgraded";
   const fs::path ndjson = dir / "upgraded.ndjson";
   const pid_t pid = start_dem({"run", spec.string(), "--out", out.string(), "--threads", "1",
