@@ -220,6 +220,8 @@ void World::apply_bond_breaks() {
     for (int k = f.bond0; k < f.bond1; ++k) bonds_[k].fII.setZero();
     broken_bonds_ += f.bond1 - f.bond0;
     relist_ = true;  // the pair becomes an ordinary frictional contact
+    relist_bodies_.push_back(f.a);
+    relist_bodies_.push_back(f.b);
   }
 }
 

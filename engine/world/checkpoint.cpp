@@ -8,10 +8,10 @@
 // the writer and the reader cannot drift apart.
 //
 // Saved (mutable):
-//   settings_ except parallel_min and profile  runs change friction, dt,
-//                       bonds_breakable... mid-run; parallel_min and profile are
-//                       machine tuning and never change results (kept as the
-//                       loading world has them)
+//   settings_ except parallel_min, relist_fraction and profile  runs change
+//                       friction, dt, bonds_breakable... mid-run; parallel_min,
+//                       relist_fraction and profile are machine tuning and never
+//                       change results (kept as the loading world has them)
 //   step_, time_, skin_, forces_ready_, spring_dt_, omega_b2_, adaptive_
 //   x_, q_, v_, L_, omega_ (refreshed from L_ each step; imposed for driven
 //                       bodies), force_, torque_ (the first half kick of the next
@@ -31,7 +31,7 @@
 //   bonds_ (fII, fI, phi; va/vb/iface must match), ifaces_ (intact, fI_star,
 //                       fII_star; a/b/bond0/bond1 must match), breaks_,
 //                       broken_bonds_, cluster_, member_, nclusters_,
-//                       bonds_indexed_, relist_, bf_, bta_, btb_, body_bstart_,
+//                       bonds_indexed_, relist_, relist_bodies_, bf_, bta_, btb_, body_bstart_,
 //                       body_bentries_, partner_start_, partner_iface_
 //   stats_, diag_ (first_what included)
 //
@@ -81,8 +81,8 @@ namespace tube {
 // before this file compiles again: update the field list, then the size. The
 // sizes are those of GCC/libstdc++ on x86-64, the platform CI builds on.
 #if defined(__GLIBCXX__) && defined(__x86_64__)
-static_assert(sizeof(World) == 2400, "World changed: classify its new member in checkpoint.cpp");
-static_assert(sizeof(WorldSettings) == 144, "WorldSettings changed: update checkpoint.cpp");
+static_assert(sizeof(World) == 2440, "World changed: classify its new member in checkpoint.cpp");
+static_assert(sizeof(WorldSettings) == 152, "WorldSettings changed: update checkpoint.cpp");
 static_assert(sizeof(Wall) == 168, "Wall changed: update checkpoint.cpp");
 static_assert(sizeof(VertexContact) == 56, "VertexContact changed: update checkpoint.cpp");
 static_assert(sizeof(EdgeContact) == 48, "EdgeContact changed: update checkpoint.cpp");
@@ -99,7 +99,7 @@ static_assert(sizeof(AdaptiveStep) == 40, "AdaptiveStep changed: update checkpoi
 namespace {
 
 constexpr char kWorldStateMagic[8] = {'T', 'U', 'B', 'E', 'W', 'R', 'L', 'D'};
-constexpr std::uint32_t kWorldStateVersion = 3;  // 2: rigid groups; 3: adaptive time step
+constexpr std::uint32_t kWorldStateVersion = 4;  // 2: rigid groups; 3: adaptive time step; 4: partial rebuilds
 
 [[noreturn]] void bad_blob(const std::string& what) {
   throw std::runtime_error("world state: " + what);
@@ -121,6 +121,7 @@ concept Is = std::same_as<std::remove_const_t<S>, T>;
 class Saver {
  public:
   std::string bytes;
+  std::uint32_t version = kWorldStateVersion;  // of the layout written
 
   template <Integer T>
   void io(const T& v) {
@@ -170,6 +171,7 @@ class Saver {
 class Loader {
  public:
   Loader(const std::string& b, std::size_t start) : bytes_(b), at_(start) {}
+  std::uint32_t version = kWorldStateVersion;  // of the layout read
 
   template <Integer T>
   void io(T& v) {
@@ -387,7 +389,7 @@ struct WorldCheckpoint {
     ar.io(s.kI), ar.io(s.kII), ar.io(s.q), ar.io(s.bonds_breakable);
     ar.io(s.dt), ar.io(s.adaptive_dt_fraction), ar.io(s.numerical_damping), ar.io(s.gravity);
     ar.io(s.neighbor_skin), ar.io(s.max_overlap_fraction);
-    // s.parallel_min, s.profile: machine tuning, not saved.
+    // s.parallel_min, s.relist_fraction, s.profile: machine tuning, not saved.
 
     ar.tag("clock");
     ar.io(w.step_), ar.io(w.time_), ar.io(w.skin_), ar.io(w.forces_ready_), ar.io(w.spring_dt_);
@@ -423,6 +425,7 @@ struct WorldCheckpoint {
     ar.io(w.bonds_), ar.io(w.ifaces_), ar.io(w.breaks_), ar.io(w.broken_bonds_);
     ar.io(w.cluster_), ar.io(w.member_), ar.io(w.nclusters_);
     ar.io(w.bonds_indexed_), ar.io(w.relist_);
+    if (ar.version >= 4) ar.io(w.relist_bodies_);  // version 3: none (a full rebuild)
     ar.io(w.bf_), ar.io(w.bta_), ar.io(w.btb_);
     ar.io(w.body_bstart_), ar.io(w.body_bentries_), ar.io(w.partner_start_),
         ar.io(w.partner_iface_);
@@ -553,6 +556,7 @@ struct WorldCheckpoint {
     }
     for (const InterfaceBreak& b : n.breaks_)
       require(in(b.iface, nif) && in(b.bond, nbond), "interface break out of range");
+    for (int b : n.relist_bodies_) require(in(b, nb), "body to list anew out of range");
     // set_cluster sizes these to the bodies present at its call; index_bonds
     // pads them to every body.
     require(n.cluster_.size() <= nb, "more cluster entries than bodies");
@@ -591,9 +595,10 @@ void World::load_state(const std::string& blob) {
   Loader in(blob, sizeof kWorldStateMagic);
   std::uint32_t version = 0;
   in.io(version);
-  if (version != kWorldStateVersion)
+  if (version != kWorldStateVersion && version != kWorldStateVersion - 1)
     bad_blob("version " + std::to_string(version) + " not supported (this build reads " +
-             std::to_string(kWorldStateVersion) + ")");
+             std::to_string(kWorldStateVersion - 1) + " and " + std::to_string(kWorldStateVersion) + ")");
+  in.version = version;
   static const char* const kNames[] = {"bodies", "shapes", "vertices", "edges",
                                        "faces",  "walls",  "bonds",    "interfaces"};
   const std::vector<std::uint64_t> mine = WorldCheckpoint::counts(*this);

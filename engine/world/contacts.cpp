@@ -4,14 +4,16 @@
 // closer than the skin, then, for each pair, the sub-element pairs (vertex-vertex,
 // vertex-edge, vertex-face, edge-edge) whose core features are closer than
 // r_i + r_j + skin. The list is rebuilt only when some pair of bodies may have
-// closed the skin since the last rebuild (a conservative bound on the motion of
-// every feature), so no contact can appear unseen between rebuilds. Tangential
-// spring history is keyed by the feature pair and carried across rebuilds.
+// closed the skin since it was listed (a conservative bound on the motion of
+// every feature), so no contact can appear unseen between rebuilds, and a
+// rebuild lists anew only the bodies that have moved (rebuild_neighbor_list).
+// Tangential spring history is keyed by the feature pair and carried across
+// rebuilds.
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <sstream>
-#include <unordered_map>
+#include <tuple>
 
 #include <omp.h>
 
@@ -29,28 +31,6 @@ inline std::uint64_t pack(std::int32_t x, std::int32_t y) {
   return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(x)) << 32) |
          static_cast<std::uint32_t>(y);
 }
-// Copies the tangential spring (and state) of every active contact of `old` to
-// the contact of the same identity in `fresh`; counts the active ones (expected)
-// and those found again (found): the difference was lost by the rebuild.
-template <class C, class Key>
-void carry_history(const std::vector<C>& old, std::vector<C>& fresh, Key key,
-                   std::int64_t* expected, std::int64_t* found) {
-  std::unordered_map<std::uint64_t, int> index;
-  index.reserve(old.size());
-  for (size_t k = 0; k < old.size(); ++k)
-    if (old[k].active) index.emplace(key(old[k]), static_cast<int>(k));
-  *expected += static_cast<std::int64_t>(index.size());
-  for (C& c : fresh) {
-    auto it = index.find(key(c));
-    if (it == index.end()) continue;
-    const C& prev = old[it->second];
-    c.ft = prev.ft;
-    c.active = 1;
-    if constexpr (requires { c.kind; }) c.kind = prev.kind;
-    ++*found;
-  }
-}
-
 // Run body(begin, end, out) over [0, n) in contiguous blocks, one per thread, and
 // concatenate the per-thread outputs in block order: the result is the same as a
 // serial loop's, whatever the number of threads.
@@ -213,7 +193,48 @@ void World::rebuild_neighbor_list() {
   }
   const double skin = skin_;
 
-  // --- broad phase: body pairs -------------------------------------------------
+  // --- which bodies are listed anew -------------------------------------------
+  // A rebuild lists anew only the bodies that have moved: those whose motion
+  // since their own reference state (motion_bound) exceeds f x the skin s
+  // (f = WorldSettings::relist_fraction), and both bodies of every interface
+  // that broke (their pair joins the contact search). The other bodies keep
+  // their references, and every pair of two of them keeps its contacts as they
+  // were listed. That is safe because a pair (a, b) is listed at time T with the
+  // skin s + m_a(T) + m_b(T), m the motion from each body's own reference (0 for
+  // a body listed anew). Since T, any two of their features have come closer by
+  // at most m_a(T -> t) + m_b(T -> t) <= m_a(t) + m_a(T) + m_b(t) + m_b(T) (the
+  // triangle inequality; the rotation chord 2 sin(theta / 2) is subadditive
+  // too), so no feature pair left out at T can touch while m_a(t) + m_b(t) < s,
+  // which the staleness test (neighbor_list_stale) checks for all pairs at once.
+  // The same holds for the pairs the broad phase left out at T, and for the
+  // walls (listed anew at every rebuild, with the skin s + m_b against walls
+  // that have not moved since). After a rebuild every kept body has m <= f s, so
+  // the next rebuild is at least (1 - 2 f) s of motion away. The lists differ
+  // from those of a full rebuild only by contacts that cannot touch, in the same
+  // order, so results are the same bits (Neighbor.PartialRebuildsGiveTheSameBits).
+  const double relist = std::min(settings_.relist_fraction, 0.45);
+  const bool full = relist < 0 || x_ref_.size() != static_cast<size_t>(n) ||
+                    q_ref_.size() != static_cast<size_t>(n) || (relist_ && relist_bodies_.empty());
+  std::vector<std::uint8_t> anew(n, 1);
+  std::vector<double> moved(n, 0.0);  // m_b: 0 for the bodies listed anew (m)
+  if (!full) {
+    for (int b = 0; b < n; ++b) {
+      const double m = motion_bound(b);
+      if (m <= relist * skin) {
+        anew[b] = 0;
+        moved[b] = m;
+      }
+    }
+    for (int b : relist_bodies_) {
+      anew[b] = 1;
+      moved[b] = 0;
+    }
+  }
+  relist_bodies_.clear();
+  const double mmax = n > 0 ? *std::max_element(moved.begin(), moved.end()) : 0.0;
+  profile_.relisted_bodies += std::count(anew.begin(), anew.end(), std::uint8_t{1});
+
+  // --- broad phase: body pairs with a body listed anew ------------------------
   // Each body's capsule in the world frame (CoreCapsule): segment cap0..cap1 and
   // radius capr (core radius + rounding radius). Every test below that uses it
   // only drops features that the exact distance tests of the narrow phase would
@@ -229,26 +250,29 @@ void World::rebuild_neighbor_list() {
     capr[b] = c.core_radius * (1 + 1e-9) + radius_[b];
   }
   // The body-pair cache (pair_cache_) holds every pair whose bounding spheres
-  // can be within the skin now if no two centres have moved more than
-  // pair_skin_ - skin in total since it was built (rotation moves no centre);
-  // otherwise it is built again from a uniform grid of cells.
+  // can be within s + mmax now if no two centres have moved more than
+  // pair_skin_ - s - mmax in total since it was built (rotation moves no
+  // centre); otherwise it is built again from a uniform grid of cells.
   {
-    bool fresh = x_pairs_.size() == static_cast<size_t>(n) && pair_skin_ > skin;
+    const double reach_skin = skin + mmax;
+    bool fresh = x_pairs_.size() == static_cast<size_t>(n) && pair_skin_ > reach_skin;
     if (fresh) {
       const auto [d1, d2] = two_largest(n, [&](int b) { return (x_[b] - x_pairs_[b]).norm(); });
-      fresh = d1 + d2 < pair_skin_ - skin;
+      fresh = d1 + d2 < pair_skin_ - reach_skin;
     }
-    if (!fresh) build_pair_cache(skin);
+    if (!fresh) build_pair_cache(reach_skin);
   }
   const auto pairs = collect_in_order<std::array<int, 2>>(
       static_cast<int>(pair_cache_.size()), settings_.parallel_min, [&](int k0, int k1, auto& out) {
         for (int k = k0; k < k1; ++k) {
           const int i = pair_cache_[k][0], j = pair_cache_[k][1];
-          if (same_group(i, j)) continue;  // one rigid body
-          const double reach = bound_[i] + bound_[j] + skin;
+          if (!anew[i] && !anew[j]) continue;  // kept as listed
+          if (same_group(i, j)) continue;      // one rigid body
+          const double sp = skin + moved[i] + moved[j];
+          const double reach = bound_[i] + bound_[j] + sp;
           if (!((x_[i] - x_[j]).squaredNorm() < reach * reach)) continue;
           if (bonded(i, j)) continue;  // the bonds carry the pair's interaction
-          const double creach = capr[i] + capr[j] + skin;
+          const double creach = capr[i] + capr[j] + sp;
           if (segment_segment_dist2(cap0[i], cap1[i], cap0[j], cap1[j]) < creach * creach)
             out.push_back({i, j});
         }
@@ -256,7 +280,8 @@ void World::rebuild_neighbor_list() {
 
   // --- narrow phase: vertex contacts and edge contacts of each pair ----------
   // Each thread takes a contiguous block of pairs; the blocks are concatenated
-  // in order, so the lists are the same whatever the number of threads.
+  // in order, so the lists are the same whatever the number of threads. A
+  // pair's skin is sp = s + m_a + m_b (above).
   struct Part {
     std::vector<BodyPair> pairs;
     std::vector<VertexContact> vc;
@@ -273,10 +298,10 @@ void World::rebuild_neighbor_list() {
     const int p1 = static_cast<int>(static_cast<long long>(np) * (t + 1) / nt);
     Part& out = parts[t];
     std::vector<int> va, vb, ea, eb;
-    auto near_vertices = [&](int self, int other, std::vector<int>& out_v) {
+    auto near_vertices = [&](int self, int other, double sp, std::vector<int>& out_v) {
       out_v.clear();
-      const double reach = bound_[other] + radius_[self] + skin;
-      const double creach = capr[other] + radius_[self] + skin;
+      const double reach = bound_[other] + radius_[self] + sp;
+      const double creach = capr[other] + radius_[self] + sp;
       const int nv = static_cast<int>(shapes_[shape_[self]].vertices.size());
       for (int k = 0; k < nv; ++k) {
         const int g = voff_[self] + k;
@@ -285,10 +310,10 @@ void World::rebuild_neighbor_list() {
           out_v.push_back(g);
       }
     };
-    auto near_edges = [&](int self, int other, std::vector<int>& out_e) {
+    auto near_edges = [&](int self, int other, double sp, std::vector<int>& out_e) {
       out_e.clear();
-      const double reach = bound_[other] + radius_[self] + skin;
-      const double creach = capr[other] + radius_[self] + skin;
+      const double reach = bound_[other] + radius_[self] + sp;
+      const double creach = capr[other] + radius_[self] + sp;
       const int ne = static_cast<int>(shapes_[shape_[self]].edges.size());
       for (int k = 0; k < ne; ++k) {
         const int g = eoff_[self] + k;
@@ -352,15 +377,17 @@ void World::rebuild_neighbor_list() {
     };
     for (int p = p0; p < p1; ++p) {
       const int a = pairs[p][0], b = pairs[p][1];
-      // Motion of any point of either edge relative to the other until the next
-      // rebuild: at most the skin (translation and rotation both count in it).
-      const double edge_margin = skin;
-      const double cut = radius_[a] + radius_[b] + skin;
+      // Motion of any point of either edge relative to the other until the
+      // pair's next listing: at most its skin (translation and rotation both
+      // count in it).
+      const double sp = skin + moved[a] + moved[b];
+      const double edge_margin = sp;
+      const double cut = radius_[a] + radius_[b] + sp;
       const double cut2 = cut * cut;
-      near_vertices(a, b, va);
-      near_vertices(b, a, vb);
-      near_edges(a, b, ea);
-      near_edges(b, a, eb);
+      near_vertices(a, b, sp, va);
+      near_vertices(b, a, sp, vb);
+      near_edges(a, b, sp, ea);
+      near_edges(b, a, sp, eb);
       BodyPair bp;
       bp.a = a;
       bp.b = b;
@@ -386,33 +413,116 @@ void World::rebuild_neighbor_list() {
       if (bp.v1 > bp.v0 || bp.e1 > bp.e0) out.pairs.push_back(bp);
     }
   }
-  std::vector<BodyPair> new_pairs;
-  std::vector<VertexContact> new_vc;
-  std::vector<EdgeContact> new_ec;
-  std::vector<std::int32_t> new_cand;
+  // The new pairs, in pair order (the threads' blocks concatenated).
+  std::vector<BodyPair> fresh_pairs;
+  std::vector<VertexContact> fresh_vc;
+  std::vector<EdgeContact> fresh_ec;
+  std::vector<std::int32_t> fresh_cand;
   for (Part& part : parts) {
-    const int dv = static_cast<int>(new_vc.size()), de = static_cast<int>(new_ec.size());
-    const int dc = static_cast<int>(new_cand.size());
+    const int dv = static_cast<int>(fresh_vc.size()), de = static_cast<int>(fresh_ec.size());
+    const int dc = static_cast<int>(fresh_cand.size());
     for (BodyPair bp : part.pairs) {
       bp.v0 += dv;
       bp.v1 += dv;
       bp.e0 += de;
       bp.e1 += de;
-      new_pairs.push_back(bp);
+      fresh_pairs.push_back(bp);
     }
     for (VertexContact c : part.vc) {
       c.cand += dc;
-      new_vc.push_back(c);
+      fresh_vc.push_back(c);
     }
-    new_ec.insert(new_ec.end(), part.ec.begin(), part.ec.end());
-    new_cand.insert(new_cand.end(), part.cand.begin(), part.cand.end());
+    fresh_ec.insert(fresh_ec.end(), part.ec.begin(), part.ec.end());
+    fresh_cand.insert(fresh_cand.end(), part.cand.begin(), part.cand.end());
   }
 
-  // --- walls: every vertex of a body that is within the skin of a wall --------
+  // --- merge: the kept pairs and the new ones, in pair order (a, b) -----------
+  // A pair listed anew takes over the tangential history (ft, active, kind) of
+  // the contacts of the same identity in its old listing: vertex contacts by
+  // vertex, edge contacts by (edge of a, edge of b), both in ascending order in
+  // each pair. Active contacts of a dropped listing that the new one lacks are
+  // counted as lost.
+  std::vector<BodyPair> new_pairs;
+  std::vector<VertexContact> new_vc;
+  std::vector<EdgeContact> new_ec;
+  std::vector<std::int32_t> new_cand;
+  new_pairs.reserve(pairs_.size() + fresh_pairs.size());
+  new_vc.reserve(vcon_.size() + fresh_vc.size());
+  new_ec.reserve(econ_.size() + fresh_ec.size());
+  new_cand.reserve(cand_.size() + fresh_cand.size());
+  std::int64_t expected = 0, found = 0;
+  auto append = [&](BodyPair bp, const std::vector<VertexContact>& vc,
+                    const std::vector<EdgeContact>& ec, const std::vector<std::int32_t>& cand) {
+    const int v0 = static_cast<int>(new_vc.size()), e0 = static_cast<int>(new_ec.size());
+    for (int k = bp.v0; k < bp.v1; ++k) {
+      VertexContact c = vc[k];
+      const auto first = cand.begin() + c.cand;
+      c.cand = static_cast<std::int32_t>(new_cand.size());
+      new_cand.insert(new_cand.end(), first, first + (c.nface + c.nedge + c.nvert));
+      new_vc.push_back(c);
+    }
+    new_ec.insert(new_ec.end(), ec.begin() + bp.e0, ec.begin() + bp.e1);
+    bp.v0 = v0;
+    bp.v1 = static_cast<int>(new_vc.size());
+    bp.e0 = e0;
+    bp.e1 = static_cast<int>(new_ec.size());
+    new_pairs.push_back(bp);
+  };
+  auto carry = [&](const BodyPair& o) {  // o: the old listing of the pair just appended
+    const BodyPair& bp = new_pairs.back();
+    for (int k = o.v0; k < o.v1; ++k) expected += vcon_[k].active;
+    for (int k = o.e0; k < o.e1; ++k) expected += econ_[k].active;
+    int q = o.v0;
+    for (int k = bp.v0; k < bp.v1 && q < o.v1; ++k) {
+      VertexContact& c = new_vc[k];
+      while (q < o.v1 && vcon_[q].vertex < c.vertex) ++q;
+      if (q < o.v1 && vcon_[q].vertex == c.vertex && vcon_[q].active) {
+        c.ft = vcon_[q].ft;
+        c.active = 1;
+        c.kind = vcon_[q].kind;
+        ++found;
+      }
+    }
+    q = o.e0;
+    for (int k = bp.e0; k < bp.e1 && q < o.e1; ++k) {
+      EdgeContact& c = new_ec[k];
+      const std::uint64_t key = pack(c.ea, c.eb);
+      while (q < o.e1 && pack(econ_[q].ea, econ_[q].eb) < key) ++q;
+      if (q < o.e1 && pack(econ_[q].ea, econ_[q].eb) == key && econ_[q].active) {
+        c.ft = econ_[q].ft;
+        c.active = 1;
+        ++found;
+      }
+    }
+  };
+  {
+    auto pkey = [](const BodyPair& p) { return pack(p.a, p.b); };
+    size_t io = 0, in = 0;
+    const size_t no = pairs_.size(), nn = fresh_pairs.size();
+    while (io < no || in < nn) {
+      if (in == nn || (io < no && pkey(pairs_[io]) < pkey(fresh_pairs[in]))) {
+        const BodyPair& o = pairs_[io++];
+        if (!anew[o.a] && !anew[o.b]) {
+          append(o, vcon_, econ_, cand_);  // kept as listed, hints included
+        } else {                           // no longer listed
+          for (int k = o.v0; k < o.v1; ++k) expected += vcon_[k].active;
+          for (int k = o.e0; k < o.e1; ++k) expected += econ_[k].active;
+        }
+      } else if (io == no || pkey(fresh_pairs[in]) < pkey(pairs_[io])) {
+        append(fresh_pairs[in++], fresh_vc, fresh_ec, fresh_cand);
+      } else {  // listed anew (a pair of two kept bodies is never in fresh_pairs)
+        append(fresh_pairs[in++], fresh_vc, fresh_ec, fresh_cand);
+        carry(pairs_[io++]);
+      }
+    }
+  }
+
+  // --- walls: every vertex of a body that is within s + m_b of a wall --------
   auto new_wall = collect_in_order<WallContact>(n, settings_.parallel_min, [&](int b0, int b1, auto& out) {
     for (int b = b0; b < b1; ++b) {
       if (driven_[b]) continue;
       const Shape& s = shapes_[shape_[b]];
+      const double sw = skin + moved[b];
       for (size_t w = 0; w < walls_.size(); ++w) {
         const Wall& wl = walls_[w];
         auto gap = [&](const Vec3& p, double r) {  // distance from the wall surface (m)
@@ -420,10 +530,10 @@ void World::rebuild_neighbor_list() {
           const Vec3 d = p - wl.point;
           return wl.radius - (d - d.dot(wl.axis) * wl.axis).norm() - r;
         };
-        if (gap(x_[b], bound_[b]) >= skin) continue;
+        if (gap(x_[b], bound_[b]) >= sw) continue;
         for (size_t k = 0; k < s.vertices.size(); ++k) {
           const int g = voff_[b] + static_cast<int>(k);
-          if (gap(wv_[g], radius_[b]) < skin) {
+          if (gap(wv_[g], radius_[b]) < sw) {
             WallContact c;
             c.body = b;
             c.vertex = g;
@@ -436,20 +546,27 @@ void World::rebuild_neighbor_list() {
       }
     }
   });
-
-  // --- carry the tangential history over, and count active contacts lost -----
   {
-    std::int64_t expected = 0, found = 0;
-    auto vkey = [](const VertexContact& c) { return pack(c.vertex, c.j); };
-    auto ekey = [](const EdgeContact& c) { return pack(c.ea, c.eb); };
-    auto wkey = [](const WallContact& c) { return pack(c.wall, c.vertex); };
-    carry_history(vcon_, new_vc, vkey, &expected, &found);
-    carry_history(econ_, new_ec, ekey, &expected, &found);
-    carry_history(wall_contacts_, new_wall, wkey, &expected, &found);
-    if (expected > found)
-      note_problem(&diag_.lost_contacts, expected - found,
-                   "active contacts dropped by a neighbour-list rebuild");
+    // Both lists are in (body, wall, vertex) order: one merge carries the history.
+    auto wless = [](const WallContact& x, const WallContact& y) {
+      return std::tie(x.body, x.wall, x.vertex) < std::tie(y.body, y.wall, y.vertex);
+    };
+    for (const WallContact& c : wall_contacts_) expected += c.active;
+    size_t q = 0;
+    for (WallContact& c : new_wall) {
+      while (q < wall_contacts_.size() && wless(wall_contacts_[q], c)) ++q;
+      if (q == wall_contacts_.size()) break;
+      const WallContact& o = wall_contacts_[q];
+      if (o.body == c.body && o.wall == c.wall && o.vertex == c.vertex && o.active) {
+        c.ft = o.ft;
+        c.active = 1;
+        ++found;
+      }
+    }
   }
+  if (expected > found)
+    note_problem(&diag_.lost_contacts, expected - found,
+                 "active contacts dropped by a neighbour-list rebuild");
   pairs_ = std::move(new_pairs);
   vcon_ = std::move(new_vc);
   econ_ = std::move(new_ec);
@@ -460,7 +577,6 @@ void World::rebuild_neighbor_list() {
   ptb_.assign(pairs_.size(), Vec3::Zero());
   wf_.assign(wall_contacts_.size(), Vec3::Zero());
   wt_.assign(wall_contacts_.size(), Vec3::Zero());
-
   // --- per-body pair lists (CSR), in pair order -------------------------------
   body_pstart_.assign(n + 1, 0);
   for (const BodyPair& p : pairs_) {
@@ -481,9 +597,14 @@ void World::rebuild_neighbor_list() {
   for (int b = 0; b < n; ++b) body_wstart_[b + 1] += body_wstart_[b];
 
   relist_ = false;
-  x_ref_ = x_;
-  q_ref_ = q_;
-  motion_.assign(n, 0.0);
+  x_ref_.resize(n);
+  q_ref_.resize(n);
+  for (int b = 0; b < n; ++b)
+    if (anew[b]) {
+      x_ref_[b] = x_[b];
+      q_ref_[b] = q_[b];
+    }
+  motion_ = std::move(moved);
   wall_ref_.resize(walls_.size());
   for (size_t w = 0; w < walls_.size(); ++w) wall_ref_[w] = walls_[w].point;
   ++stats_.rebuilds;

@@ -35,6 +35,13 @@ struct WorldSettings {
   // is rebuilt when bodies may have moved the skin (m). <= 0: 0.2 x the smallest
   // rounding radius of the bodies present at the first step.
   double neighbor_skin = 0;
+  // A rebuild lists anew only the bodies that have moved more than this fraction
+  // of the skin since they were last listed; the others keep their contacts
+  // (World::rebuild_neighbor_list). Machine tuning like parallel_min: results do
+  // not depend on it, only the cost of a rebuild and how often one comes. At
+  // most 0.45 is used; 0 lists anew every body that has moved at all; < 0 lists
+  // every body anew at every rebuild (the full rebuild, for comparisons).
+  double relist_fraction = 0.25;
 
   // Monitors: an overlap larger than this fraction of the smaller rounding radius
   // of the pair counts as excessive (the cores would interpenetrate soon) (-).

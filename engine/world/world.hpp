@@ -133,6 +133,7 @@ struct StepProfile {
   double breaks = 0;    // interface failures
   std::int64_t steps = 0;
   std::int64_t pair_cache_builds = 0;  // grid searches for the body-pair cache
+  std::int64_t relisted_bodies = 0;    // bodies listed anew, summed over the rebuilds
 };
 
 struct StepStats {
@@ -383,7 +384,8 @@ class World {
   // Whether bodies i and j (i < j) share an intact interface.
   bool bonded(int i, int j) const;
   void update_body_features(int b);
-  // Largest displacement of any point of body b since the last rebuild (m).
+  // Largest displacement of any point of body b since its reference state (x_ref_,
+  // q_ref_: the last rebuild that listed it anew) (m).
   double motion_bound(int b) const;
   void note_problem(std::int64_t* counter, std::int64_t n, const std::string& what);
   void refresh_omega(int b);
@@ -491,7 +493,8 @@ class World {
   // Body -> its pairs (CSR): entry = 2 * pair + side, side 0 = body is a.
   std::vector<int> body_pstart_, body_pentries_;
   std::vector<int> body_wstart_;      // wall contacts are sorted by body
-  // Reference state at the last rebuild, for the staleness test.
+  // Per body: its state at the last rebuild that listed it anew, for the
+  // staleness test (a rebuild lists anew only the bodies that have moved).
   std::vector<Vec3> x_ref_;
   std::vector<Quat> q_ref_;
   std::vector<Vec3> wall_ref_;
@@ -516,6 +519,7 @@ class World {
   int nclusters_ = 0;
   bool bonds_indexed_ = false;
   bool relist_ = false;               // an interface broke: rebuild the neighbour list
+  std::vector<int> relist_bodies_;    // the bodies of the interfaces broken since the last rebuild
   std::vector<Vec3> bf_, bta_, btb_;  // per bond: force on b, torques on a and b
   std::vector<int> body_bstart_, body_bentries_;  // body -> 2 * bond + side (CSR)
   std::vector<int> partner_start_, partner_iface_;  // body -> its interfaces (CSR)

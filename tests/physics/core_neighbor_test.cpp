@@ -31,6 +31,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <map>
+#include <memory>
 #include <random>
 #include <set>
 #include <utility>
@@ -268,6 +269,101 @@ void check_list_against_brute_force(double skin, std::uint32_t seed) {
   EXPECT_EQ(extra_v, 0);
   EXPECT_EQ(missing_e, 0);
   EXPECT_EQ(extra_e, 0);
+}
+
+std::unique_ptr<World> make_mixed_motion_scene(double relist_fraction) {
+  WorldSettings s;  // paper defaults: k_n = k_t = k_I = k_II = 5.5e6, mu = 0.3
+  s.gravity = Vec3(0, 0, -kG);
+  s.normal_damping = 0.1;
+  s.neighbor_skin = 2e-4;
+  s.relist_fraction = relist_fraction;
+  s.parallel_min = 1;
+  auto w = std::make_unique<World>(s);
+  const int sphere = w->add_shape(make_sphere(0.004));
+  const int box = w->add_shape(make_box(Vec3(0.010, 0.008, 0.006), 0.001));
+  const int cube = w->add_shape(make_box(Vec3::Constant(0.01), 0.001));
+  const int nx = 6, ny = 6, nz = 6;
+  const double pitch = 0.0145;
+  const Vec3 lo(-0.5 * (nx - 1) * pitch, -0.5 * (ny - 1) * pitch, 0.012);
+  const Vec3 centre = lo + 0.5 * pitch * Vec3(nx - 1, ny - 1, nz - 1);
+  std::mt19937_64 rng(2024);
+  std::uniform_real_distribution<double> u(-1, 1);
+  int k_body = 0;
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i) {
+        const Vec3 x = lo + pitch * Vec3(i, j, k);
+        if (k == 0) {  // bonded cube pairs over two sites, spinning about z
+          if (i % 2 == 1) continue;
+          const Vec3 mid = x + Vec3(0.5 * pitch, 0, 0);
+          const Vec3 om(0, 0, 300 + 300 * std::abs(u(rng)));
+          const Vec3 arm(0.005, 0, 0);
+          const int a = w->add_body(cube, 2000, mid - arm, Quat::Identity(), om.cross(-arm), om, false);
+          const int b = w->add_body(cube, 2000, mid + arm, Quat::Identity(), om.cross(arm), om, false);
+          w->add_interface(a, b, 0.5 + 2.5 * std::abs(u(rng)), 0.5 + 2.5 * std::abs(u(rng)));
+          continue;
+        }
+        const Quat q = Quat(Eigen::AngleAxisd(3.0 * u(rng), Vec3(u(rng), u(rng), 1).normalized()));
+        const Vec3 dir = Vec3(u(rng), u(rng), u(rng)).normalized();
+        // Converging on the centre at up to ~2 m/s; one in eight flying at 3 m/s.
+        const Vec3 v = k_body % 8 == 0 ? Vec3(3.0 * dir) : Vec3(-60.0 * (x - centre) + 0.05 * dir);
+        w->add_body(k_body % 2 ? box : sphere, 2000, x, q, v,
+                    50.0 * Vec3(u(rng), u(rng), u(rng)), false);
+        ++k_body;
+      }
+  const double hx = -lo.x() + 0.009, hy = -lo.y() + 0.009;
+  w->add_wall(phys::plane_wall("floor", Vec3(0, 0, lo.z() - 0.008), Vec3::UnitZ()));
+  w->add_wall(phys::plane_wall("top", Vec3(0, 0, lo.z() + (nz - 1) * pitch + 0.008), -Vec3::UnitZ()));
+  w->add_wall(phys::plane_wall("xmin", Vec3(-hx, 0, 0), Vec3::UnitX()));
+  w->add_wall(phys::plane_wall("xmax", Vec3(hx, 0, 0), -Vec3::UnitX()));
+  w->add_wall(phys::plane_wall("ymin", Vec3(0, -hy, 0), Vec3::UnitY()));
+  w->add_wall(phys::plane_wall("ymax", Vec3(0, hy, 0), -Vec3::UnitY()));
+  w->settings().dt = 0.5 * w->critical_time_step();
+  return w;
+}
+
+TEST(Neighbor, PartialRebuildsGiveTheSameBits) {
+  struct Run {
+    std::vector<std::uint64_t> hash;
+    std::int64_t rebuilds = 0, relisted = 0, contact_steps = 0;
+    size_t breaks = 0;
+    int bodies = 0;
+  };
+  auto run = [](double relist_fraction) {
+    auto w = make_mixed_motion_scene(relist_fraction);
+    EXPECT_TRUE(w->initial_overlaps(0).empty());
+    Run r;
+    for (int block = 0; block < 30; ++block) {
+      for (int k = 0; k < 100; ++k) {
+        w->step();
+        r.contact_steps += w->stats().active_contacts;
+      }
+      r.hash.push_back(w->state_hash());
+    }
+    r.rebuilds = w->stats().rebuilds;
+    r.relisted = w->profile().relisted_bodies;
+    r.breaks = w->breaks().size();
+    r.bodies = w->body_count();
+    std::printf("relist_fraction %5.2f: %lld rebuilds, %.1f of %d bodies listed anew per rebuild, "
+                "%zu of %zu interfaces broken, %lld contact-steps, hash %016llx\n",
+                relist_fraction, static_cast<long long>(r.rebuilds),
+                static_cast<double>(r.relisted) / static_cast<double>(r.rebuilds), r.bodies, r.breaks,
+                w->interfaces().size(), static_cast<long long>(r.contact_steps),
+                static_cast<unsigned long long>(r.hash.back()));
+    expect_clean(*w);
+    return r;
+  };
+  const Run full = run(-1);
+  EXPECT_EQ(full.relisted, full.rebuilds * full.bodies);
+  EXPECT_GT(full.breaks, 3u) << "the scene must break interfaces during the run";
+  EXPECT_GT(full.rebuilds, 30);
+  EXPECT_GT(full.contact_steps, 3000) << "the bodies must collide";
+  for (double f : {0.25, 0.45}) {
+    const Run part = run(f);
+    EXPECT_EQ(part.hash, full.hash) << "relist_fraction " << f;
+    EXPECT_EQ(part.breaks, full.breaks);
+    EXPECT_LT(part.relisted, part.rebuilds * part.bodies * 4 / 5) << "the rebuilds must be partial";
+  }
 }
 
 TEST(Neighbor, ListHoldsEveryFeaturePairWithinReach) {
