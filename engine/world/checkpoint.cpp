@@ -8,10 +8,10 @@
 // the writer and the reader cannot drift apart.
 //
 // Saved (mutable):
-//   settings_ except parallel_min, relist_fraction and profile  runs change
-//                       friction, dt, bonds_breakable... mid-run; parallel_min,
-//                       relist_fraction and profile are machine tuning and never
-//                       change results (kept as the loading world has them)
+//   settings_ except parallel_min, relist_fraction, contact_sleep and profile
+//                       runs change friction, dt, bonds_breakable... mid-run;
+//                       the four are machine tuning and never change results
+//                       (kept as the loading world has them)
 //   step_, time_, skin_, forces_ready_, spring_dt_, omega_b2_, adaptive_
 //   x_, q_, v_, L_, omega_ (refreshed from L_ each step; imposed for driven
 //                       bodies), force_, torque_ (the first half kick of the next
@@ -48,6 +48,8 @@
 //   pair_cache_, x_pairs_, pair_skin_   the broad phase's body-pair cache: a
 //                       resumed run builds it again, and any cache that holds
 //                       the pairs in reach gives the same list
+//   path_, vwake_, ewake_, pwake_   contact sleep: cleared by load_state, so a
+//                       resumed run starts with every contact awake
 //   the thread_local edge-geometry scratch of compute_contact_forces.
 //
 // Blob layout (version kWorldStateVersion; integers little-endian, doubles as
@@ -81,8 +83,8 @@ namespace tube {
 // before this file compiles again: update the field list, then the size. The
 // sizes are those of GCC/libstdc++ on x86-64, the platform CI builds on.
 #if defined(__GLIBCXX__) && defined(__x86_64__)
-static_assert(sizeof(World) == 2440, "World changed: classify its new member in checkpoint.cpp");
-static_assert(sizeof(WorldSettings) == 152, "WorldSettings changed: update checkpoint.cpp");
+static_assert(sizeof(World) == 2560, "World changed: classify its new member in checkpoint.cpp");
+static_assert(sizeof(WorldSettings) == 160, "WorldSettings changed: update checkpoint.cpp");
 static_assert(sizeof(Wall) == 168, "Wall changed: update checkpoint.cpp");
 static_assert(sizeof(VertexContact) == 56, "VertexContact changed: update checkpoint.cpp");
 static_assert(sizeof(EdgeContact) == 48, "EdgeContact changed: update checkpoint.cpp");
@@ -389,7 +391,7 @@ struct WorldCheckpoint {
     ar.io(s.kI), ar.io(s.kII), ar.io(s.q), ar.io(s.bonds_breakable);
     ar.io(s.dt), ar.io(s.adaptive_dt_fraction), ar.io(s.numerical_damping), ar.io(s.gravity);
     ar.io(s.neighbor_skin), ar.io(s.max_overlap_fraction);
-    // s.parallel_min, s.relist_fraction, s.profile: machine tuning, not saved.
+    // s.parallel_min, s.relist_fraction, s.contact_sleep, s.profile: machine tuning, not saved.
 
     ar.tag("clock");
     ar.io(w.step_), ar.io(w.time_), ar.io(w.skin_), ar.io(w.forces_ready_), ar.io(w.spring_dt_);
@@ -624,6 +626,10 @@ void World::load_state(const std::string& blob) {
   WorldCheckpoint::state(in, next);
   if (!in.at_end()) bad_blob("unexpected bytes after the end");
   WorldCheckpoint::check(next, *this);
+  next.path_.clear();  // contact sleep: derived, and meaningless against another path
+  next.vwake_.clear();
+  next.ewake_.clear();
+  next.pwake_.clear();
   *this = std::move(next);
 }
 

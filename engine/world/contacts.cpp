@@ -451,17 +451,29 @@ void World::rebuild_neighbor_list() {
   new_ec.reserve(econ_.size() + fresh_ec.size());
   new_cand.reserve(cand_.size() + fresh_cand.size());
   std::int64_t expected = 0, found = 0;
+  // The sleep state (path_, wakes) of the kept pairs stays theirs; new listings
+  // start awake.
+  const bool sleep_ok = sleep_consistent();
+  std::vector<double> new_vwake, new_ewake, new_pwake;
+  new_vwake.reserve(new_vc.capacity());
+  new_ewake.reserve(new_ec.capacity());
+  new_pwake.reserve(new_pairs.capacity());
   auto append = [&](BodyPair bp, const std::vector<VertexContact>& vc,
-                    const std::vector<EdgeContact>& ec, const std::vector<std::int32_t>& cand) {
+                    const std::vector<EdgeContact>& ec, const std::vector<std::int32_t>& cand,
+                    int kept) {  // kept: the pair's index in the old list, -1 for a new listing
     const int v0 = static_cast<int>(new_vc.size()), e0 = static_cast<int>(new_ec.size());
+    const bool wakes = kept >= 0 && sleep_ok;
     for (int k = bp.v0; k < bp.v1; ++k) {
       VertexContact c = vc[k];
       const auto first = cand.begin() + c.cand;
       c.cand = static_cast<std::int32_t>(new_cand.size());
       new_cand.insert(new_cand.end(), first, first + (c.nface + c.nedge + c.nvert));
       new_vc.push_back(c);
+      new_vwake.push_back(wakes ? vwake_[k] : 0.0);
     }
     new_ec.insert(new_ec.end(), ec.begin() + bp.e0, ec.begin() + bp.e1);
+    for (int k = bp.e0; k < bp.e1; ++k) new_ewake.push_back(wakes ? ewake_[k] : 0.0);
+    new_pwake.push_back(wakes ? pwake_[kept] : 0.0);
     bp.v0 = v0;
     bp.v1 = static_cast<int>(new_vc.size());
     bp.e0 = e0;
@@ -501,17 +513,18 @@ void World::rebuild_neighbor_list() {
     const size_t no = pairs_.size(), nn = fresh_pairs.size();
     while (io < no || in < nn) {
       if (in == nn || (io < no && pkey(pairs_[io]) < pkey(fresh_pairs[in]))) {
-        const BodyPair& o = pairs_[io++];
+        const int k = static_cast<int>(io++);
+        const BodyPair& o = pairs_[k];
         if (!anew[o.a] && !anew[o.b]) {
-          append(o, vcon_, econ_, cand_);  // kept as listed, hints included
-        } else {                           // no longer listed
+          append(o, vcon_, econ_, cand_, k);  // kept as listed, hints and wakes included
+        } else {                              // no longer listed
           for (int k = o.v0; k < o.v1; ++k) expected += vcon_[k].active;
           for (int k = o.e0; k < o.e1; ++k) expected += econ_[k].active;
         }
       } else if (io == no || pkey(fresh_pairs[in]) < pkey(pairs_[io])) {
-        append(fresh_pairs[in++], fresh_vc, fresh_ec, fresh_cand);
+        append(fresh_pairs[in++], fresh_vc, fresh_ec, fresh_cand, -1);
       } else {  // listed anew (a pair of two kept bodies is never in fresh_pairs)
-        append(fresh_pairs[in++], fresh_vc, fresh_ec, fresh_cand);
+        append(fresh_pairs[in++], fresh_vc, fresh_ec, fresh_cand, -1);
         carry(pairs_[io++]);
       }
     }
@@ -571,6 +584,10 @@ void World::rebuild_neighbor_list() {
   vcon_ = std::move(new_vc);
   econ_ = std::move(new_ec);
   cand_ = std::move(new_cand);
+  vwake_ = std::move(new_vwake);
+  ewake_ = std::move(new_ewake);
+  pwake_ = std::move(new_pwake);
+  if (!sleep_ok) path_.assign(n, 0.0);  // every wake is 0: a fresh start
   wall_contacts_ = std::move(new_wall);
   pf_.assign(pairs_.size(), Vec3::Zero());
   pta_.assign(pairs_.size(), Vec3::Zero());
@@ -614,7 +631,7 @@ void World::rebuild_neighbor_list() {
 }
 
 bool World::closest_point(const VertexContact& c, Vec3* pb, double* dist2, FeatureKind* kind,
-                          int* feature) const {
+                          int* feature, double* gap) const {
   const Vec3& a = wv_[c.vertex];
   const std::int32_t* f = &cand_[c.cand];
   const double rsum = radius_[c.i] + radius_[c.j];
@@ -627,7 +644,10 @@ bool World::closest_point(const VertexContact& c, Vec3* pb, double* dist2, Featu
   for (int k = 0; k < nf; ++k) {
     const int g = f[k];
     const double hk = fw_[g].n.dot(a) - fw_[g].d;
-    if (hk >= rsum) return false;
+    if (hk >= rsum) {
+      if (gap) *gap = hk - rsum;  // the distance to the core is at least hk
+      return false;
+    }
     if (k < 8) h[k] = hk;
   }
   // A face whose prism holds the vertex (above its plane): for a convex core its
@@ -707,12 +727,16 @@ bool World::vertex_pair_counted(const VertexContact& c, int vb) const {
 }
 
 bool World::evaluate_vertex(const VertexContact& c, Vec3* pb, double* dist2, FeatureKind* kind,
-                            int* feature) const {
-  if (!closest_point(c, pb, dist2, kind, feature)) return false;
-  return *kind != FeatureKind::vertex || vertex_pair_counted(c, *feature);
+                            int* feature, double* gap) const {
+  if (gap) *gap = 0;
+  if (!closest_point(c, pb, dist2, kind, feature, gap)) return false;
+  if (*kind != FeatureKind::vertex || vertex_pair_counted(c, *feature)) return true;
+  if (gap) *gap = std::sqrt(*dist2) - (radius_[c.i] + radius_[c.j]);  // < 0 when touching
+  return false;
 }
 
-bool World::edge_closest(const EdgeContact& c, Vec3* pa, Vec3* pb, double* dist2) const {
+bool World::edge_closest(const EdgeContact& c, Vec3* pa, Vec3* pb, double* dist2,
+                         double* gap) const {
   const Vec3& a0 = ew_[c.ea].a0;
   const Vec3& b0 = ew_[c.eb].a0;
   const Vec3& da = ew_[c.ea].d;
@@ -724,19 +748,31 @@ bool World::edge_closest(const EdgeContact& c, Vec3* pa, Vec3* pb, double* dist2
   // below: far lines cannot touch (the usual case: tested first).
   const double rsum = radius_[c.i] + radius_[c.j];
   const double rc = r.dot(cr);
-  if (rc * rc >= rsum * rsum * cc) return false;
-  if (!(cc > kParallelTol * ewl2_[c.ea] * ewl2_[c.eb])) return false;  // parallel
-  // Closest points of the two lines, strictly inside both segments (interior
-  // rule of distance.hpp, on the numerators).
-  const double sn = r.cross(db).dot(cr);
-  if (!(sn > 0 && sn < cc)) return false;
-  const double tn = r.cross(da).dot(cr);
-  if (!(tn > 0 && tn < cc)) return false;
+  if (gap) *gap = 0;  // unknown unless set below
+  // When gap is asked for and the edges do not touch: a lower bound on the
+  // distance of the two segments minus rsum (m), for the contact's wake.
+  const bool parallel = !(cc > kParallelTol * ewl2_[c.ea] * ewl2_[c.eb]);
+  if (rc * rc >= rsum * rsum * cc) {
+    if (gap && cc > 0) *gap = std::abs(rc) / std::sqrt(cc) - rsum;  // the lines' distance
+    return false;
+  }
+  // Parallel edges (carried by vertex contacts), or closest points of the two
+  // lines not strictly inside both segments (interior rule of distance.hpp, on
+  // the numerators): no edge contact; the segments' distance bounds the gap.
+  const double sn = parallel ? 0 : r.cross(db).dot(cr);
+  const double tn = parallel ? 0 : r.cross(da).dot(cr);
+  if (parallel || !(sn > 0 && sn < cc) || !(tn > 0 && tn < cc)) {
+    if (gap) *gap = std::sqrt(segment_segment_dist2(a0, a0 + da, b0, b0 + db)) - rsum;
+    return false;
+  }
   *pa = a0 + (sn / cc) * da;
   *pb = b0 + (tn / cc) * db;
   const Vec3 w = *pb - *pa;
   *dist2 = w.squaredNorm();
-  if (!(*dist2 < rsum * rsum)) return false;  // not touching: no need for the cones
+  if (!(*dist2 < rsum * rsum)) {  // not touching: no need for the cones
+    if (gap) *gap = std::sqrt(*dist2) - rsum;
+    return false;
+  }
   // Normal cones: w must point out of body i through edge ea, i.e. lie between
   // the normals of the two faces meeting at ea (seen along the edge), and -w out
   // of body j through eb. A relative tolerance keeps the borderline case of an
@@ -817,11 +853,13 @@ int World::find_separating_face(int a, int b, double rsum) const {
 
 void World::compute_contact_forces() {
   const int np = static_cast<int>(pairs_.size());
-  std::int64_t active = 0, excessive = 0;
+  if (!sleep_consistent()) reset_sleep();
+  const bool sleep = settings_.contact_sleep;
+  std::int64_t active = 0, excessive = 0, evaluated = 0;
   int first_bad = std::numeric_limits<int>::max();
   // One task per body pair; each pair's contacts are summed in list order into
   // the pair's slot (no shared writes).
-#pragma omp parallel for schedule(dynamic, 64) reduction(+ : active, excessive) reduction(min : first_bad) if (np >= settings_.parallel_min)
+#pragma omp parallel for schedule(dynamic, 64) reduction(+ : active, excessive, evaluated) reduction(min : first_bad) if (np >= settings_.parallel_min)
   for (int p = 0; p < np; ++p) {
     struct EdgeGeom {
       bool valid;
@@ -833,6 +871,21 @@ void World::compute_contact_forces() {
     Vec3 fb = Vec3::Zero(), ta = Vec3::Zero(), tb = Vec3::Zero();
     std::int64_t bad = 0;
     const double rsum = radius_[bp.a] + radius_[bp.b];
+    // Contact sleep (World::path_): a contact whose wake the pair's path sum
+    // has not reached is apart, inactive and without spring (it was so when
+    // its wake was set), and evaluating it would find it so again: it is
+    // skipped, and a pair whose contacts all sleep is skipped whole. A wake is
+    // set a slack of 1e-9 rsum (~1e-12 m, far above the round-off of the
+    // positions) short of its bound.
+    const double pab = path_[bp.a] + path_[bp.b];
+    if (sleep && pwake_[p] > pab) {
+      pf_[p].setZero();
+      pta_[p].setZero();
+      ptb_[p].setZero();
+      continue;
+    }
+    const double slack = 1e-9 * rsum;
+    double pmin = std::numeric_limits<double>::infinity();
     if (bp.sep_face >= 0 &&
         separates(bp.sep_face, vbody_[fidx_[fstart_[bp.sep_face]]] == bp.a ? bp.b : bp.a, rsum)) {
       if (bp.live) {  // separated since the last step: release every spring
@@ -858,19 +911,42 @@ void World::compute_contact_forces() {
     egeom.resize(ne);
     for (int m = 0; m < ne; ++m) {
       EdgeGeom& g = egeom[m];
-      g.valid = edge_closest(econ_[bp.e0 + m], &g.pa, &g.pb, &g.d2) && g.d2 < rsum * rsum;
+      double& wake = ewake_[bp.e0 + m];
+      if (sleep && wake > pab) {  // asleep: not touching
+        g.valid = false;
+        pmin = std::min(pmin, wake);
+        continue;
+      }
+      double gap = 0;
+      ++evaluated;
+      g.valid = edge_closest(econ_[bp.e0 + m], &g.pa, &g.pb, &g.d2, &gap) && g.d2 < rsum * rsum;
+      wake = g.valid ? 0.0 : pab + gap - slack;
+      pmin = std::min(pmin, wake);
     }
     for (int k = bp.v0; k < bp.v1; ++k) {
       VertexContact& c = vcon_[k];
+      double& wake = vwake_[k];
+      if (sleep && wake > pab) {  // asleep: apart, inactive, no spring
+        pmin = std::min(pmin, wake);
+        continue;
+      }
+      ++evaluated;
       Vec3 pb;
       double d2;
       FeatureKind kind;
       int feature;
-      if (!evaluate_vertex(c, &pb, &d2, &kind, &feature) || !(d2 < rsum * rsum)) {
+      double gap = 0;
+      const bool near = evaluate_vertex(c, &pb, &d2, &kind, &feature, &gap);
+      if (!near || !(d2 < rsum * rsum)) {
+        if (near) gap = std::sqrt(d2) - rsum;  // apart
+        wake = pab + gap - slack;
+        pmin = std::min(pmin, wake);
         c.active = 0;
         c.ft.setZero();
         continue;
       }
+      wake = 0;
+      pmin = 0;
       if (kind == FeatureKind::edge) {
         // An edge ending at this vertex whose edge contact with the same edge of
         // j holds carries this overlap: its closest points are closer. The
@@ -926,6 +1002,7 @@ void World::compute_contact_forces() {
       pair_active += c.active;
     }
     active += pair_active;
+    pwake_[p] = pair_active > 0 ? 0.0 : pmin;
     bp.live = pair_active > 0;
     bp.sep_face = bp.live ? -1 : find_separating_face(bp.a, bp.b, rsum);
     pf_[p] = fb;
@@ -937,6 +1014,8 @@ void World::compute_contact_forces() {
     }
   }
   stats_.active_contacts = active;
+  profile_.contacts_listed += static_cast<std::int64_t>(vcon_.size() + econ_.size());
+  profile_.contacts_evaluated += evaluated;
   if (excessive > 0) {
     std::ostringstream os;
     const BodyPair& bp = pairs_[first_bad];

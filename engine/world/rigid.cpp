@@ -116,10 +116,16 @@ void World::drift_groups(double dt, bool listed) {
     gq_[g] = free_rotation(gq_[g], gL_[g], ginertia_[g], dt);
     const Mat3 R = gq_[g].toRotationMatrix();
     gomega_[g] = R * ginertia_[g].cwiseInverse().asDiagonal() * (R.transpose() * gL_[g]);
+    // The members' poses before the drift, for their paths (contact sleep).
+    static thread_local std::vector<std::pair<Vec3, Quat>> before;
+    before.clear();
+    for (int k = gstart_[g]; k < gstart_[g + 1]; ++k) before.emplace_back(x_[gbody_[k]], q_[gbody_[k]]);
     place_members(g);
     for (int k = gstart_[g]; k < gstart_[g + 1]; ++k) {
-      update_body_features(gbody_[k]);
-      if (listed) motion_[gbody_[k]] = motion_bound(gbody_[k]);
+      const int b = gbody_[k];
+      path_[b] += step_motion(b, before[k - gstart_[g]].first, before[k - gstart_[g]].second);
+      update_body_features(b);
+      if (listed) motion_[b] = motion_bound(b);
     }
   }
 }

@@ -42,6 +42,11 @@ struct WorldSettings {
   // most 0.45 is used; 0 lists anew every body that has moved at all; < 0 lists
   // every body anew at every rebuild (the full rebuild, for comparisons).
   double relist_fraction = 0.25;
+  // Contact sleep: a listed contact found apart by a gap g is not evaluated again
+  // until its bodies may have moved g towards each other (World::path_).
+  // Machine tuning: results do not depend on it (false: every listed contact is
+  // evaluated at every step, for comparisons).
+  bool contact_sleep = true;
 
   // Monitors: an overlap larger than this fraction of the smaller rounding radius
   // of the pair counts as excessive (the cores would interpenetrate soon) (-).

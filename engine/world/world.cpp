@@ -337,6 +337,7 @@ void World::step() {
   // Stages 1-2 fused into one pass over the bodies (one parallel region):
   // half kick, drift, world features, motion since the last list rebuild.
   const bool grouped = !gmass_.empty();
+  if (!sleep_consistent()) reset_sleep();
 #pragma omp parallel for schedule(static) if (n >= settings_.parallel_min)
   for (int b = 0; b < n; ++b) {
     if (grouped && group_of_[b] >= 0) continue;  // moved with its group below
@@ -344,6 +345,8 @@ void World::step() {
       v_[b] += (0.5 * dt * inv_mass_[b]) * force_[b];
       L_[b] += (0.5 * dt) * torque_[b];
     }
+    const Vec3 x0 = x_[b];
+    const Quat q0 = q_[b];
     x_[b] += dt * v_[b];
     if (driven_[b]) {
       q_[b] = rotate_world(q_[b], omega_[b], dt);
@@ -351,6 +354,7 @@ void World::step() {
       q_[b] = free_rotation(q_[b], L_[b], inertia_[b], dt);
       refresh_omega(b);
     }
+    path_[b] += step_motion(b, x0, q0);
     update_body_features(b);
     if (listed) motion_[b] = motion_bound(b);
   }
@@ -418,6 +422,13 @@ void World::update_body_features(int b) {
     fw_[f0 + k].n = R * sh.face_normals[k];
     fw_[f0 + k].d = fw_[f0 + k].n.dot(wv_[v0 + sh.faces[k][0]]);
   }
+}
+
+void World::reset_sleep() {
+  path_.assign(x_.size(), 0.0);
+  vwake_.assign(vcon_.size(), 0.0);
+  ewake_.assign(econ_.size(), 0.0);
+  pwake_.assign(pairs_.size(), 0.0);
 }
 
 void World::update_features() {

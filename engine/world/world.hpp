@@ -134,6 +134,9 @@ struct StepProfile {
   std::int64_t steps = 0;
   std::int64_t pair_cache_builds = 0;  // grid searches for the body-pair cache
   std::int64_t relisted_bodies = 0;    // bodies listed anew, summed over the rebuilds
+  // Vertex and edge contacts listed, and evaluated (not asleep, not in a pair
+  // separated by a face), summed over the force evaluations.
+  std::int64_t contacts_listed = 0, contacts_evaluated = 0;
 };
 
 struct StepStats {
@@ -384,23 +387,40 @@ class World {
   // Whether bodies i and j (i < j) share an intact interface.
   bool bonded(int i, int j) const;
   void update_body_features(int b);
+  void reset_sleep();  // every contact awake, every path 0
+  // Whether the sleep state belongs to the current list and bodies.
+  bool sleep_consistent() const {
+    return path_.size() == x_.size() && vwake_.size() == vcon_.size() &&
+           ewake_.size() == econ_.size() && pwake_.size() == pairs_.size();
+  }
   // Largest displacement of any point of body b since its reference state (x_ref_,
   // q_ref_: the last rebuild that listed it anew) (m).
   double motion_bound(int b) const;
+  // Largest displacement of any point of body b from pose (x0, q0) to its pose
+  // now: |dx| + the rotation chord 2 bound |dq.vec| (m).
+  double step_motion(int b, const Vec3& x0, const Quat& q0) const {
+    return (x_[b] - x0).norm() + 2 * bound_[b] * (q_[b] * q0.conjugate()).vec().norm();
+  }
   void note_problem(std::int64_t* counter, std::int64_t n, const std::string& what);
   void refresh_omega(int b);
   // Closest point of body j's core to a vertex contact's vertex, among its
   // candidates; returns false when there is none (the vertex is inside j).
   // feature: the global index of the closest face, edge or vertex of j.
+  // gap (optional): set when it returns false to a lower bound on the vertex's
+  // distance from the core minus r_i + r_j (m), 0 when none is known.
   bool closest_point(const VertexContact& c, Vec3* pb, double* dist2, FeatureKind* kind,
-                     int* feature) const;
+                     int* feature, double* gap = nullptr) const;
   // Whether the vertex-vertex pair (c.vertex, vb) is counted from contact c.
   bool vertex_pair_counted(const VertexContact& c, int vb) const;
   // closest_point, then the vertex-vertex rule: false when c carries no contact.
+  // gap (optional): as closest_point's, when it returns false.
   bool evaluate_vertex(const VertexContact& c, Vec3* pb, double* dist2, FeatureKind* kind,
-                       int* feature) const;
+                       int* feature, double* gap = nullptr) const;
   // Closest points of an edge contact when the pair is valid (see EdgeContact).
-  bool edge_closest(const EdgeContact& c, Vec3* pa, Vec3* pb, double* dist2) const;
+  // gap (optional): set when it returns false to a lower bound on the distance of
+  // the two segments minus r_i + r_j (m), 0 or less when they may touch.
+  bool edge_closest(const EdgeContact& c, Vec3* pa, Vec3* pb, double* dist2,
+                    double* gap = nullptr) const;
   // Whether face g separates the rounded cores: every vertex of `body` is at
   // least rsum above its plane.
   bool separates(int g, int body, double rsum) const;
@@ -499,6 +519,17 @@ class World {
   std::vector<Quat> q_ref_;
   std::vector<Vec3> wall_ref_;
   std::vector<double> motion_;  // per body: motion_bound at this step (m)
+  // Contact sleep (compute_contact_forces). path_[b]: the sum of body b's
+  // per-step motion bounds (any point of it, translation plus rotation chord)
+  // since the sleep state was last reset (m, never decreasing). A listed contact
+  // found apart by at least g when path_[a] + path_[b] was P cannot touch before
+  // that sum reaches P + g, its wake (vwake_, ewake_: per vertex and edge
+  // contact; pwake_: per pair, the smallest of its contacts', 0 while the pair
+  // has an active contact); until then it is not evaluated. Derived data (not
+  // saved): reset together (reset_sleep), and a wake of 0 evaluates, so
+  // results do not depend on them.
+  std::vector<double> path_;
+  std::vector<double> vwake_, ewake_, pwake_;
   // Body-pair cache of the broad phase (rebuild_neighbor_list): every pair
   // (i < j, sorted) whose centres were within bound_i + bound_j + pair_skin_
   // when the cache was built, at positions x_pairs_. It holds every pair a

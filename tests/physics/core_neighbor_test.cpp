@@ -25,6 +25,20 @@
 //    closest points are inside both segments and within reach is listed, and no
 //    listed edge pair is out of reach. The culling by bounding spheres and by the
 //    cores' capsules may only skip work, never a feature.
+//
+// 4. Work saved must not change a bit. A rebuild lists anew only the bodies
+//    that have moved (more than WorldSettings::relist_fraction x the skin), the
+//    others keeping their contacts; and a listed contact found apart by a gap g
+//    sleeps (is not evaluated) until its bodies may have moved g towards each
+//    other (WorldSettings::contact_sleep). Scene: 216 bodies in a box,
+//    converging on its centre at up to 2 m/s (some 140 collisions), one in eight
+//    flying at 3 m/s, and 18 spinning bonded pairs whose weak interfaces all
+//    break (a break lists its two bodies anew). State hashes every 100 steps
+//    over 3000 steps must equal those of full rebuilds with every listed contact
+//    evaluated, for partial rebuilds (0.25, 0.45), for sleep, and for both, with
+//    the same breaks; the partial runs must list anew fewer than 4/5 of the
+//    bodies per rebuild, the sleeping ones evaluate under 2/3 of the contacts
+//    evaluated without sleep (pairs that a face separates are skipped in both).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -271,12 +285,13 @@ void check_list_against_brute_force(double skin, std::uint32_t seed) {
   EXPECT_EQ(extra_e, 0);
 }
 
-std::unique_ptr<World> make_mixed_motion_scene(double relist_fraction) {
+std::unique_ptr<World> make_mixed_motion_scene(double relist_fraction, bool sleep) {
   WorldSettings s;  // paper defaults: k_n = k_t = k_I = k_II = 5.5e6, mu = 0.3
   s.gravity = Vec3(0, 0, -kG);
   s.normal_damping = 0.1;
   s.neighbor_skin = 2e-4;
   s.relist_fraction = relist_fraction;
+  s.contact_sleep = sleep;
   s.parallel_min = 1;
   auto w = std::make_unique<World>(s);
   const int sphere = w->add_shape(make_sphere(0.004));
@@ -322,15 +337,15 @@ std::unique_ptr<World> make_mixed_motion_scene(double relist_fraction) {
   return w;
 }
 
-TEST(Neighbor, PartialRebuildsGiveTheSameBits) {
+TEST(Neighbor, PartialRebuildsAndContactSleepGiveTheSameBits) {
   struct Run {
     std::vector<std::uint64_t> hash;
-    std::int64_t rebuilds = 0, relisted = 0, contact_steps = 0;
+    std::int64_t rebuilds = 0, relisted = 0, contact_steps = 0, listed = 0, evaluated = 0;
     size_t breaks = 0;
     int bodies = 0;
   };
-  auto run = [](double relist_fraction) {
-    auto w = make_mixed_motion_scene(relist_fraction);
+  auto run = [](double relist_fraction, bool sleep) {
+    auto w = make_mixed_motion_scene(relist_fraction, sleep);
     EXPECT_TRUE(w->initial_overlaps(0).empty());
     Run r;
     for (int block = 0; block < 30; ++block) {
@@ -342,27 +357,37 @@ TEST(Neighbor, PartialRebuildsGiveTheSameBits) {
     }
     r.rebuilds = w->stats().rebuilds;
     r.relisted = w->profile().relisted_bodies;
+    r.listed = w->profile().contacts_listed;
+    r.evaluated = w->profile().contacts_evaluated;
     r.breaks = w->breaks().size();
     r.bodies = w->body_count();
-    std::printf("relist_fraction %5.2f: %lld rebuilds, %.1f of %d bodies listed anew per rebuild, "
-                "%zu of %zu interfaces broken, %lld contact-steps, hash %016llx\n",
-                relist_fraction, static_cast<long long>(r.rebuilds),
-                static_cast<double>(r.relisted) / static_cast<double>(r.rebuilds), r.bodies, r.breaks,
+    std::printf("relist_fraction %5.2f, sleep %d: %lld rebuilds, %.1f of %d bodies listed anew per "
+                "rebuild, %.3f of the listed contacts evaluated, %zu of %zu interfaces broken, "
+                "%lld contact-steps, hash %016llx\n",
+                relist_fraction, sleep ? 1 : 0, static_cast<long long>(r.rebuilds),
+                static_cast<double>(r.relisted) / static_cast<double>(r.rebuilds), r.bodies,
+                static_cast<double>(r.evaluated) / static_cast<double>(r.listed), r.breaks,
                 w->interfaces().size(), static_cast<long long>(r.contact_steps),
                 static_cast<unsigned long long>(r.hash.back()));
     expect_clean(*w);
     return r;
   };
-  const Run full = run(-1);
+  const Run full = run(-1, false);  // full rebuilds, every listed contact evaluated
   EXPECT_EQ(full.relisted, full.rebuilds * full.bodies);
   EXPECT_GT(full.breaks, 3u) << "the scene must break interfaces during the run";
   EXPECT_GT(full.rebuilds, 30);
   EXPECT_GT(full.contact_steps, 3000) << "the bodies must collide";
   for (double f : {0.25, 0.45}) {
-    const Run part = run(f);
+    const Run part = run(f, false);
     EXPECT_EQ(part.hash, full.hash) << "relist_fraction " << f;
     EXPECT_EQ(part.breaks, full.breaks);
     EXPECT_LT(part.relisted, part.rebuilds * part.bodies * 4 / 5) << "the rebuilds must be partial";
+  }
+  for (double f : {-1.0, 0.25}) {
+    const Run slept = run(f, true);
+    EXPECT_EQ(slept.hash, full.hash) << "contact sleep, relist_fraction " << f;
+    EXPECT_EQ(slept.breaks, full.breaks);
+    EXPECT_LT(slept.evaluated, full.evaluated * 2 / 3) << "contacts must sleep";
   }
 }
 
