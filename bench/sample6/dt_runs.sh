@@ -9,6 +9,11 @@
 # Usage: bench/sample6/dt_runs.sh BUILD_DIR [OUT]
 #   BUILD_DIR  its bin/dem runs both; keep it in a folder of its own while the runs
 #              last (a checkpoint resumes only with the build that wrote it)
+# Environment:
+#   SAMPLE6_DT_MAX_STRAIN  stop both at this eps_a (default: the spec's 0.60). A
+#                          session's machine does not outlive it: 0.30 makes the
+#                          halved step (~3.2 M steps) fit in one, beside the control
+#   SAMPLE6_DT_FRACTIONS   the dt_fraction values (default "0.2 0.38")
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
@@ -17,7 +22,10 @@ build="$1"
 out="${2:-$root/data/bench/sample6}"
 [ -f "$out/deposition/result.h5" ] || { echo "dt_runs.sh: no deposited sample in $out (run bench/sample6/run.sh first)" >&2; exit 2; }
 pids=()
-for f in 0.2 0.38; do
+max_strain="${SAMPLE6_DT_MAX_STRAIN:-}"
+oed_extra=""
+[ -z "$max_strain" ] || oed_extra='"max_strain":'"$max_strain"
+for f in ${SAMPLE6_DT_FRACTIONS:-0.2 0.38}; do
   o="$out-dt$f"
   mkdir -p "$o"
   if [ ! -f "$o/deposition/result.h5" ]; then  # the same deposited sample, and its records
@@ -25,7 +33,7 @@ for f in 0.2 0.38; do
     cp "$out"/deposition.json "$out"/deposition.ndjson "$out"/deposition.log "$out"/deposition.times "$o/"
   fi
   SAMPLE6_THREADS=1 SAMPLE6_PROGRESS=300 \
-  SAMPLE6_OEDOMETER='{"kind":"oedometer","name":"paper sample 6, dt_fraction '$f'","time":{"dt_fraction":'$f'},"oedometer":{}}' \
+  SAMPLE6_OEDOMETER='{"kind":"oedometer","name":"paper sample 6, dt_fraction '$f'","time":{"dt_fraction":'$f'},"oedometer":{'"$oed_extra"'}}' \
     "$here/run.sh" "$build" "$o" > "$o/run.out" 2>&1 &
   pids+=($!)
   echo "dt_fraction $f: $o (log: $o/run.out)"
