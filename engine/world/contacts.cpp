@@ -211,7 +211,7 @@ void World::rebuild_neighbor_list() {
   // that have not moved since). After a rebuild every kept body has m <= f s, so
   // the next rebuild is at least (1 - 2 f) s of motion away. The lists differ
   // from those of a full rebuild only by contacts that cannot touch, in the same
-  // order, so results are the same bits (Neighbor.PartialRebuildsGiveTheSameBits).
+  // order, so results are the same bits (Neighbor.PartialRebuildsAndContactSleepGiveTheSameBits).
   const double relist = std::min(settings_.relist_fraction, 0.45);
   const bool full = relist < 0 || x_ref_.size() != static_cast<size_t>(n) ||
                     q_ref_.size() != static_cast<size_t>(n) || (relist_ && relist_bodies_.empty());
