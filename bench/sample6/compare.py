@@ -22,7 +22,8 @@ reference. For every other run, over the strain range both runs cover:
   - the breakage rate (slope of d against eps_a) fitted on [0.15, 0.40], or on
     [0.15, the strain reached] for an unfinished run;
 
-against the issue's criteria (stress within 2 %, breakage within 0.02). Prints a
+against the issue's criteria (stress within 2 %, breakage within 0.02); with two
+runs or more, a last table sets their largest differences side by side. Prints a
 Markdown report (--md also writes it to FILE); --svg draws the runs and their
 differences. A sample of a few hundred shells is chaotic: two runs that differ in
 anything drift apart contact by contact, so a pair of runs that differ by a
@@ -227,6 +228,26 @@ def main(argv):
         for e, a, b, ds, da, db in c["points"][4::5]:
             lines.append("| %.2f | %.4f | %.4f | %s | %.3f | %.3f | %+.3f |" % (
                 e, a / 1e6, b / 1e6, "-" if ds is None else "%+.2f %%" % (100 * ds), da, db, db - da))
+    if len(results) > 1:
+        # Side by side: a time-step run's differences beside a control's (a run
+        # that differs from the reference by something that should not matter)
+        # say whether the step's effect stands out of the chaos.
+        lines += ["", "## Side by side, each against %s" % names[0], "",
+                  "Each column over its own common strain range (%s)."
+                  % ", ".join("%.3f" % c["emax"] for _, _, c in results), "",
+                  "| measure | " + " | ".join(n for n, _, _ in results) + " |",
+                  "|---|" + "---|" * len(results)]
+        rows = [("stress at eps_a = 0.01, 0.02, ...", "worst_s", "at_s", True),
+                ("mean stress over windows of %.2f" % WINDOW, "worst_w", "at_w", True),
+                ("work W (eps_a >= 0.1)", "worst_work", "at_work", True),
+                ("broken-cluster fraction d", "worst_d", "at_d", False)]
+        for label, key, at, pct in rows:
+            lines.append("| %s | " % label + " | ".join(
+                cell(c[key], c[at] if at != "at_d" else (c[at] or (c["points"] and "all")), pct)
+                for _, _, c in results) + " |")
+        if all(c["rate_ref"] and c["rate_run"] for _, _, c in results):
+            lines.append("| breakage rate (reference %.3f) | " % results[0][2]["rate_ref"][0] + " | ".join(
+                "%.3f on [0.15, %.2f]" % (c["rate_run"][0], c["rate_run"][1]) for _, _, c in results) + " |")
     text = "\n".join(lines) + "\n"
     sys.stdout.write(text)
     if md_path:

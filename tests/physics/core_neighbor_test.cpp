@@ -39,6 +39,12 @@
 //    the same breaks; the partial runs must list anew fewer than 4/5 of the
 //    bodies per rebuild, the sleeping ones evaluate under 2/3 of the contacts
 //    evaluated without sleep (pairs that a face separates are skipped in both).
+//
+// 5. Sleep counts rotation. Sixteen needles spinning at ~1000 rad/s strike
+//    spheres with their tips while their centres hardly move; the sleeping run
+//    must give the awake run's hashes (every 100 steps over 4000). With the
+//    rotation chord left out of World::step_motion the hashes part at block 13
+//    and 219 fewer contact-steps are found (checked by hand, 2026-12-18).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -389,6 +395,95 @@ TEST(Neighbor, PartialRebuildsAndContactSleepGiveTheSameBits) {
     EXPECT_EQ(slept.breaks, full.breaks);
     EXPECT_LT(slept.evaluated, full.evaluated * 2 / 3) << "contacts must sleep";
   }
+}
+
+// Contact sleep against rotation: needles (4 x 0.3 x 0.3 cm boxes) spinning at
+// 800 to 1200 rad/s about tilted axes, each with a sphere 0.55 to 0.85 rad ahead
+// of either tip in its sweep, no gravity, in a closed box. A needle's centre
+// hardly moves, so the contacts its tips make come from rotation alone (2 cm
+// arm, ~20 m/s): a listed contact put to sleep while a tip was apart is reached
+// again by the sweep, and the collisions reverse spins and velocities. The wake
+// must count each body's rotation chord (World::step_motion: 2 bound |dq.vec|),
+// not only its centre's travel: with the chord dropped, the sleeping run misses
+// tip contacts and its hashes part from the awake run's (test 5 above).
+std::unique_ptr<World> make_spinning_needle_scene(bool sleep) {
+  WorldSettings s;  // paper defaults: k_n = k_t = 5.5e6, mu = 0.3
+  s.gravity = Vec3::Zero();
+  s.normal_damping = 0.05;
+  s.neighbor_skin = 2e-4;
+  s.relist_fraction = 0.25;
+  s.contact_sleep = sleep;
+  s.parallel_min = 1;
+  auto w = std::make_unique<World>(s);
+  const int needle = w->add_shape(make_box(Vec3(0.040, 0.003, 0.003), 0.0005));
+  const int sphere = w->add_shape(make_sphere(0.003));
+  std::mt19937_64 rng(77);
+  std::uniform_real_distribution<double> u(-1, 1);
+  const int n = 4;
+  const double pitch = 0.045;
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      const Vec3 x(pitch * (i - 0.5 * (n - 1)), pitch * (j - 0.5 * (n - 1)), 0);
+      // Spin axis a (tilted from z); the needle lies across it, at a random angle.
+      const Vec3 a = Vec3(0.05 + 0.25 * u(rng), 0.3 * u(rng), 1).normalized();
+      const double spin = (1000 + 200 * u(rng)) * ((i + j) % 2 ? 1 : -1);
+      const Quat q = Quat(Eigen::AngleAxisd(3.0 * u(rng), a)) *
+                     Quat(Eigen::AngleAxisd(std::acos(a.z()), Vec3::UnitZ().cross(a).normalized()));
+      w->add_body(needle, kRho, x, q, 0.02 * Vec3(u(rng), u(rng), u(rng)), spin * a, false);
+      // A sphere ahead of each tip in the sweep (0.5 to 1.2 rad ahead, 1.2 to
+      // 1.6 cm out), drifting slowly: struck within the first quarter turn.
+      for (int k = 0; k < 2; ++k) {
+        const double phi = std::copysign(0.7 + 0.15 * u(rng), spin);
+        const double rho = 0.012 + 0.004 * std::abs(u(rng));
+        const Vec3 tip = (k ? -1.0 : 1.0) * (q * Vec3::UnitX());
+        const Vec3 dir = Quat(Eigen::AngleAxisd(phi, a)) * tip;
+        w->add_body(sphere, kRho, x + rho * dir + 0.001 * u(rng) * a, Quat::Identity(),
+                    0.3 * Vec3(u(rng), u(rng), u(rng)), Vec3::Zero(), false);
+      }
+    }
+  const double h = 0.5 * n * pitch + 0.002;
+  w->add_wall(phys::plane_wall("floor", Vec3(0, 0, -0.014), Vec3::UnitZ()));
+  w->add_wall(phys::plane_wall("top", Vec3(0, 0, 0.014), -Vec3::UnitZ()));
+  w->add_wall(phys::plane_wall("xmin", Vec3(-h, 0, 0), Vec3::UnitX()));
+  w->add_wall(phys::plane_wall("xmax", Vec3(h, 0, 0), -Vec3::UnitX()));
+  w->add_wall(phys::plane_wall("ymin", Vec3(0, -h, 0), Vec3::UnitY()));
+  w->add_wall(phys::plane_wall("ymax", Vec3(0, h, 0), -Vec3::UnitY()));
+  w->settings().dt = 0.5 * w->critical_time_step();
+  return w;
+}
+
+TEST(Neighbor, ContactSleepCountsTheSweepOfSpinningBodies) {
+  struct Run {
+    std::vector<std::uint64_t> hash;
+    std::int64_t contact_steps = 0, listed = 0, evaluated = 0;
+  };
+  auto run = [](bool sleep) {
+    auto w = make_spinning_needle_scene(sleep);
+    EXPECT_TRUE(w->initial_overlaps(0).empty());
+    Run r;
+    for (int block = 0; block < 40; ++block) {
+      for (int k = 0; k < 100; ++k) {
+        w->step();
+        r.contact_steps += w->stats().active_contacts;
+      }
+      r.hash.push_back(w->state_hash());
+    }
+    r.listed = w->profile().contacts_listed;
+    r.evaluated = w->profile().contacts_evaluated;
+    std::printf("sleep %d: dt %.3g s, %lld rebuilds, %.3f of the listed contacts evaluated, %lld contact-steps, hash %016llx\n",
+                sleep ? 1 : 0, w->settings().dt, static_cast<long long>(w->stats().rebuilds), static_cast<double>(r.evaluated) / static_cast<double>(r.listed),
+                static_cast<long long>(r.contact_steps), static_cast<unsigned long long>(r.hash.back()));
+    expect_clean(*w);
+    return r;
+  };
+  const Run awake = run(false);
+  EXPECT_GT(awake.contact_steps, 2000) << "the needles must strike the spheres and each other";
+  const Run slept = run(true);
+  EXPECT_EQ(slept.hash, awake.hash);
+  EXPECT_EQ(slept.contact_steps, awake.contact_steps);
+  // Few listed contacts here are apart without a face separating their pair
+  // (those are skipped awake too), so sleep saves little; it must happen.
+  EXPECT_LT(slept.evaluated, awake.evaluated) << "contacts must sleep";
 }
 
 TEST(Neighbor, ListHoldsEveryFeaturePairWithinReach) {
