@@ -12,20 +12,34 @@
 # Environment:
 #   SAMPLE6_DT_MAX_STRAIN  stop both at this eps_a (default: the spec's 0.60). A
 #                          session's machine does not outlive it: 0.30 makes the
-#                          halved step (~3.2 M steps) fit in one, beside the control
-#   SAMPLE6_DT_FRACTIONS   the dt_fraction values (default "0.2 0.38")
+#                          halved step (~4.3 M steps) fit in one, beside the control
+#   SAMPLE6_DT_FRACTIONS   the dt_fraction values (default "0.2 0.38"); add 0.4 for
+#                          a reference of the same length as the others
+#   SAMPLE6_DT_CPUS        one CPU per fraction, in order, each run pinned to it
+#                          (taskset), e.g. "0 1 1" with "0.2 0.4 0.38": the halved
+#                          step has a core to itself and the two others share the
+#                          second, so all three reach the same strain at one time
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
-[ $# -ge 1 ] && [ $# -le 2 ] || { sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 2; }
+[ $# -ge 1 ] && [ $# -le 2 ] || { sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'; exit 2; }
 build="$1"
 out="${2:-$root/data/bench/sample6}"
 [ -f "$out/deposition/result.h5" ] || { echo "dt_runs.sh: no deposited sample in $out (run bench/sample6/run.sh first)" >&2; exit 2; }
 pids=()
+read -r -a cpus <<< "${SAMPLE6_DT_CPUS:-}"
+read -r -a fractions <<< "${SAMPLE6_DT_FRACTIONS:-0.2 0.38}"
+if ((${#cpus[@]})); then
+  ((${#cpus[@]} == ${#fractions[@]})) || { echo "dt_runs.sh: SAMPLE6_DT_CPUS needs one CPU per fraction (${#fractions[@]})" >&2; exit 2; }
+  command -v taskset >/dev/null || { echo "dt_runs.sh: SAMPLE6_DT_CPUS needs taskset (util-linux)" >&2; exit 2; }
+fi
 max_strain="${SAMPLE6_DT_MAX_STRAIN:-}"
 oed_extra=""
 [ -z "$max_strain" ] || oed_extra='"max_strain":'"$max_strain"
-for f in ${SAMPLE6_DT_FRACTIONS:-0.2 0.38}; do
+for i in "${!fractions[@]}"; do
+  f="${fractions[$i]}"
+  pin=()
+  ((${#cpus[@]})) && pin=(taskset -c "${cpus[$i]}")
   o="$out-dt$f"
   mkdir -p "$o"
   if [ ! -f "$o/deposition/result.h5" ]; then  # the same deposited sample, and its records
@@ -34,9 +48,9 @@ for f in ${SAMPLE6_DT_FRACTIONS:-0.2 0.38}; do
   fi
   SAMPLE6_THREADS=1 SAMPLE6_PROGRESS=300 \
   SAMPLE6_OEDOMETER='{"kind":"oedometer","name":"paper sample 6, dt_fraction '$f'","time":{"dt_fraction":'$f'},"oedometer":{'"$oed_extra"'}}' \
-    "$here/run.sh" "$build" "$o" > "$o/run.out" 2>&1 &
+    "${pin[@]}" "$here/run.sh" "$build" "$o" > "$o/run.out" 2>&1 &
   pids+=($!)
-  echo "dt_fraction $f: $o (log: $o/run.out)"
+  echo "dt_fraction $f: $o (log: $o/run.out${pin:+, on CPU ${cpus[$i]}})"
 done
 rc=0
 for p in "${pids[@]}"; do wait "$p" || rc=$?; done
