@@ -291,6 +291,16 @@ void check_list_against_brute_force(double skin, std::uint32_t seed) {
   EXPECT_EQ(extra_e, 0);
 }
 
+// A closed box: |x| <= hx, |y| <= hy, z in [z0, z1] (m); floor, top, then the sides.
+void add_box_walls(World& w, double hx, double hy, double z0, double z1) {
+  w.add_wall(phys::plane_wall("floor", Vec3(0, 0, z0), Vec3::UnitZ()));
+  w.add_wall(phys::plane_wall("top", Vec3(0, 0, z1), -Vec3::UnitZ()));
+  w.add_wall(phys::plane_wall("xmin", Vec3(-hx, 0, 0), Vec3::UnitX()));
+  w.add_wall(phys::plane_wall("xmax", Vec3(hx, 0, 0), -Vec3::UnitX()));
+  w.add_wall(phys::plane_wall("ymin", Vec3(0, -hy, 0), Vec3::UnitY()));
+  w.add_wall(phys::plane_wall("ymax", Vec3(0, hy, 0), -Vec3::UnitY()));
+}
+
 std::unique_ptr<World> make_mixed_motion_scene(double relist_fraction, bool sleep) {
   WorldSettings s;  // paper defaults: k_n = k_t = k_I = k_II = 5.5e6, mu = 0.3
   s.gravity = Vec3(0, 0, -kG);
@@ -332,13 +342,7 @@ std::unique_ptr<World> make_mixed_motion_scene(double relist_fraction, bool slee
                     50.0 * Vec3(u(rng), u(rng), u(rng)), false);
         ++k_body;
       }
-  const double hx = -lo.x() + 0.009, hy = -lo.y() + 0.009;
-  w->add_wall(phys::plane_wall("floor", Vec3(0, 0, lo.z() - 0.008), Vec3::UnitZ()));
-  w->add_wall(phys::plane_wall("top", Vec3(0, 0, lo.z() + (nz - 1) * pitch + 0.008), -Vec3::UnitZ()));
-  w->add_wall(phys::plane_wall("xmin", Vec3(-hx, 0, 0), Vec3::UnitX()));
-  w->add_wall(phys::plane_wall("xmax", Vec3(hx, 0, 0), -Vec3::UnitX()));
-  w->add_wall(phys::plane_wall("ymin", Vec3(0, -hy, 0), Vec3::UnitY()));
-  w->add_wall(phys::plane_wall("ymax", Vec3(0, hy, 0), -Vec3::UnitY()));
+  add_box_walls(*w, -lo.x() + 0.009, -lo.y() + 0.009, lo.z() - 0.008, lo.z() + (nz - 1) * pitch + 0.008);
   w->settings().dt = 0.5 * w->critical_time_step();
   return w;
 }
@@ -441,13 +445,7 @@ std::unique_ptr<World> make_spinning_needle_scene(bool sleep) {
                     0.3 * Vec3(u(rng), u(rng), u(rng)), Vec3::Zero(), false);
       }
     }
-  const double h = 0.5 * n * pitch + 0.002;
-  w->add_wall(phys::plane_wall("floor", Vec3(0, 0, -0.014), Vec3::UnitZ()));
-  w->add_wall(phys::plane_wall("top", Vec3(0, 0, 0.014), -Vec3::UnitZ()));
-  w->add_wall(phys::plane_wall("xmin", Vec3(-h, 0, 0), Vec3::UnitX()));
-  w->add_wall(phys::plane_wall("xmax", Vec3(h, 0, 0), -Vec3::UnitX()));
-  w->add_wall(phys::plane_wall("ymin", Vec3(0, -h, 0), Vec3::UnitY()));
-  w->add_wall(phys::plane_wall("ymax", Vec3(0, h, 0), -Vec3::UnitY()));
+  add_box_walls(*w, 0.5 * n * pitch + 0.002, 0.5 * n * pitch + 0.002, -0.014, 0.014);
   w->settings().dt = 0.5 * w->critical_time_step();
   return w;
 }
