@@ -301,6 +301,18 @@ void add_box_walls(World& w, double hx, double hy, double z0, double z1) {
   w.add_wall(phys::plane_wall("ymax", Vec3(0, hy, 0), -Vec3::UnitY()));
 }
 
+// Steps w by blocks of 100 steps, the state hash after each block in *hash and
+// the active contacts summed over every step in *contact_steps.
+void step_blocks(World& w, int blocks, std::vector<std::uint64_t>* hash, std::int64_t* contact_steps) {
+  for (int block = 0; block < blocks; ++block) {
+    for (int k = 0; k < 100; ++k) {
+      w.step();
+      *contact_steps += w.stats().active_contacts;
+    }
+    hash->push_back(w.state_hash());
+  }
+}
+
 std::unique_ptr<World> make_mixed_motion_scene(double relist_fraction, bool sleep) {
   WorldSettings s;  // paper defaults: k_n = k_t = k_I = k_II = 5.5e6, mu = 0.3
   s.gravity = Vec3(0, 0, -kG);
@@ -358,13 +370,7 @@ TEST(Neighbor, PartialRebuildsAndContactSleepGiveTheSameBits) {
     auto w = make_mixed_motion_scene(relist_fraction, sleep);
     EXPECT_TRUE(w->initial_overlaps(0).empty());
     Run r;
-    for (int block = 0; block < 30; ++block) {
-      for (int k = 0; k < 100; ++k) {
-        w->step();
-        r.contact_steps += w->stats().active_contacts;
-      }
-      r.hash.push_back(w->state_hash());
-    }
+    step_blocks(*w, 30, &r.hash, &r.contact_steps);
     r.rebuilds = w->stats().rebuilds;
     r.relisted = w->profile().relisted_bodies;
     r.listed = w->profile().contacts_listed;
@@ -459,13 +465,7 @@ TEST(Neighbor, ContactSleepCountsTheSweepOfSpinningBodies) {
     auto w = make_spinning_needle_scene(sleep);
     EXPECT_TRUE(w->initial_overlaps(0).empty());
     Run r;
-    for (int block = 0; block < 40; ++block) {
-      for (int k = 0; k < 100; ++k) {
-        w->step();
-        r.contact_steps += w->stats().active_contacts;
-      }
-      r.hash.push_back(w->state_hash());
-    }
+    step_blocks(*w, 40, &r.hash, &r.contact_steps);
     r.listed = w->profile().contacts_listed;
     r.evaluated = w->profile().contacts_evaluated;
     std::printf("sleep %d: dt %.3g s, %lld rebuilds, %.3f of the listed contacts evaluated, %lld contact-steps, hash %016llx\n",
