@@ -22,6 +22,11 @@ class RunDriver {
   virtual std::vector<double> row(const World& w) const = 0;
   // Called after every step (and once before the first).
   virtual void observe(const World& w) = 0;
+  // Called before every step, after finished() said no: what the run kind
+  // imposes on the world from what it observed (a servo-controlled plate's
+  // velocity, say). Must depend only on the world and the driver's saved state,
+  // so that a resumed run takes the same steps.
+  virtual void control(World& /*w*/) {}
   virtual bool finished(const World& w) const = 0;
   // Progress in [0, 1] for the progress lines (an estimate for open-ended runs).
   virtual double fraction(const World& w) const = 0;

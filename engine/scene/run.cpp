@@ -476,6 +476,7 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
       sink.progress(frac, s, w.time(), eta, rate, earlier_wall_s + elapsed);
     }
     if (done) break;
+    driver->control(w);
     w.step();
     driver->observe(w);
     contact_steps += static_cast<double>(w.stats().active_contacts);

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <optional>
 #include <random>
 #include <sstream>
 
@@ -86,6 +87,16 @@ double packing_top(const World& w) {
   return top;
 }
 
+// The upper plate "top" (normal -z), at height z. A deposition parks it far
+// above the falling shells until it seats them (DepositionDriver::control).
+void add_top_plate(World& w, double z) {
+  Wall top;
+  top.name = "top";
+  top.point = Vec3(0, 0, z);
+  top.normal = -Vec3::UnitZ();
+  w.add_wall(top);
+}
+
 void add_mould(World& w, double diameter) {
   Wall bottom;
   bottom.name = "bottom";
@@ -103,6 +114,10 @@ void add_mould(World& w, double diameter) {
 
 // --- deposition -------------------------------------------------------------
 
+// The seating plate's stress must be within this fraction of seating_stress,
+// with the sample at rest, for the sample to count as seated.
+constexpr double kSeatingTolerance = 0.05;
+
 class DepositionDriver : public RunDriver {
  public:
   DepositionDriver(const RunSpec& spec, const DepositionSpec& d, const World& w)
@@ -110,7 +125,7 @@ class DepositionDriver : public RunDriver {
     add_common_columns(names_, units_);
     for (const auto& [n, u] : std::vector<std::pair<const char*, const char*>>{
              {"packing_height", "m"}, {"number_density", "1/m^3"}, {"void_ratio", ""},
-             {"void_ratio_star", ""}}) {
+             {"void_ratio_star", ""}, {"plate_height", "m"}, {"plate_stress", "Pa"}}) {
       names_.emplace_back(n);
       units_.emplace_back(u);
     }
@@ -123,46 +138,100 @@ class DepositionDriver : public RunDriver {
   }
   const std::vector<std::string>& names() const override { return names_; }
   const std::vector<std::string>& units() const override { return units_; }
+
+  bool seating() const { return d_.seating_stress > 0; }
+  bool seated_phase() const { return phase_ == kSeating; }
+  double plate_height(const World& w) const {
+    return w.walls()[kTop].point.z() - w.walls()[kBottom].point.z();
+  }
+  // Axial stress the seating plate carries: its force over the mould's
+  // cross-section (Pa, > 0 in compression).
+  double plate_stress(const World& w) const { return w.walls()[kTop].force.z() / vol_.area(); }
+  // h0 of the sample as it stands (m): the seating plate's height once it is
+  // down, else the highest skin point.
+  double height(const World& w) const { return seated_phase() ? plate_height(w) : packing_top(w); }
+
   std::vector<double> row(const World& w) const override {
     max_overlap_ = std::max(max_overlap_, w.max_overlap());
     std::vector<double> r;
     add_common_values(w, r);
-    const double h = packing_top(w);
-    r.push_back(h);
+    const double h = height(w);
+    r.push_back(packing_top(w));
     r.push_back(w.cluster_count() / (vol_.area() * h));
     r.push_back(vol_.e(h));
     r.push_back(vol_.e_star(w, h));
+    r.push_back(seated_phase() ? plate_height(w) : std::numeric_limits<double>::quiet_NaN());
+    r.push_back(seated_phase() ? plate_stress(w) : 0.0);
     return r;
   }
   void observe(const World& w) override {
-    const double ke = w.kinetic_energy();
-    if (ke < threshold_) {
+    bool quiet = w.kinetic_energy() < threshold_;
+    if (seated_phase())
+      quiet = quiet && std::abs(plate_stress(w) / d_.seating_stress - 1) <= kSeatingTolerance;
+    if (quiet) {
       if (rest_since_ < 0) rest_since_ = w.time();
     } else {
       rest_since_ = -1;
     }
   }
+  // The seating plate (h0 as an oedometer measures it, deposition.seating_stress):
+  // once the fallen sample is at rest the plate is put down on its highest skin
+  // point and servo-controlled towards the target stress sigma_0,
+  //   v_z = -clamp(G (sigma_0 - sigma), -v_max, v_max)   (m/s),
+  // with the gain G = min(v_max / sigma_0, A / (2 k dt)): k = k_n x the plate's
+  // active contacts bounds the stiffness the plate pushes against, so that one
+  // step closes at most half of the stress error, sigma_{n+1} - sigma_0 =
+  // (1 - k G dt / A)(sigma_n - sigma_0) with 0 < k G dt / A <= 1/2: no overshoot,
+  // whatever the step. A: the mould's cross-section (m^2).
+  void control(World& w) override {
+    if (!seating()) return;
+    if (phase_ == kFalling) {
+      if (!at_rest(w)) return;
+      phase_ = kSeating;
+      seat_start_ = w.time();
+      rest_since_ = -1;
+      w.wall(kTop).point.z() = packing_top(w);  // touching the highest skin point
+    }
+    int active = 0;
+    for (const WallContact& c : w.wall_contacts()) active += c.wall == kTop && c.active;
+    const double area = vol_.area(), target = d_.seating_stress, vmax = d_.seating_velocity;
+    const double k = w.settings().kn * std::max(1, active);
+    const double gain = std::min(vmax / target, 0.5 * area / (k * w.settings().dt));
+    const double v = std::clamp(gain * (target - plate_stress(w)), -vmax, vmax);
+    w.wall(kTop).velocity = Vec3(0, 0, -v);
+  }
   bool at_rest(const World& w) const { return rest_since_ >= 0 && w.time() - rest_since_ >= d_.rest_time; }
-  bool finished(const World& w) const override { return at_rest(w) || w.time() >= d_.max_time; }
+  // The sample is ready: at rest, and seated when a seating stress is asked for.
+  bool settled(const World& w) const { return at_rest(w) && (!seating() || seated_phase()); }
+  bool finished(const World& w) const override { return settled(w) || w.time() >= d_.max_time; }
   // Progress estimate: the top layer's free fall, sqrt(2 h / g), plus half a
-  // second of settling (capped by max_time; the rest criterion may end it
-  // earlier or later, so this is only what the ETA is made of).
+  // second of settling and, with a seating plate, 0.3 s of seating (capped by
+  // max_time; the rest criterion may end it earlier or later, so this is only
+  // what the ETA is made of).
   double fraction(const World& w) const override {
     const double g = std::max(1e-12, d_.gravity.norm());
-    const double expected = std::min(d_.max_time, std::sqrt(2 * top0_ / g) + 0.5);
-    return std::min(at_rest(w) ? 1.0 : 0.99, w.time() / expected);
+    const double expected =
+        std::min(d_.max_time, std::sqrt(2 * top0_ / g) + 0.5 + (seating() ? 0.3 : 0.0));
+    return std::min(settled(w) ? 1.0 : 0.99, w.time() / expected);
   }
   void summarize(const World& w, nlohmann::json& s) const override {
-    const double h = packing_top(w);
+    const double h = height(w);
     s["shells"] = w.cluster_count();
     s["sectors"] = w.body_count();
     s["mould_diameter"] = d_.mould_diameter;
     if (d_.preset) s["preset"] = *d_.preset;
-    s["packing_height"] = h;
+    s["packing_height"] = packing_top(w);  // m, highest skin point
+    s["initial_height"] = h;               // m, h0
+    s["height_definition"] = seated_phase() ? "seated plate" : "highest skin point";
+    if (seating()) {
+      s["seating_stress"] = d_.seating_stress;  // Pa, the target
+      s["plate_stress"] = seated_phase() ? plate_stress(w) : 0.0;  // Pa, at the end
+      s["seating_time"] = seated_phase() ? w.time() - seat_start_ : 0.0;  // s, simulated
+    }
     s["number_density"] = w.cluster_count() / (vol_.area() * h);
     s["void_ratio"] = vol_.e(h);
     s["void_ratio_star"] = vol_.e_star(w, h);
-    s["at_rest"] = at_rest(w);
+    s["at_rest"] = settled(w);
     s["rest_threshold_J"] = threshold_;
     s["max_overlap_at_rows"] = std::max(max_overlap_, w.max_overlap());  // m
     s["broken_interfaces"] = w.broken_interfaces();
@@ -170,20 +239,26 @@ class DepositionDriver : public RunDriver {
   void save(BlobWriter& o) const override {
     o.put(rest_since_);
     o.put(max_overlap_);
+    o.put(phase_);
+    o.put(seat_start_);
   }
   void load(BlobReader& in) override {
     rest_since_ = in.get<double>();
     max_overlap_ = in.get<double>();
+    phase_ = in.get<std::int32_t>();
+    seat_start_ = in.get<double>();
   }
   std::string describe(const World& w) const override {
     std::ostringstream os;
     os << "deposition of " << w.cluster_count() << " shells (" << w.body_count()
        << " sectors) into a mould of diameter " << d_.mould_diameter << " m, friction "
        << d_.friction;
+    if (seating()) os << ", then seated under a plate at " << d_.seating_stress << " Pa";
     return os.str();
   }
 
  private:
+  static constexpr std::int32_t kFalling = 0, kSeating = 1;
   const RunSpec& spec_;
   DepositionSpec d_;
   SampleVolumes vol_;
@@ -191,6 +266,8 @@ class DepositionDriver : public RunDriver {
   double threshold_ = 0;
   double top0_ = 0;  // initial top of the shells (m)
   double rest_since_ = -1;
+  std::int32_t phase_ = kFalling;
+  double seat_start_ = 0;  // simulated time the seating plate was put down (s)
   mutable double max_overlap_ = 0;  // deepest contact overlap seen at history rows (m)
 };
 
@@ -236,6 +313,13 @@ void place_shells(const RunSpec& spec, const DepositionSpec& d, World& w, const 
         add_shell(w, sector, g.sectors, spec.shell_density, c, q, v, Vec3::Zero(), k, strengths);
     if (d.rigid_shells) w.add_rigid_group(bodies);
   }
+}
+
+// Where a deposition parks its upper plate while the shells fall: 1 m above
+// their top plus the height initial_speed can throw a shell (m).
+double parking_height(const World& w, const DepositionSpec& d) {
+  const double g = std::max(1e-12, d.gravity.norm());
+  return packing_top(w) + 1.0 + d.initial_speed * d.initial_speed / g;
 }
 
 WorldSettings deposition_settings(const RunSpec& spec, const DepositionSpec& d) {
@@ -378,8 +462,15 @@ class OedometerDriver : public RunDriver {
   std::vector<std::array<double, 2>> curve_;  // (eps_a, d)
 };
 
+// A deposited sample read back: its mould and, when the deposition measured
+// it, h0 (the seated plate's height; older results have none).
+struct LoadedSample {
+  double mould_diameter = 0;           // m
+  std::optional<double> initial_height;  // m
+};
+
 // Rebuilds a deposited sample from its result.h5 into `w` (no bodies yet).
-double load_sample(const RunSpec& spec, const std::string& path, World& w) {
+LoadedSample load_sample(const RunSpec& spec, const std::string& path, World& w) {
   const std::string at = "/oedometer/sample/file";
   std::unique_ptr<ResultReader> file;
   try {
@@ -432,7 +523,11 @@ double load_sample(const RunSpec& spec, const std::string& path, World& w) {
     if (intact) w.add_interface_at(bonds.body_a[k], bonds.body_b[k], pairs, fI, strengths.fII());
     k = end;
   }
-  return dep.deposition.mould_diameter;
+  LoadedSample out;
+  out.mould_diameter = dep.deposition.mould_diameter;
+  if (const auto sum = file->summary(); sum && sum->contains("initial_height"))
+    out.initial_height = sum->at("initial_height").get<double>();
+  return out;
 }
 
 }  // namespace
@@ -444,6 +539,7 @@ SampleScene build_deposition(const RunSpec& spec) {
   World& w = *out.scene.world;
   place_shells(spec, d, w, "/deposition");
   add_mould(w, d.mould_diameter);
+  add_top_plate(w, parking_height(w, d));
   std::vector<SpecIssue> issues;
   check_initial_overlaps(spec, w, issues);
   choose_time_step(spec, out.scene, issues);
@@ -470,6 +566,7 @@ SampleScene build_oedometer(const RunSpec& spec, std::ostream& log) {
     World& w = *out.scene.world;
     place_shells(spec, o.deposition, w, "/oedometer/sample/deposition");
     add_mould(w, o.deposition.mould_diameter);
+    add_top_plate(w, parking_height(w, o.deposition));
     check_initial_overlaps(spec, w, issues);
     choose_time_step(spec, out.scene, issues);
     if (!issues.empty()) throw SpecError(issues);
@@ -478,6 +575,7 @@ SampleScene build_oedometer(const RunSpec& spec, std::ostream& log) {
     w.prepare();
     dep.observe(w);
     while (!dep.finished(w)) {
+      dep.control(w);
       w.step();
       dep.observe(w);
       if (w.diagnostics().any()) break;  // the run loop reports it
@@ -485,12 +583,22 @@ SampleScene build_oedometer(const RunSpec& spec, std::ostream& log) {
     dep.summarize(w, deposition_summary);
     log << "inline deposition done at t = " << w.time() << " s: " << deposition_summary.dump() << "\n";
     diameter = o.deposition.mould_diameter;
+    // The seating plate stays where it measured h0; without seating it is still
+    // parked: put it on the highest skin point.
+    if (!dep.seated_phase()) w.wall(kTop).point.z() = packing_top(w);
   } else {
     WorldSettings ws = world_settings(spec);
     if (!spec.time.dt) ws.dt = 1.0;
     out.scene.world = std::make_unique<World>(ws);
-    diameter = load_sample(spec, o.sample_file, *out.scene.world);
+    const LoadedSample sample = load_sample(spec, o.sample_file, *out.scene.world);
+    diameter = sample.mould_diameter;
     add_mould(*out.scene.world, diameter);
+    if (sample.initial_height) {
+      log << "upper plate at the deposition's h0 = " << *sample.initial_height << " m\n";
+    } else {
+      log << "the deposition result has no h0 (an older engine): upper plate on the highest skin point\n";
+    }
+    add_top_plate(*out.scene.world, sample.initial_height.value_or(packing_top(*out.scene.world)));
   }
   World& w = *out.scene.world;
   w.dissolve_rigid_groups();  // the shells are 12 bonded sectors again
@@ -498,12 +606,7 @@ SampleScene build_oedometer(const RunSpec& spec, std::ostream& log) {
   w.set_neighbor_skin(spec.contact.neighbor_skin.value_or(0.2 * spec.shell.rounding_radius));
   w.settings().friction = o.friction;
   w.settings().bonds_breakable = true;
-  Wall top;
-  top.name = "top";
-  top.point = Vec3(0, 0, packing_top(w));
-  top.normal = -Vec3::UnitZ();
-  top.velocity = Vec3(0, 0, -o.plate_velocity);
-  w.add_wall(top);
+  w.wall(kTop).velocity = Vec3(0, 0, -o.plate_velocity);
   // The compression's time step: the bonded rings are elastic again. (No
   // overlap check: a packed sample rests on its contacts' overlaps.)
   choose_time_step(spec, out.scene, issues);

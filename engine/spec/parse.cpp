@@ -703,6 +703,8 @@ DepositionSpec to_deposition(const json& d, const Vec3& gravity) {
   out.rest_time = d.at("rest_time").get<double>();
   out.max_time = d.at("max_time").get<double>();
   out.grid_gap = d.at("grid_gap").get<double>();
+  out.seating_stress = d.at("seating_stress").get<double>();
+  out.seating_velocity = d.at("seating_velocity").get<double>();
   out.rigid_shells = d.at("rigid_shells").get<bool>();
   out.horizontal = d.at("orientations").get<std::string>() == "horizontal";
   out.gravity = gravity;

@@ -127,6 +127,8 @@ struct DepositionSpec {
   double rest_time = 0.01;          // s the kinetic energy must stay below it
   double max_time = 5;              // s
   double grid_gap = 0.001;          // m
+  double seating_stress = 1000;     // Pa on the upper plate that measures h0 (0 = no plate)
+  double seating_velocity = 0.05;   // m/s, the seating plate's largest speed
   bool rigid_shells = true;         // each shell one rigid body while depositing
   bool horizontal = false;          // orientations: axes horizontal (else uniformly random)
   Vec3 gravity = Vec3(0, 0, -9.81); // m/s^2

@@ -85,9 +85,20 @@ TEST_F(SampleRuns, DepositionSettlesWithoutDeepOverlapsOrBreaks) {
   // Five shells of 17 mm: the packing is one to five shell diameters high,
   // and e, e*, n agree with each other for an intact sample:
   // e = 1 / (n V_s) - 1, e* = 1 / (n pi R_ext^2 L) - 1 (V_s per shell).
-  const double h = s["packing_height"].get<double>(), n = s["number_density"].get<double>();
+  const double h = s["initial_height"].get<double>(), n = s["number_density"].get<double>();
   EXPECT_GT(h, 0.015);  // at least one shell diameter (17 mm, less its flats)
   EXPECT_LT(h, 0.09);
+  // h0 is the seated plate's height (deposition.seating_stress, default 1000 Pa):
+  // it carries the target stress within 5 %, and it lies on the highest skin
+  // point, below it by no more than the deepest overlap.
+  EXPECT_EQ(s["height_definition"], "seated plate");
+  EXPECT_EQ(s["seating_stress"], 1000.0);
+  EXPECT_NEAR(s["plate_stress"].get<double>(), 1000.0, 50.0);
+  EXPECT_GT(s["seating_time"].get<double>(), 0.0);
+  const double top = s["packing_height"].get<double>();
+  EXPECT_GE(top - h, 0.0);
+  EXPECT_LE(top - h, s["max_overlap_at_rows"].get<double>());
+  EXPECT_DOUBLE_EQ(n, 5 / (M_PI * 0.025 * 0.025 * h));
   const double vs = 12 * 1.48321e-7, env = M_PI * 8.5e-3 * 8.5e-3 * 17e-3;
   EXPECT_NEAR(s["void_ratio"].get<double>(), 1 / (n * vs) - 1, 1e-4 * (1 / (n * vs)));
   EXPECT_NEAR(s["void_ratio_star"].get<double>(), 1 / (n * env) - 1, 1e-4 * (1 / (n * env)));
@@ -96,9 +107,14 @@ TEST_F(SampleRuns, DepositionSettlesWithoutDeepOverlapsOrBreaks) {
   ASSERT_GT(rows.size(), 3u);
   for (const char* c : {"step", "time", "kinetic_energy", "contacts", "bonds_broken_fraction",
                         "clusters_broken_fraction", "fragments", "packing_height",
-                        "number_density", "void_ratio", "void_ratio_star"}) {
+                        "number_density", "void_ratio", "void_ratio_star", "plate_height",
+                        "plate_stress"}) {
     EXPECT_TRUE(rows.back().contains(c)) << c;
   }
+  // The plate is parked (no height, no stress) while the shells fall.
+  EXPECT_TRUE(rows.front()["plate_height"].is_null());
+  EXPECT_EQ(rows.front()["plate_stress"], 0.0);
+  EXPECT_DOUBLE_EQ(rows.back()["plate_height"].get<double>(), h);
   EXPECT_EQ(rows.back()["fragments"], 5);
   // The file holds the sample: 60 bodies, 240 bonds all intact.
   const ResultReader file((dir_->path() / "dep" / "result.h5").string());
@@ -129,6 +145,11 @@ TEST_F(SampleRuns, OedometerFromTheDepositedSampleBreaksBondsAndFollowsThePlate)
   ASSERT_EQ(r.exit_code, 0) << r.describe();
   const nlohmann::json s = summary_of(r);
   EXPECT_GE(s["final_strain"].get<double>(), 0.3);
+  // The strain origin is the deposition's h0: the plate starts where it was
+  // seated, on a sample that still carries the seating stress.
+  const nlohmann::json dep = summary_of(*deposition_);
+  EXPECT_DOUBLE_EQ(s["initial_height"].get<double>(), dep["initial_height"].get<double>());
+  EXPECT_DOUBLE_EQ(s["e0"].get<double>(), dep["void_ratio"].get<double>());
   // The bonded ring is in the time-step estimate (bonds read back from the file).
   EXPECT_NEAR(s["omega_bonds"].get<double>(), 8.82e5, 0.01 * 8.82e5);
   EXPECT_GT(s["bonds_broken_fraction"].get<double>(), 0.0);
@@ -137,6 +158,9 @@ TEST_F(SampleRuns, OedometerFromTheDepositedSampleBreaksBondsAndFollowsThePlate)
   const auto rows = history_of(r);
   ASSERT_GT(rows.size(), 10u);
   const double e0 = s["e0"].get<double>();
+  EXPECT_EQ(rows.front()["axial_strain"], 0.0);
+  // (The moving plate's normal dashpot adds to the seated springs' force.)
+  EXPECT_GT(rows.front()["axial_stress"].get<double>(), 0.5 * dep["plate_stress"].get<double>());
   double peak = 0;
   for (const auto& row : rows) {
     const double eps = row["axial_strain"].get<double>();
