@@ -114,9 +114,16 @@ void add_mould(World& w, double diameter) {
 
 // --- deposition -------------------------------------------------------------
 
-// The seating plate's stress must be within this fraction of seating_stress,
-// with the sample at rest, for the sample to count as seated.
+// The seating plate's stress must be within this fraction of seating_stress
+// for the sample to count as seated.
 constexpr double kSeatingTolerance = 0.05;
+// With a seating plate, the kinetic energy need only fall below this multiple
+// of the rest threshold: first for the plate to come down (the shells have
+// landed; the plate's settling does the rest), then, with the plate held, for
+// the sample to count as seated. A packing under a plate creeps (its shells
+// keep sliding by micrometres), so stillness there is the plate's: it must
+// also move slower than the rest criterion's speed.
+constexpr double kSeatedEnergyFactor = 10;
 
 class DepositionDriver : public RunDriver {
  public:
@@ -135,6 +142,9 @@ class DepositionDriver : public RunDriver {
     top0_ = packing_top(w);
     threshold_ = d.rest_kinetic_energy * w.cluster_count() * cluster_mass *
                  std::max(1e-12, d.gravity.norm()) * spec.shell.outer_radius;
+    // The speed a shell has at the rest criterion's energy per shell (m/s).
+    rest_speed_ = std::sqrt(2 * d.rest_kinetic_energy * std::max(1e-12, d.gravity.norm()) *
+                            spec.shell.outer_radius);
   }
   const std::vector<std::string>& names() const override { return names_; }
   const std::vector<std::string>& units() const override { return units_; }
@@ -165,9 +175,10 @@ class DepositionDriver : public RunDriver {
     return r;
   }
   void observe(const World& w) override {
-    bool quiet = w.kinetic_energy() < threshold_;
+    bool quiet = w.kinetic_energy() < (seating() ? kSeatedEnergyFactor : 1.0) * threshold_;
     if (seated_phase())
-      quiet = quiet && std::abs(plate_stress(w) / d_.seating_stress - 1) <= kSeatingTolerance;
+      quiet = quiet && std::abs(plate_stress(w) / d_.seating_stress - 1) <= kSeatingTolerance &&
+              std::abs(w.walls()[kTop].velocity.z()) <= rest_speed_;
     if (quiet) {
       if (rest_since_ < 0) rest_since_ = w.time();
     } else {
@@ -264,6 +275,7 @@ class DepositionDriver : public RunDriver {
   SampleVolumes vol_;
   std::vector<std::string> names_, units_;
   double threshold_ = 0;
+  double rest_speed_ = 0;
   double top0_ = 0;  // initial top of the shells (m)
   double rest_since_ = -1;
   std::int32_t phase_ = kFalling;
