@@ -28,7 +28,8 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C)
-find_package(GTest REQUIRED)
+# GoogleTest only for the tests: serving (scripts/run.sh) builds without it.
+find_package(GTest)
 
 find_package(Threads REQUIRED)
 
@@ -51,5 +52,9 @@ foreach(dir server client)
 endforeach()
 
 enable_testing()
-add_subdirectory(tests)
+if(GTest_FOUND)
+  add_subdirectory(tests)
+else()
+  message(STATUS "GoogleTest not found: the tests are not built (scripts/test.sh installs it)")
+endif()
 add_subdirectory(bench)

@@ -1,15 +1,23 @@
 #!/usr/bin/env bash
 # Installs the Debian packages tube-dem needs, only those missing. Idempotent;
-# sourced or run by scripts/run.sh and scripts/test.sh.
+# run by scripts/run.sh (--serve: what building and serving need) and by
+# scripts/test.sh (everything, the test suite's tools included).
+# Usage: scripts/deps.sh [--serve]
 set -euo pipefail
 
 packages=(
   build-essential cmake ninja-build git pkg-config
   libeigen3-dev libhdf5-dev nlohmann-json3-dev libvalijson-dev
-  libcpp-httplib-dev libsqlite3-dev libgtest-dev
-  curl jq   # the curl walk-through tests (tests/curl/) and the README examples
-  chromium  # the web page's end-to-end tests (tests/web/, driven by playwright-core)
+  libcpp-httplib-dev libsqlite3-dev
+  curl      # the README's examples
 )
+if [ "${1:-}" != "--serve" ]; then
+  packages+=(
+    libgtest-dev
+    jq        # the curl walk-through tests (tests/curl/)
+    chromium  # the web page's end-to-end tests (tests/web/, driven by playwright-core)
+  )
+fi
 # npm: the build vendors the web page's libraries with it (server/web/web.cmake),
 # the server tests validate the OpenAPI document and the web tests drive Chromium
 # with npm packages. Only when no npm is on the PATH (a Node.js install that bundles

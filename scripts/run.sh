@@ -6,8 +6,9 @@
 # (the engine CLI alone: build/bin/dem run SPEC.json --out DIR; see README.md)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/deps.sh
+bash scripts/deps.sh --serve
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DTUBE_SERVICE=ON
-cmake --build build -j "$(nproc)"
+# Only what serving needs: the engine, the server (with its web page) and the client.
+cmake --build build -j "$(nproc)" --target dem dem-server demctl
 # Defaults first: options given on the command line come later and win.
 exec ./build/bin/dem-server --host 127.0.0.1 --port 8080 --data data/server "$@"

@@ -13,6 +13,9 @@ set(TUBE_WEB_SRC ${CMAKE_CURRENT_SOURCE_DIR}/web)
 set(TUBE_WEB_OUT ${CMAKE_BINARY_DIR}/share/tube-dem/web)
 set(TUBE_WEB_NPM ${CMAKE_BINARY_DIR}/web-npm)
 set(TUBE_WEB_STAMP ${TUBE_WEB_NPM}/vendor.stamp)
+# The command below runs in this folder: Makefile generators `cd` into it before
+# its first step, so it must exist from configure time on.
+file(MAKE_DIRECTORY ${TUBE_WEB_NPM})
 
 add_custom_command(
   OUTPUT ${TUBE_WEB_STAMP}
