@@ -352,7 +352,8 @@ class SemanticChecks {
     }
   }
 
-  // Each listed body exists in /bodies, is not driven, and is in no other cluster
+  // Each listed body exists in /bodies and is in no other cluster (a driven body
+  // may be bonded: its bonds carry force like any other, recorded as its reaction)
   // (a body listed twice in one cluster is the schema's uniqueItems).
   void check_clusters() {
     const json* clusters = child(doc_, "clusters");
@@ -380,11 +381,6 @@ class SemanticChecks {
         if (const auto [it, fresh] = first_listing.emplace(b, at); !fresh) {
           add(at, "body " + std::to_string(b) + " is already in a cluster (" + it->second +
                       "): a body belongs to at most one cluster");
-        }
-        const json* driven = child((*bodies)[static_cast<std::size_t>(b)], "driven");
-        if (driven && driven->is_boolean() && driven->get<bool>()) {
-          add(at, "body " + std::to_string(b) + " is driven (/bodies/" + std::to_string(b) +
-                      "/driven): a driven body cannot be bonded into a cluster");
         }
       }
     }

@@ -128,14 +128,14 @@ TEST(SpecShells, BodyTwiceInOneCluster) {
   EXPECT_EQ(e->issues().size(), 1u) << dump(e);  // not also "in two clusters"
 }
 
-TEST(SpecShells, DrivenBodyCannotBeInACluster) {
+TEST(SpecShells, DrivenBodyMayBeInACluster) {
   json doc = spheres(3);
   doc["bodies"][2]["driven"] = true;
   doc["clusters"] = {{{"bodies", {1, 2}}}};
-  const auto e = error_of(doc);
-  EXPECT_ISSUE(e, "/clusters/0/bodies/1", "body 2 is driven (/bodies/2/driven)");
-  ASSERT_TRUE(e);
-  EXPECT_EQ(e->issues().size(), 1u) << dump(e);
+  // A pull test of a glued pair (tests/integration/bond_calibration_cli_test.cpp).
+  const RunSpec spec = parse_spec(doc.dump());
+  ASSERT_EQ(spec.scene.clusters.size(), 1u);
+  EXPECT_TRUE(spec.scene.bodies[2].driven);
 }
 
 TEST(SpecShells, ClusterShape) {
