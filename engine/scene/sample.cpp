@@ -338,6 +338,7 @@ WorldSettings deposition_settings(const RunSpec& spec, const DepositionSpec& d) 
   WorldSettings ws = world_settings(spec);
   ws.gravity = d.gravity;
   ws.friction = d.friction;
+  ws.wall_friction = d.wall_friction;
   // Falling shells: list rebuilds dominate the cost; a wider skin makes them
   // rarer (measured on sample 6: 4.4x fewer, 1.6x faster overall at r).
   if (!spec.contact.neighbor_skin) ws.neighbor_skin = spec.shell.rounding_radius;
@@ -617,6 +618,7 @@ SampleScene build_oedometer(const RunSpec& spec, std::ostream& log) {
   // The compression's skin (an inline deposition ran with its own, wider one).
   w.set_neighbor_skin(spec.contact.neighbor_skin.value_or(0.2 * spec.shell.rounding_radius));
   w.settings().friction = o.friction;
+  w.settings().wall_friction = spec.contact.wall_friction;  // an inline deposition had its own
   w.settings().bonds_breakable = true;
   w.wall(kTop).velocity = Vec3(0, 0, -o.plate_velocity);
   // The compression's time step: the bonded rings are elastic again. (No

@@ -694,6 +694,7 @@ DepositionSpec to_deposition(const json& d, const Vec3& gravity) {
     out.clusters = d.at("clusters").get<int>();
   }
   out.friction = d.at("friction").get<double>();
+  out.wall_friction = d.at("wall_friction").get<double>();
   out.initial_speed = d.at("initial_speed").get<double>();
   out.rest_kinetic_energy = d.at("rest_kinetic_energy").get<double>();
   out.rest_time = d.at("rest_time").get<double>();
@@ -805,6 +806,15 @@ RunSpec parse_spec(const json& doc) {
     const json::json_pointer c = ptr / "clusters", m = ptr / "mould_diameter";
     if (!doc.contains(c)) g["clusters"] = kPresets[p - 1].second;
     if (!doc.contains(m)) g["mould_diameter"] = kPresets[p - 1].first;
+  }
+  // The deposition's wall friction defaults to its shell friction (one friction
+  // coefficient for the whole deposition, paper section 3.1): filled in here so
+  // that the resolved spec says what runs.
+  for (const char* at : {"/deposition", "/oedometer/sample/deposition"}) {
+    const json::json_pointer ptr(at);
+    if (!resolved.contains(ptr) || !resolved.at(ptr).is_object()) continue;
+    json& g = resolved.at(ptr);
+    if (!g.contains("wall_friction") && g.contains("friction")) g["wall_friction"] = g["friction"];
   }
 
   std::vector<SpecIssue> issues;
