@@ -116,6 +116,15 @@ int serve(const ServerConfig& cfg) {
   }
   ServerConfig c = cfg;
   c.data_dir = fs::absolute(cfg.data_dir).string();
+  if (!c.run_dir.empty()) {
+    try {
+      fs::create_directories(c.run_dir);
+      c.run_dir = fs::absolute(c.run_dir).string();
+    } catch (const std::exception& e) {
+      std::cerr << "dem-server: cannot use the run folder " << c.run_dir << ": " << e.what() << "\n";
+      return 1;
+    }
+  }
 
   std::unique_ptr<Store> store;
   try {
@@ -139,7 +148,14 @@ int serve(const ServerConfig& cfg) {
 
   EventHub hub;
   Metrics metrics;
-  Executor exec(*store, hub, c, engine);
+  std::unique_ptr<Executor> executor;
+  try {
+    executor = std::make_unique<Executor>(*store, hub, c, engine);
+  } catch (const std::exception& e) {
+    std::cerr << "dem-server: " << e.what() << "\n";
+    return 2;
+  }
+  Executor& exec = *executor;
   try {
     exec.recover();
   } catch (const std::exception& e) {
@@ -163,12 +179,14 @@ int serve(const ServerConfig& cfg) {
     sigwait(&stop_signals, &sig);
     signalled = true;
     std::cerr << "dem-server: " << (sig == SIGTERM ? "SIGTERM" : "SIGINT")
-              << ": stopping (running runs are checkpointed and resume at the next start)\n";
+              << (c.launcher == "slurm" ? ": stopping (Slurm jobs go on; the next start re-attaches to them)\n"
+                                        : ": stopping (running runs are checkpointed and resume at the next start)\n");
     hub.shutdown();
     svr.stop();
   });
   std::cerr << "dem-server: listening on http://" << c.host << ":" << c.port << " (data " << c.data_dir
-            << ", engine " << info.version << ", " << c.workers << " worker(s), "
+            << ", engine " << info.version << ", "
+            << (c.launcher == "slurm" ? std::string("launcher slurm") : std::to_string(c.workers) + " worker(s)") << ", "
             << (store->token_count() ? "tokens required" : "no tokens: owner 'local'") << ")\n";
   svr.listen_after_bind();
   hub.shutdown();

@@ -27,6 +27,14 @@ struct ServerConfig {
   int max_attempts = 3;                  // child starts of one run before it is failed
   double batch_seconds = 0.5;            // NDJSON -> SQLite transaction cadence
   std::size_t batch_rows = 500;
+  // Launchers (server/launcher.hpp).
+  std::string launcher = "local";        // "local" (child processes) | "slurm" (sbatch jobs)
+  std::string run_dir;                   // the run folders (<run_dir>/<id>/); "" = <data>/runs
+  std::string slurm_partition;           // sbatch --partition; "" = the cluster's default
+  std::string slurm_account;             // sbatch --account; "" = the user's default
+  std::vector<std::string> slurm_extra;  // more sbatch options (--slurm-extra, split at spaces)
+  double slurm_poll = 2;                 // s between squeue calls
+  double slurm_settle = 10;              // s to wait for an ended job's exit file (shared filesystems)
 };
 
 // Parses the options of `dem-server [serve]`. Throws std::invalid_argument with a

@@ -2,114 +2,44 @@
 
 #include <fcntl.h>
 #include <poll.h>
-#include <signal.h>
-#include <sys/prctl.h>
+#include <sys/eventfd.h>
 #include <sys/stat.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cerrno>
-#include <chrono>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
-#include <sstream>
+#include <set>
 
 #include <nlohmann/json.hpp>
 
 #include "ids.hpp"
-
-extern char** environ;
+#include "local_launcher.hpp"
 
 namespace tube::server {
 
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
-
-namespace {
-
-// Writes `text` to `path` atomically (temporary name, fsync, rename).
-void write_file_atomic(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.string() + ".tmp";
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw std::runtime_error("cannot write " + tmp.string() + ": " + std::strerror(errno));
-  std::size_t off = 0;
-  while (off < text.size()) {
-    const ssize_t n = ::write(fd, text.data() + off, text.size() - off);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      ::close(fd);
-      throw std::runtime_error("cannot write " + tmp.string() + ": " + std::strerror(errno));
-    }
-    off += static_cast<std::size_t>(n);
-  }
-  ::fsync(fd);
-  ::close(fd);
-  fs::rename(tmp, path);
-}
-
-// The last lines of the run's log written since byte `from`: the reason a child
-// failed, in its own words.
-std::string log_tail(const fs::path& log, std::uintmax_t from, std::size_t max_bytes = 3000) {
-  std::error_code ec;
-  const std::uintmax_t size = fs::file_size(log, ec);
-  if (ec || size <= from) return "";
-  const std::uintmax_t start = std::max<std::uintmax_t>(from, size > max_bytes ? size - max_bytes : 0);
-  std::ifstream in(log, std::ios::binary);
-  in.seekg(static_cast<std::streamoff>(start));
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (start > from) {
-    const auto nl = text.find('\n');
-    if (nl != std::string::npos) text = "..." + text.substr(nl);
-  }
-  while (!text.empty() && (text.back() == '\n' || text.back() == '\r')) text.pop_back();
-  return text;
-}
-
-std::string describe_status(int status) {
-  if (WIFEXITED(status)) return "exit code " + std::to_string(WEXITSTATUS(status));
-  if (WIFSIGNALED(status)) return std::string("killed by signal ") + std::to_string(WTERMSIG(status)) + " (" +
-                                  strsignal(WTERMSIG(status)) + ")";
-  return "status " + std::to_string(status);
-}
-
-std::int64_t status_code(int status) {
-  if (WIFEXITED(status)) return WEXITSTATUS(status);
-  if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
-  return -1;
-}
-
-// A child of an earlier server that is still alive (it missed its death signal, or
-// is finishing it) would write the same run directory as the new child: kill its
-// process group and wait until it is gone. The pid is only trusted when that process
-// is the engine working on this directory.
-void kill_survivor(const fs::path& dir) {
-  std::ifstream pf(dir / "child.pid");
-  pid_t pid = 0;
-  if (!(pf >> pid) || pid <= 1) return;
-  std::ifstream cf("/proc/" + std::to_string(pid) + "/cmdline", std::ios::binary);
-  std::string cmd((std::istreambuf_iterator<char>(cf)), std::istreambuf_iterator<char>());
-  if (cmd.find(dir.string()) == std::string::npos) return;
-  ::kill(-pid, SIGKILL);
-  ::kill(pid, SIGKILL);
-  for (int k = 0; k < 200 && ::kill(pid, 0) == 0; ++k) {
-    std::ifstream st("/proc/" + std::to_string(pid) + "/stat");
-    std::string s((std::istreambuf_iterator<char>(st)), std::istreambuf_iterator<char>());
-    const auto rp = s.rfind(')');
-    if (rp != std::string::npos && rp + 2 < s.size() && s[rp + 2] == 'Z') break;  // a zombie: dead
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-}
-
-}  // namespace
 
 Executor::Executor(Store& store, EventHub& hub, const ServerConfig& cfg, std::string engine_path)
-    : store_(store), hub_(hub), cfg_(cfg), engine_(std::move(engine_path)) {}
+    : Executor(store, hub, cfg, std::move(engine_path), make_launcher(cfg)) {}
 
-Executor::~Executor() { stop(); }
+Executor::Executor(Store& store, EventHub& hub, const ServerConfig& cfg, std::string engine_path,
+                   std::unique_ptr<Launcher> launcher)
+    : store_(store), hub_(hub), cfg_(cfg), engine_(std::move(engine_path)), launcher_(std::move(launcher)) {
+  wake_fd_ = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+  if (wake_fd_ < 0) throw std::runtime_error(std::string("eventfd failed: ") + std::strerror(errno));
+}
 
-std::string Executor::run_dir(const std::string& id) const { return (fs::path(cfg_.data_dir) / "runs" / id).string(); }
+Executor::~Executor() {
+  stop();
+  ::close(wake_fd_);
+}
+
+std::string Executor::run_dir(const std::string& id) const {
+  const fs::path root = cfg_.run_dir.empty() ? fs::path(cfg_.data_dir) / "runs" : fs::path(cfg_.run_dir);
+  return (root / id).string();
+}
 
 void Executor::publish_state(const std::string& id, const std::string& state, const std::string& extra) {
   nlohmann::json j = {{"id", id}, {"state", state}};
@@ -117,15 +47,72 @@ void Executor::publish_state(const std::string& id, const std::string& state, co
   hub_.publish(id, "state", j.dump(), is_final_state(state));
 }
 
+Attempt Executor::make_attempt(const RunRecord& rec, bool resume) const {
+  Attempt a;
+  a.run_id = rec.id;
+  a.number = rec.attempts;
+  a.threads = rec.threads;
+  a.resume = resume;
+  a.dir = run_dir(rec.id);
+  a.argv = {engine_, "run", (a.dir / "spec.json").string(), "--out", a.dir.string(),
+            "--run-id", rec.id, "--threads", std::to_string(rec.threads),
+            "--checkpoint-every", std::to_string(cfg_.checkpoint_every)};
+  if (resume) a.argv.push_back("--resume");
+  return a;
+}
+
+std::unique_ptr<NdjsonIngest> Executor::make_ingest(const std::string& id, std::vector<std::string> columns,
+                                                    bool truncate, std::int64_t offset, bool track) {
+  NdjsonIngest::Options o;
+  o.columns = std::move(columns);
+  o.truncate_at_first_record = truncate;
+  o.start_offset = offset;
+  o.track_offset = track;
+  o.batch_rows = cfg_.batch_rows;
+  o.batch_seconds = cfg_.batch_seconds;
+  return std::make_unique<NdjsonIngest>(
+      std::move(o), [this, id](const RunBatch& b) { store_.apply_batch(id, b); },
+      [this, id](const std::string& event, const std::string& data) { hub_.publish(id, event, data); });
+}
+
 void Executor::recover() {
+  std::set<std::string> followed;
+  const std::vector<RunRecord> with_jobs = store_.runs_with_slurm_jobs();
+  if (!launcher_->reattaches()) {
+    if (!with_jobs.empty())
+      throw std::runtime_error(std::to_string(with_jobs.size()) + " run(s) are held by Slurm jobs (run " +
+                               with_jobs.front().id + ": job " + *with_jobs.front().slurm_job_id +
+                               "); start dem-server with --launcher slurm to follow them");
+  } else {
+    for (const RunRecord& rec : with_jobs) {
+      adopt(rec);
+      followed.insert(rec.id);
+    }
+    // A job submitted just before a crash, whose id never reached the store, would
+    // write a run folder beside the run's next job: end it.
+    for (const auto& [run, handle] : launcher_->live_attempts()) {
+      const auto it = active_.find(run);
+      if (it != active_.end() && it->second->handle == handle) continue;
+      if (!looks_like_run_id(run) || !store_.get_run(run)) continue;  // not one of this server's runs
+      std::cerr << "dem-server: run " << run << ": canceling " << launcher_->name() << " job " << handle
+                << ", which this server does not follow (submitted before a crash)\n";
+      launcher_->stop(handle, true);
+    }
+  }
   for (const std::string& id : store_.ids_in_state("running")) {
+    if (followed.count(id)) continue;
     const fs::path dir = run_dir(id);
-    kill_survivor(dir);
+    kill_local_survivor(dir);
     const auto rec = store_.get_run(id);
     if (!rec) continue;
     const std::string now = now_rfc3339();
     if (fs::exists(dir / "result.h5") && rec->summary) {
       store_.finish(id, "succeeded", rec->summary, std::nullopt, 0, now);
+      continue;
+    }
+    if (rec->cancel_requested) {
+      store_.finish(id, "canceled", std::nullopt, "canceled (the server stopped before the run did)", std::nullopt,
+                    now);
       continue;
     }
     if (rec->attempts >= cfg_.max_attempts) {
@@ -142,27 +129,58 @@ void Executor::recover() {
   }
 }
 
+void Executor::adopt(const RunRecord& rec) {
+  auto a = std::make_unique<Active>();
+  a->rec = rec;
+  a->attempt = make_attempt(rec, rec.resume);
+  a->handle = *rec.slurm_job_id;
+  a->phase = rec.state == "running" ? AttemptState::Phase::running : AttemptState::Phase::queued;
+  a->ran = rec.state == "running";
+  a->reason = rec.queue_reason.value_or("");
+  a->cancel = rec.cancel_requested;
+  a->file = launcher_->output_file(a->attempt);
+  a->file_pos = rec.output_offset;
+  // The stored rows end where the stored offset does; a resumed attempt whose first
+  // record is not stored yet still has its repeated records to drop.
+  a->ingest = make_ingest(rec.id, nlohmann::json::parse(rec.history_columns).get<std::vector<std::string>>(),
+                          rec.resume && rec.output_records == 0, rec.output_offset, true);
+  launcher_->adopt(a->handle, a->attempt);
+  std::cerr << "dem-server: run " << rec.id << ": re-attached to " << launcher_->name() << " job " << a->handle
+            << " (" << rec.state << ", " << rec.output_offset << " bytes of its output stored)\n";
+  active_[rec.id] = std::move(a);
+}
+
 void Executor::start() {
   std::lock_guard lock(m_);
   stopping_ = false;
-  for (int k = 0; k < cfg_.workers; ++k) workers_.emplace_back([this] { worker_loop(); });
+  if (!thread_.joinable()) thread_ = std::thread([this] { loop(); });
 }
 
-void Executor::notify() { cv_.notify_all(); }
+void Executor::notify() {
+  const std::uint64_t one = 1;
+  if (::write(wake_fd_, &one, sizeof one) < 0) {
+    // Full counter: the loop is being woken anyway.
+  }
+}
 
 int Executor::running() {
   std::lock_guard lock(m_);
-  return static_cast<int>(active_.size());
+  int n = 0;
+  for (const auto& [id, a] : active_) n += a->phase == AttemptState::Phase::running ? 1 : 0;
+  return n;
 }
 
 CancelResult Executor::cancel(const std::string& id) {
   std::lock_guard lock(m_);
-  // Under m_: a worker claims a run and registers it in active_ in one critical
+  // Under m_: the loop claims a run and registers it in active_ in one critical
   // section, so a run is either still queued in the store or visible here.
   auto it = active_.find(id);
   if (it != active_.end()) {
-    it->second.cancel = true;
-    if (it->second.pid > 0) ::kill(-it->second.pid, SIGTERM);
+    it->second->cancel = true;
+    // Kept with the run: a server that dies before the run has stopped does not
+    // start it again (local), or goes on canceling its job (Slurm).
+    store_.request_cancel(id);
+    notify();
     return CancelResult::canceling;
   }
   if (store_.cancel_if_queued(id, now_rfc3339(), "canceled before it started")) {
@@ -175,59 +193,114 @@ CancelResult Executor::cancel(const std::string& id) {
 }
 
 void Executor::stop() {
-  std::vector<std::thread> workers;
   {
     std::lock_guard lock(m_);
     stopping_ = true;
-    for (auto& [id, a] : active_)
-      if (a.pid > 0) ::kill(-a.pid, SIGTERM);
-    workers.swap(workers_);
   }
-  cv_.notify_all();
-  for (auto& t : workers) t.join();
+  notify();
+  if (thread_.joinable()) thread_.join();
 }
 
-void Executor::worker_loop() {
+void Executor::erase(const std::string& id) {
+  std::lock_guard lock(m_);
+  active_.erase(id);
+}
+
+void Executor::loop() {
   for (;;) {
-    std::optional<RunRecord> rec;
+    bool stopping = false;
     {
-      std::unique_lock lock(m_);
-      if (stopping_) return;
+      std::lock_guard lock(m_);
+      stopping = stopping_;
+    }
+    if (stopping && launcher_->reattaches()) {
+      // The jobs go on without us: store what has been read, the next server reads on.
+      for (auto& [id, a] : active_) {
+        try {
+          read_output(*a, std::size_t(1) << 30);
+          a->ingest->flush();
+        } catch (const std::exception& e) {
+          std::cerr << "dem-server: run " << id << ": " << e.what() << "\n";
+        }
+      }
+      return;
+    }
+    if (stopping && active_.empty()) return;
+    if (!stopping) launch_new();
+    wait_for_output(active_.empty() ? 2000 : 200);
+    for (auto& [id, a] : active_) {
       try {
-        rec = store_.claim_next_queued(now_rfc3339());
+        read_output(*a, std::size_t(1) << 20);
+        a->ingest->tick();
+      } catch (const std::exception& e) {
+        std::cerr << "dem-server: run " << id << ": cannot store its output: " << e.what() << "\n";
+      }
+    }
+    if (Clock::now() >= next_poll_) poll_states();
+    for (auto& [id, a] : active_) escalate(*a, stopping);
+  }
+}
+
+void Executor::launch_new() {
+  const int cap = launcher_->capacity();
+  // Slurm takes any number, but each sbatch takes a moment: a few per round, so
+  // that the running runs' output is read in between.
+  for (int round = 0; round < 16; ++round) {
+    if (Clock::now() < launch_pause_until_) return;
+    Active* a = nullptr;
+    {
+      std::lock_guard lock(m_);
+      if (stopping_) return;
+      if (cap > 0 && static_cast<int>(active_.size()) >= cap) return;
+      std::optional<RunRecord> rec;
+      try {
+        rec = launcher_->reattaches() ? store_.claim_next_unsubmitted() : store_.claim_next_queued(now_rfc3339());
       } catch (const std::exception& e) {
         std::cerr << "dem-server: cannot read the queue: " << e.what() << "\n";
       }
-      if (!rec) {
-        // Woken by notify(); the timeout is only a safety net.
-        cv_.wait_for(lock, std::chrono::seconds(2));
-        continue;
-      }
-      active_[rec->id] = Active{};
+      if (!rec) return;
+      auto act = std::make_unique<Active>();
+      act->rec = *rec;
+      a = act.get();
+      active_[rec->id] = std::move(act);
     }
     try {
-      execute(*rec);
+      launch(*a);
+    } catch (const LaunchError& e) {
+      const std::string id = a->rec.id;
+      if (e.transient) {
+        // The scheduler cannot be reached now: the run waits, this start not counted.
+        store_.uncount_attempt(id);
+        store_.mark_waiting(id, std::string("not submitted yet (") + e.what() + "); retrying");
+        launch_pause_until_ = Clock::now() + std::chrono::seconds(30);
+        std::cerr << "dem-server: run " << id << ": " << e.what() << "; retrying in 30 s\n";
+        erase(id);
+        return;
+      }
+      store_.finish(id, "failed", std::nullopt, std::string("dem-server could not run it: ") + e.what(), std::nullopt,
+                    now_rfc3339());
+      publish_state(id, "failed");
+      erase(id);
     } catch (const std::exception& e) {
       // Whatever went wrong, the run must not stay `running`.
+      const std::string id = a->rec.id;
       try {
-        store_.finish(rec->id, "failed", std::nullopt, std::string("dem-server could not run it: ") + e.what(),
+        store_.finish(id, "failed", std::nullopt, std::string("dem-server could not run it: ") + e.what(),
                       std::nullopt, now_rfc3339());
-        publish_state(rec->id, "failed");
+        publish_state(id, "failed");
       } catch (const std::exception& e2) {
-        std::cerr << "dem-server: run " << rec->id << ": " << e.what() << "; then " << e2.what() << "\n";
+        std::cerr << "dem-server: run " << id << ": " << e.what() << "; then " << e2.what() << "\n";
       }
+      erase(id);
     }
-    std::lock_guard lock(m_);
-    active_.erase(rec->id);
   }
 }
 
-void Executor::execute(const RunRecord& rec) {
+void Executor::launch(Active& a) {
+  const RunRecord& rec = a.rec;
   const fs::path dir = run_dir(rec.id);
   fs::create_directories(dir);
-  const fs::path spec_path = dir / "spec.json";
-  const fs::path log_path = dir / "log";
-  write_file_atomic(spec_path, rec.engine_spec);
+  write_file_atomic(dir / "spec.json", rec.engine_spec);
   const bool resume = rec.resume && fs::exists(dir / "checkpoint");
   if (!resume) {
     // A fresh start: nothing of an earlier attempt may mix into this one.
@@ -236,221 +309,185 @@ void Executor::execute(const RunRecord& rec) {
     fs::remove(dir / "result.h5", ec);
     if (rec.resume) store_.reset_outputs(rec.id);
   }
-
-  const int log_fd = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
-  if (log_fd < 0) throw std::runtime_error("cannot open " + log_path.string() + ": " + std::strerror(errno));
-  std::error_code ec;
-  const std::uintmax_t log_start = fs::exists(log_path) ? fs::file_size(log_path, ec) : 0;
+  a.attempt = make_attempt(rec, resume);
+  const bool slurm = launcher_->reattaches();
+  const fs::path log_path = dir / "log";
   {
+    const int log_fd = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+    if (log_fd < 0) throw std::runtime_error("cannot open " + log_path.string() + ": " + std::strerror(errno));
+    std::error_code ec;
+    a.log_start = fs::file_size(log_path, ec);
     const std::string head = "--- dem-server " + now_rfc3339() + ": attempt " + std::to_string(rec.attempts) +
-                             (resume ? ", resuming from the checkpoint" : "") + ", " +
-                             std::to_string(rec.threads) + " thread(s)\n";
+                             (resume ? ", resuming from the checkpoint" : "") + ", " + std::to_string(rec.threads) +
+                             " thread(s)" + (slurm ? ", submitted to Slurm" : "") + "\n";
     if (::write(log_fd, head.data(), head.size()) < 0) {
       // The log is informative only; the run goes on without its header.
     }
-  }
-
-  // Everything the child needs is built before fork(): after it, only
-  // async-signal-safe calls until exec.
-  std::vector<std::string> args = {engine_, "run", spec_path.string(), "--out", dir.string(),
-                                   "--run-id", rec.id, "--threads", std::to_string(rec.threads),
-                                   "--checkpoint-every", std::to_string(cfg_.checkpoint_every)};
-  if (resume) args.push_back("--resume");
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  std::vector<std::string> env;
-  for (char** e = environ; *e; ++e)
-    if (std::strncmp(*e, "OMP_NUM_THREADS=", 16) != 0) env.emplace_back(*e);
-  env.push_back("OMP_NUM_THREADS=" + std::to_string(rec.threads));
-  std::vector<char*> envp;
-  for (auto& e : env) envp.push_back(e.data());
-  envp.push_back(nullptr);
-
-  int out_pipe[2];
-  if (::pipe2(out_pipe, O_CLOEXEC) != 0) {
     ::close(log_fd);
-    throw std::runtime_error(std::string("pipe failed: ") + std::strerror(errno));
   }
-  const int devnull = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
-  const pid_t parent = ::getpid();
-  const pid_t pid = ::fork();
-  if (pid < 0) {
-    ::close(log_fd), ::close(out_pipe[0]), ::close(out_pipe[1]), ::close(devnull);
-    throw std::runtime_error(std::string("fork failed: ") + std::strerror(errno));
+  a.ingest = make_ingest(rec.id,
+                         resume ? nlohmann::json::parse(rec.history_columns).get<std::vector<std::string>>()
+                                : std::vector<std::string>{},
+                         resume, 0, slurm);
+  const std::string handle = launcher_->start(a.attempt);
+  if (slurm) {
+    store_.set_slurm_job(rec.id, handle);
+    a.file = launcher_->output_file(a.attempt);
+    a.reason = "submitted";
+    std::lock_guard lock(m_);
+    a.handle = handle;
+    a.phase = AttemptState::Phase::queued;
+  } else {
+    if (rec.launcher != launcher_->name()) store_.set_launcher(rec.id, launcher_->name());
+    a.fd = launcher_->output_fd(handle);
+    std::lock_guard lock(m_);
+    a.handle = handle;
+    a.phase = AttemptState::Phase::running;
+    a.ran = true;
   }
-  if (pid == 0) {
-    ::setpgid(0, 0);  // its own group: cancel signals reach the whole run
-    // Dies with the server's worker thread (it outlives the child by design); the
-    // getppid check closes the race where the server died before prctl.
-    ::prctl(PR_SET_PDEATHSIG, SIGTERM);
-    if (::getppid() != parent) ::_exit(127);
-    ::dup2(devnull, 0);
-    ::dup2(out_pipe[1], 1);
-    ::dup2(log_fd, 2);
-    ::execve(argv[0], argv.data(), envp.data());
-    const char msg[] = "dem-server: cannot execute the engine binary\n";
-    if (::write(2, msg, sizeof msg - 1) < 0) {
+  if (slurm)
+    publish_state(rec.id, "queued", nlohmann::json({{"queue_reason", a.reason}, {"slurm_job_id", handle}}).dump());
+  else
+    publish_state(rec.id, "running");
+}
+
+void Executor::wait_for_output(int timeout_ms) {
+  std::vector<pollfd> fds = {{wake_fd_, POLLIN, 0}};
+  for (const auto& [id, a] : active_)
+    if (a->fd >= 0 && !a->eof) fds.push_back({a->fd, POLLIN, 0});
+  if (::poll(fds.data(), fds.size(), timeout_ms) > 0 && (fds[0].revents & POLLIN)) {
+    std::uint64_t n = 0;
+    if (::read(wake_fd_, &n, sizeof n) < 0) {
+      // EAGAIN: someone else drained it.
     }
-    ::_exit(127);
   }
-  ::setpgid(pid, pid);  // also here: whichever runs first, the group exists before any kill
-  ::close(out_pipe[1]);
-  ::close(devnull);
-  ::close(log_fd);
-  try {
-    write_file_atomic(dir / "child.pid", std::to_string(pid) + "\n");
-  } catch (...) {
+}
+
+void Executor::read_output(Active& a, std::size_t max_bytes) {
+  if (!a.ingest) return;
+  char chunk[65536];
+  std::size_t total = 0;
+  if (a.fd >= 0) {
+    while (!a.eof && total < max_bytes) {
+      const ssize_t n = ::read(a.fd, chunk, sizeof chunk);
+      if (n > 0) {
+        a.ingest->feed(std::string_view(chunk, static_cast<std::size_t>(n)));
+        total += static_cast<std::size_t>(n);
+      } else if (n == 0) {
+        a.eof = true;  // the child closed stdout (it exited)
+      } else if (errno == EINTR) {
+        continue;
+      } else {
+        if (errno != EAGAIN) a.eof = true;
+        break;
+      }
+    }
+  } else if (!a.file.empty()) {
+    // Opened afresh each time: on a shared filesystem, open is when another node's
+    // writes become visible (close-to-open consistency).
+    const int fd = ::open(a.file.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) return;  // not started yet
+    struct stat st {};
+    if (::fstat(fd, &st) == 0 && st.st_size < a.file_pos)
+      std::cerr << "dem-server: run " << a.rec.id << ": " << a.file << " shrank (" << st.st_size << " < "
+                << a.file_pos << " bytes): the rows stored stay, the file is not read again\n";
+    while (total < max_bytes) {
+      const ssize_t n = ::pread(fd, chunk, sizeof chunk, a.file_pos);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) break;
+      a.ingest->feed(std::string_view(chunk, static_cast<std::size_t>(n)));
+      a.file_pos += n;
+      total += static_cast<std::size_t>(n);
+    }
+    ::close(fd);
   }
+}
+
+void Executor::poll_states() {
+  const double every = launcher_->poll_interval();
+  next_poll_ = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(every));
+  std::vector<std::string> ids, handles;
+  for (const auto& [id, a] : active_)
+    if (!a->handle.empty()) ids.push_back(id), handles.push_back(a->handle);
+  if (handles.empty()) return;
+  const std::vector<AttemptState> states = launcher_->poll(handles);
+  for (std::size_t k = 0; k < ids.size() && k < states.size(); ++k) {
+    Active& a = *active_.at(ids[k]);
+    const AttemptState& st = states[k];
+    try {
+      if (st.phase == AttemptState::Phase::ended) {
+        finish_attempt(a, st);
+        erase(ids[k]);
+      } else if (st.phase == AttemptState::Phase::running && a.phase != AttemptState::Phase::running) {
+        store_.mark_running(a.rec.id, now_rfc3339());
+        {
+          std::lock_guard lock(m_);
+          a.phase = AttemptState::Phase::running;
+          a.ran = true;
+        }
+        publish_state(a.rec.id, "running");
+      } else if (st.phase == AttemptState::Phase::queued &&
+                 (a.phase != AttemptState::Phase::queued || (!st.reason.empty() && st.reason != a.reason))) {
+        if (!st.reason.empty()) a.reason = st.reason;
+        store_.mark_waiting(a.rec.id, a.reason);
+        {
+          std::lock_guard lock(m_);
+          a.phase = AttemptState::Phase::queued;
+        }
+        publish_state(a.rec.id, "queued", nlohmann::json({{"queue_reason", a.reason}}).dump());
+      }
+    } catch (const std::exception& e) {
+      std::cerr << "dem-server: run " << ids[k] << ": " << e.what() << "\n";
+    }
+  }
+}
+
+void Executor::escalate(Active& a, bool stopping) {
+  if (a.handle.empty()) return;
+  bool cancel = false;
+  {
+    std::lock_guard lock(m_);
+    cancel = a.cancel;
+  }
+  if (!cancel && !stopping) return;
+  if (!a.term_sent) {
+    launcher_->stop(a.handle, false);
+    a.term_sent = true;
+    a.term_time = Clock::now();
+    next_poll_ = Clock::now() + std::chrono::milliseconds(300);
+  } else if (!a.kill_sent && Clock::now() - a.term_time > std::chrono::duration<double>(cfg_.cancel_grace)) {
+    launcher_->stop(a.handle, true);
+    a.kill_sent = true;
+    next_poll_ = Clock::now() + std::chrono::milliseconds(300);
+  }
+}
+
+void Executor::finish_attempt(Active& a, const AttemptState& st) {
+  const RunRecord& rec = a.rec;
+  const fs::path dir = run_dir(rec.id);
+  read_output(a, std::size_t(1) << 40);
+  a.ingest->finish();
+  launcher_->forget(a.handle);
   bool cancel = false, stopping = false;
   {
     std::lock_guard lock(m_);
-    active_[rec.id].pid = pid;
-    cancel = active_[rec.id].cancel;
+    cancel = a.cancel || rec.cancel_requested;
     stopping = stopping_;
   }
-  if (cancel || stopping) ::kill(-pid, SIGTERM);
-  publish_state(rec.id, "running");
-
-  // --- reading the child's NDJSON ---
-  nlohmann::ordered_json columns = nlohmann::ordered_json::parse(resume ? rec.history_columns : "[]");
-  std::vector<std::string> cols;
-  for (const auto& c : columns) cols.push_back(c.get<std::string>());
-  RunBatch batch;
-  std::optional<std::string> summary, error_message;
-  bool first_record = true;
-  auto last_flush = Clock::now();
-  std::string buf;
-  bool term_sent = cancel || stopping;
-  auto term_time = Clock::now();
-  bool kill_sent = false;
-
-  auto flush = [&] {
-    if (!batch.empty()) store_.apply_batch(rec.id, batch);
-    batch = RunBatch{};
-    last_flush = Clock::now();
-  };
-  auto handle_line = [&](const std::string& line) {
-    if (line.empty()) return;
-    nlohmann::ordered_json j;
-    try {
-      j = nlohmann::ordered_json::parse(line);
-    } catch (const std::exception&) {
-      return;  // not a record (the engine writes only JSON lines; be lenient)
-    }
-    if (!j.is_object() || !j.contains("type")) return;
-    const std::string type = j["type"].is_string() ? j["type"].get<std::string>() : "";
-    j.erase("type");
-    const std::int64_t step = j.contains("step") && j["step"].is_number() ? j["step"].get<std::int64_t>() : 0;
-    if ((type == "history" || type == "event") && first_record) {
-      first_record = false;
-      // A resumed child repeats every record after its checkpoint, in the same order
-      // and bits: what is stored from its first record's step on is replaced.
-      if (resume) batch.truncate_from_step = step;
-    }
-    if (type == "progress") {
-      batch.progress = j.value("fraction", 0.0);
-      batch.progress_detail = j.dump();
-      hub_.publish(rec.id, "progress", j.dump());
-    } else if (type == "history") {
-      bool changed = false;
-      for (auto it = j.begin(); it != j.end(); ++it) {
-        if (std::find(cols.begin(), cols.end(), it.key()) == cols.end()) {
-          cols.push_back(it.key());
-          changed = true;
-        }
-      }
-      std::string data = "[";
-      for (std::size_t k = 0; k < cols.size(); ++k) {
-        if (k) data += ',';
-        auto it = j.find(cols[k]);
-        data += (it == j.end() || !it->is_number()) ? "null" : it->dump();
-      }
-      data += ']';
-      batch.history.emplace_back(step, std::move(data));
-      if (changed) batch.history_columns = nlohmann::json(cols).dump();
-    } else if (type == "event") {
-      batch.events.emplace_back(step, j.dump());
-      hub_.publish(rec.id, "engine_event", j.dump());
-    } else if (type == "checkpoint") {
-      // Everything before this line precedes the checkpoint: commit it now, so
-      // a kill -9 of the server can only lose records the resumed child repeats
-      // (no gap in the stored history).
-      flush();
-    } else if (type == "summary") {
-      summary = j.dump();
-    } else if (type == "error") {
-      error_message = j.value("message", std::string("the engine reported an error"));
-      if (j.contains("where") && !j["where"].is_null()) *error_message += " (at " + j["where"].dump() + ")";
-    }
-    if (batch.history.size() + batch.events.size() >= cfg_.batch_rows) flush();
-  };
-
-  auto check_signals = [&] {
-    {
-      std::lock_guard lock(m_);
-      cancel = active_[rec.id].cancel;
-      stopping = stopping_;
-    }
-    if ((cancel || stopping) && !term_sent) {
-      ::kill(-pid, SIGTERM);
-      term_sent = true;
-      term_time = Clock::now();
-    }
-    if (term_sent && !kill_sent && Clock::now() - term_time > std::chrono::duration<double>(cfg_.cancel_grace)) {
-      ::kill(-pid, SIGKILL);
-      kill_sent = true;
-    }
-  };
-
-  char chunk[65536];
-  for (;;) {
-    pollfd p{out_pipe[0], POLLIN, 0};
-    const int r = ::poll(&p, 1, 200);
-    if (r > 0) {
-      const ssize_t n = ::read(out_pipe[0], chunk, sizeof chunk);
-      if (n == 0) break;  // EOF: the child closed stdout (it exited)
-      if (n < 0) {
-        if (errno == EINTR || errno == EAGAIN) continue;
-        break;
-      }
-      buf.append(chunk, static_cast<std::size_t>(n));
-      std::size_t start = 0, nl;
-      while ((nl = buf.find('\n', start)) != std::string::npos) {
-        handle_line(buf.substr(start, nl - start));
-        start = nl + 1;
-      }
-      buf.erase(0, start);
-    } else if (r < 0 && errno != EINTR) {
-      break;
-    }
-    if (Clock::now() - last_flush > std::chrono::duration<double>(cfg_.batch_seconds)) flush();
-    check_signals();
-  }
-  ::close(out_pipe[0]);
-  if (!buf.empty()) handle_line(buf);
-  int status = 0;
-  for (;;) {
-    const pid_t w = ::waitpid(pid, &status, WNOHANG);
-    if (w == pid) break;
-    if (w < 0 && errno != EINTR) break;
-    check_signals();
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  flush();
-  std::error_code rm;
-  fs::remove(dir / "child.pid", rm);
-
   const std::string now = now_rfc3339();
-  const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0 && summary && fs::exists(dir / "result.h5");
+  const std::optional<std::string>& summary = a.ingest->summary();
+  const std::optional<std::string>& error_message = a.ingest->error_message();
+  const std::string how = st.how + (st.how.empty() || st.reason.empty() ? "" : "; ") + st.reason;
+  const bool ok = st.exit_status && *st.exit_status == 0 && summary && fs::exists(dir / "result.h5");
   if (ok) {
     store_.finish(rec.id, "succeeded", summary, std::nullopt, 0, now);
     publish_state(rec.id, "succeeded");
   } else if (cancel) {
-    store_.finish(rec.id, "canceled", std::nullopt, "canceled while running (" + describe_status(status) + ")",
-                  status_code(status), now);
+    store_.finish(rec.id, "canceled", std::nullopt,
+                  a.ran ? "canceled while running (" + how + ")" : "canceled before it started (" + how + ")",
+                  st.exit_status, now);
     publish_state(rec.id, "canceled");
-  } else if (stopping) {
+  } else if (stopping && !launcher_->reattaches()) {
     // The server is stopping: the run is not the run's fault. Queued again, to resume
     // from its checkpoint when there is one; this start is not counted.
     const bool has_ckpt = fs::exists(dir / "checkpoint");
@@ -459,13 +496,27 @@ void Executor::execute(const RunRecord& rec) {
                             : "the server stopped before its first checkpoint; it starts again at the next start");
     store_.uncount_attempt(rec.id);
     publish_state(rec.id, "queued");
+  } else if (st.interrupted && rec.attempts < cfg_.max_attempts) {
+    // Ended by the system around the engine (a node failure, a preemption, the time
+    // limit, a kill): the run goes on from its checkpoint in a new attempt.
+    const bool has_ckpt = fs::exists(dir / "checkpoint");
+    const std::string note = how + "; " +
+                             (has_ckpt ? std::string("resumed from its checkpoint")
+                                       : std::string("started again (it had no checkpoint yet)"));
+    store_.requeue(rec.id, has_ckpt, note);
+    std::cerr << "dem-server: run " << rec.id << ": " << note << "\n";
+    publish_state(rec.id, "queued");
   } else {
-    std::string why = error_message ? *error_message : "the engine ended with " + describe_status(status);
-    if (error_message) why += " (" + describe_status(status) + ")";
-    if (WIFEXITED(status) && WEXITSTATUS(status) == 0) why = "the engine exited 0 without a summary or result.h5";
-    const std::string tail = log_tail(log_path, log_start);
+    std::string why = error_message ? *error_message : "the engine ended with " + (st.how.empty() ? "no exit status" : st.how);
+    if (error_message) why += " (" + st.how + ")";
+    if (st.exit_status && *st.exit_status == 0) why = "the engine exited 0 without a summary or result.h5";
+    if (!st.reason.empty()) why += "; " + st.reason;
+    if (st.interrupted)
+      why += "; interrupted " + std::to_string(rec.attempts) + " times (--max-attempts " +
+             std::to_string(cfg_.max_attempts) + "), not started again";
+    const std::string tail = log_tail(dir / "log", a.log_start);
     if (!tail.empty()) why += "\n--- log tail ---\n" + tail;
-    store_.finish(rec.id, "failed", summary, why, status_code(status), now);
+    store_.finish(rec.id, "failed", summary, why, st.exit_status, now);
     publish_state(rec.id, "failed");
   }
 }

@@ -1,25 +1,34 @@
-// The executor: runs queued runs as `dem run` child processes (DESIGN.md section 1).
+// The executor: runs queued runs through a launcher (server/launcher.hpp) and
+// keeps the store up to date (DESIGN.md section 1).
 //
-// --workers threads each take the oldest queued run, start the engine CLI in its own
-// process group with its own OMP_NUM_THREADS, stderr to <rundir>/log, and read its
-// NDJSON stdout into the store in batched transactions (every batch_seconds or
-// batch_rows rows), publishing progress and state changes to the EventHub. A child
-// that fails, crashes or is killed makes its run `failed` with the reason and the
-// tail of its log; the server goes on. Cancel is SIGTERM to the group, then SIGKILL
-// after the grace period. Children die with the server (PR_SET_PDEATHSIG) and a
-// restarted server kills any survivor before it resumes the run (recover()).
+// One thread takes the oldest queued runs while the launcher has room (local:
+// --workers; Slurm: any number, Slurm queues them), prepares each run folder
+// (spec.json, the log's header, a fresh start or --resume from the checkpoint),
+// starts `dem run` through the launcher, feeds its NDJSON to an NdjsonIngest
+// (server/ingest.hpp: batched transactions, the checkpoint line, a resumed
+// attempt's repeated records) and publishes progress and state changes to the
+// EventHub. When the launcher says an attempt has ended, the run becomes
+// succeeded, failed (with the reason and the tail of its log), canceled, or
+// queued again to resume from its checkpoint (a Slurm job ended by a node failure,
+// preemption, time limit or kill, up to --max-attempts). Cancel is SIGTERM (the
+// engine checkpoints), then a hard stop after --cancel-grace.
+//
+// Local children die with the server (PR_SET_PDEATHSIG); a restarted server kills
+// any survivor and queues their runs again to resume (recover()). Slurm jobs go on
+// while the server is down: a restarted server re-attaches to them and reads their
+// NDJSON files on from the stored offset, so no row is lost or stored twice.
 #pragma once
 
-#include <sys/types.h>
-
-#include <condition_variable>
+#include <atomic>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
-#include <vector>
 
 #include "config.hpp"
+#include "ingest.hpp"
+#include "launcher.hpp"
 #include "sse.hpp"
 #include "store.hpp"
 
@@ -29,44 +38,81 @@ enum class CancelResult { not_found, already_finished, canceled, canceling };
 
 class Executor {
  public:
+  // The launcher of cfg.launcher (make_launcher: throws when Slurm's commands are missing).
   Executor(Store& store, EventHub& hub, const ServerConfig& cfg, std::string engine_path);
+  Executor(Store& store, EventHub& hub, const ServerConfig& cfg, std::string engine_path,
+           std::unique_ptr<Launcher> launcher);
   Executor(const Executor&) = delete;
   Executor& operator=(const Executor&) = delete;
   ~Executor();
 
   // At start, before start(): runs the previous server left `running` are queued
   // again (to resume from their checkpoint, or from the beginning without one), or
-  // failed with the reason once they have been interrupted max_attempts times.
+  // failed with the reason once they have been interrupted max_attempts times. With
+  // Slurm, runs whose jobs are still queued or running are re-attached instead, and
+  // jobs of runs nobody follows are canceled. A local server refuses (throws) a store
+  // whose runs Slurm jobs hold.
   void recover();
   void start();
-  // A run was queued: wake a worker.
+  // A run was queued: wake the executor.
   void notify();
   CancelResult cancel(const std::string& id);
-  // Graceful stop: no new run starts; running children get SIGTERM (SIGKILL after the
-  // grace period) and their runs are queued again to resume at the next start.
+  // Graceful stop: no new run starts. Local children get SIGTERM (a hard kill after
+  // the grace period) and their runs are queued again to resume at the next start;
+  // Slurm jobs go on, and the next server re-attaches to them.
   void stop();
+  // Attempts executing now (engine processes, Slurm jobs that have started).
   int running();
 
   std::string run_dir(const std::string& id) const;
+  std::string launcher_name() const { return launcher_->name(); }
 
  private:
+  using Clock = std::chrono::steady_clock;
   struct Active {
-    pid_t pid = -1;
+    RunRecord rec;  // as claimed (this attempt counted)
+    Attempt attempt;
+    std::string handle;  // the launcher's (pid, job id); "" while it starts
+    std::unique_ptr<NdjsonIngest> ingest;
+    int fd = -1;  // the engine's stdout pipe (local)
+    bool eof = false;
+    std::filesystem::path file;  // or the NDJSON file that grows (Slurm)
+    std::int64_t file_pos = 0;   // bytes of it read
+    AttemptState::Phase phase = AttemptState::Phase::queued;
+    std::string reason;  // queued: the launcher's reason
+    bool ran = false;    // the engine has started
     bool cancel = false;
+    bool term_sent = false, kill_sent = false;
+    Clock::time_point term_time;
+    std::uintmax_t log_start = 0;
   };
-  void worker_loop();
-  void execute(const RunRecord& rec);
+  void loop();
+  void launch_new();
+  void launch(Active& a);
+  void adopt(const RunRecord& rec);
+  Attempt make_attempt(const RunRecord& rec, bool resume) const;
+  std::unique_ptr<NdjsonIngest> make_ingest(const std::string& id, std::vector<std::string> columns, bool truncate,
+                                            std::int64_t offset, bool track);
+  void wait_for_output(int timeout_ms);
+  void read_output(Active& a, std::size_t max_bytes);
+  void poll_states();
+  void escalate(Active& a, bool stopping);
+  void finish_attempt(Active& a, const AttemptState& st);
+  void erase(const std::string& id);
   void publish_state(const std::string& id, const std::string& state, const std::string& extra_json = "");
 
   Store& store_;
   EventHub& hub_;
   ServerConfig cfg_;
   std::string engine_;
-  std::mutex m_;
-  std::condition_variable cv_;
+  std::unique_ptr<Launcher> launcher_;
+  std::mutex m_;  // active_'s membership, the cancel flags, phases, stopping_
   bool stopping_ = false;
-  std::map<std::string, Active> active_;
-  std::vector<std::thread> workers_;
+  std::map<std::string, std::unique_ptr<Active>> active_;
+  std::thread thread_;
+  int wake_fd_ = -1;  // eventfd: notify() and stop() cut the loop's wait short
+  Clock::time_point next_poll_{};
+  Clock::time_point launch_pause_until_{};  // after a transient launch failure
 };
 
 }  // namespace tube::server

@@ -11,7 +11,8 @@ namespace {
 constexpr const char* kRunColumns =
     "id, seq, owner, kind, name, state, spec, engine_spec, sample_run, threads, created_at, "
     "started_at, finished_at, progress, progress_detail, history_columns, summary, error, "
-    "exit_status, resume, attempts";
+    "exit_status, resume, attempts, launcher, slurm_job_id, queue_reason, cancel_requested, output_offset, "
+    "output_records";
 
 }  // namespace
 
@@ -88,6 +89,12 @@ RunRecord Store::read_run(Stmt& s) {
   if (!s.is_null(18)) r.exit_status = s.i64(18);
   r.resume = s.i64(19) != 0;
   r.attempts = static_cast<int>(s.i64(20));
+  r.launcher = s.opt_text(21);
+  r.slurm_job_id = s.opt_text(22);
+  r.queue_reason = s.opt_text(23);
+  r.cancel_requested = s.i64(24) != 0;
+  r.output_offset = s.i64(25);
+  r.output_records = s.i64(26);
   return r;
 }
 
@@ -236,6 +243,12 @@ void Store::apply_batch(const std::string& id, const RunBatch& b) {
     s.bind(1, *b.progress).bind(2, b.progress_detail).bind(3, id);
     s.run();
   }
+  if (b.output_offset) {
+    // With the rows it covers: a restarted server reads on from exactly here.
+    Stmt s(db_, "UPDATE runs SET output_offset = ?, output_records = output_records + ? WHERE id = ?");
+    s.bind(1, *b.output_offset).bind(2, b.output_records).bind(3, id);
+    s.run();
+  }
   tx.commit();
 }
 
@@ -264,6 +277,7 @@ void Store::requeue(const std::string& id, bool resume, const std::optional<std:
   }
   Stmt s(db_,
          "UPDATE runs SET state = 'queued', resume = ?, error = ?, "
+         "slurm_job_id = NULL, queue_reason = NULL, cancel_requested = 0, output_offset = 0, output_records = 0, "
          "progress = CASE WHEN ? THEN progress ELSE 0 END, "
          "history_columns = CASE WHEN ? THEN history_columns ELSE '[]' END WHERE id = ?");
   s.bind(1, resume ? 1 : 0).bind(2, note).bind(3, resume ? 1 : 0).bind(4, resume ? 1 : 0).bind(5, id);
@@ -299,6 +313,91 @@ bool Store::delete_run(const std::string& id) {
   const bool gone = s.changes() > 0;
   tx.commit();
   return gone;
+}
+
+void Store::set_launcher(const std::string& id, const std::string& launcher) {
+  std::lock_guard lock(mutex_);
+  Stmt s(db_, "UPDATE runs SET launcher = ? WHERE id = ?");
+  s.bind(1, launcher).bind(2, id);
+  s.run();
+}
+
+std::optional<RunRecord> Store::claim_next_unsubmitted() {
+  std::lock_guard lock(mutex_);
+  Transaction tx(db_);
+  std::optional<RunRecord> rec;
+  {
+    Stmt s(db_, (std::string("SELECT ") + kRunColumns +
+                 " FROM runs WHERE state = 'queued' AND slurm_job_id IS NULL ORDER BY seq LIMIT 1")
+                    .c_str());
+    if (!s.step()) return std::nullopt;
+    rec = read_run(s);
+  }
+  // started_at waits for the job to start (mark_running).
+  Stmt u(db_,
+         "UPDATE runs SET attempts = attempts + 1, launcher = 'slurm', queue_reason = 'submitting', "
+         "output_offset = 0, output_records = 0 WHERE id = ?");
+  u.bind(1, rec->id);
+  u.run();
+  tx.commit();
+  rec->attempts += 1;
+  rec->launcher = "slurm";
+  rec->queue_reason = "submitting";
+  rec->output_offset = 0;
+  rec->output_records = 0;
+  return rec;
+}
+
+void Store::set_slurm_job(const std::string& id, const std::string& job_id) {
+  std::lock_guard lock(mutex_);
+  Stmt s(db_,
+         "UPDATE runs SET slurm_job_id = ?, queue_reason = 'submitted', output_offset = 0, output_records = 0 "
+         "WHERE id = ?");
+  s.bind(1, job_id).bind(2, id);
+  s.run();
+}
+
+void Store::mark_running(const std::string& id, const std::string& now) {
+  std::lock_guard lock(mutex_);
+  Stmt s(db_,
+         "UPDATE runs SET state = 'running', started_at = COALESCE(started_at, ?), queue_reason = NULL "
+         "WHERE id = ? AND state IN ('queued', 'running')");
+  s.bind(1, now).bind(2, id);
+  s.run();
+}
+
+void Store::mark_waiting(const std::string& id, const std::optional<std::string>& reason) {
+  std::lock_guard lock(mutex_);
+  Stmt s(db_, "UPDATE runs SET state = 'queued', queue_reason = ? WHERE id = ? AND state IN ('queued', 'running')");
+  s.bind(1, reason).bind(2, id);
+  s.run();
+}
+
+void Store::request_cancel(const std::string& id) {
+  std::lock_guard lock(mutex_);
+  Stmt s(db_, "UPDATE runs SET cancel_requested = 1 WHERE id = ?");
+  s.bind(1, id);
+  s.run();
+}
+
+std::vector<RunRecord> Store::runs_with_slurm_jobs() {
+  std::lock_guard lock(mutex_);
+  Stmt s(db_, (std::string("SELECT ") + kRunColumns +
+               " FROM runs WHERE slurm_job_id IS NOT NULL AND state IN ('queued', 'running') ORDER BY seq")
+                  .c_str());
+  std::vector<RunRecord> out;
+  while (s.step()) out.push_back(read_run(s));
+  return out;
+}
+
+std::map<std::pair<std::string, std::string>, std::int64_t> Store::count_by_launcher_state(
+    const std::string& unlaunched) {
+  std::lock_guard lock(mutex_);
+  Stmt s(db_, "SELECT COALESCE(launcher, ?), state, COUNT(*) FROM runs GROUP BY 1, 2");
+  s.bind(1, unlaunched);
+  std::map<std::pair<std::string, std::string>, std::int64_t> m;
+  while (s.step()) m[{s.text(0), s.text(1)}] += s.i64(2);
+  return m;
 }
 
 void Store::for_each_history_row(const std::string& id, const std::function<void(const std::string&)>& fn) {

@@ -47,6 +47,15 @@ struct RunRecord {
   std::optional<std::int64_t> exit_status;
   bool resume = false;
   int attempts = 0;
+  // Launchers (002_launchers.sql): what started the last attempt ("local", "slurm";
+  // nullopt: none yet), its Slurm job, why a queued run waits, a cancel asked of a
+  // job, and how much of the attempt's NDJSON file is stored.
+  std::optional<std::string> launcher;
+  std::optional<std::string> slurm_job_id;
+  std::optional<std::string> queue_reason;
+  bool cancel_requested = false;
+  std::int64_t output_offset = 0;
+  std::int64_t output_records = 0;
 };
 
 struct ListQuery {
@@ -67,6 +76,11 @@ struct RunBatch {
   // A resumed child repeats the records after its checkpoint: drop the stored rows
   // and events from this step on before appending.
   std::optional<std::int64_t> truncate_from_step;
+  // A followed NDJSON file: the bytes of it consumed with this batch, and the
+  // history and event records among this batch's lines (runs.output_offset,
+  // runs.output_records += ...).
+  std::optional<std::int64_t> output_offset;
+  std::int64_t output_records = 0;
   bool empty() const {
     return history.empty() && events.empty() && !progress && !history_columns && !truncate_from_step;
   }
@@ -117,6 +131,26 @@ class Store {
   void uncount_attempt(const std::string& id);
   // Deletes a finished run and its rows; false if it was not there.
   bool delete_run(const std::string& id);
+
+  // --- launchers (server/launcher.hpp) ---
+  // Records which launcher starts the run's attempts.
+  void set_launcher(const std::string& id, const std::string& launcher);
+  // Slurm: the oldest queued run that no job holds, its attempt counted, marked as
+  // the slurm launcher's and still queued (queue_reason "submitting"), or nullopt.
+  std::optional<RunRecord> claim_next_unsubmitted();
+  // The attempt's job was submitted: its id, a fresh output file.
+  void set_slurm_job(const std::string& id, const std::string& job_id);
+  // The job runs: running (started_at on the first start), no queue reason.
+  void mark_running(const std::string& id, const std::string& now);
+  // The job waits in Slurm: queued with the scheduler's reason.
+  void mark_waiting(const std::string& id, const std::optional<std::string>& reason);
+  // A cancel of a run whose job is in Slurm: remembered until the job has ended.
+  void request_cancel(const std::string& id);
+  // Queued or running runs that have a Slurm job (to follow, also after a restart).
+  std::vector<RunRecord> runs_with_slurm_jobs();
+  // Runs per (launcher, state); runs no launcher has started are counted under
+  // `unlaunched` (the launcher that will start them).
+  std::map<std::pair<std::string, std::string>, std::int64_t> count_by_launcher_state(const std::string& unlaunched);
 
   // History: one call per row, in order, with the stored JSON array text.
   void for_each_history_row(const std::string& id, const std::function<void(const std::string&)>& fn);

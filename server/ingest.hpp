@@ -1,0 +1,82 @@
+// The engine's NDJSON stdout (DESIGN.md section 5) into the run store: one object
+// per line, fed in any pieces (a pipe's reads, a growing file's new bytes), turned
+// into RunBatch transactions. Whichever launcher started the engine, its output
+// goes through here; the tests feed it bytes directly (tests/server/server_ingest_test.cpp).
+//
+// - history rows become JSON arrays in the run's column order (new columns appended);
+//   events and progress are stored and published; the summary and an error record
+//   are kept for the executor's verdict.
+// - A batch is committed every batch_rows records, when tick() finds batch_seconds
+//   passed, at a checkpoint line (everything before it precedes the checkpoint, so
+//   a crash can only lose records the resumed engine repeats) and at finish().
+// - A resumed engine repeats every record after its checkpoint: the first history
+//   or event record of a resumed attempt drops what is stored from its step on.
+// - offset() counts the bytes of whole lines consumed; each batch carries it (with
+//   the records it holds), so that a restarted server goes on reading a file exactly
+//   where the stored rows end.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "store.hpp"
+
+namespace tube::server {
+
+class NdjsonIngest {
+ public:
+  using Clock = std::chrono::steady_clock;
+  struct Options {
+    std::vector<std::string> columns;  // the history columns stored so far (a resumed run's)
+    // Drop the stored rows and events from the first record's step on (a resumed
+    // attempt whose first record has not been stored yet).
+    bool truncate_at_first_record = false;
+    std::int64_t start_offset = 0;  // bytes of this output consumed before (a re-attached file)
+    bool track_offset = false;      // put the offset into every batch (a file that is followed)
+    std::size_t batch_rows = 500;
+    double batch_seconds = 0.5;
+  };
+  using Commit = std::function<void(const RunBatch&)>;
+  // (event name, JSON text): "progress" and "engine_event", for the EventHub.
+  using Publish = std::function<void(const std::string&, const std::string&)>;
+
+  NdjsonIngest(Options opt, Commit commit, Publish publish);
+
+  // Any piece of the stream: whole lines are handled, a partial one waits for its end.
+  void feed(std::string_view bytes);
+  // Commits when batch_seconds have passed since the last commit.
+  void tick(Clock::time_point now = Clock::now());
+  // Commits what is pending.
+  void flush();
+  // The end of the stream: a last line without its newline is taken too, then flush().
+  void finish();
+
+  const std::optional<std::string>& summary() const { return summary_; }
+  const std::optional<std::string>& error_message() const { return error_; }
+  std::int64_t offset() const { return offset_; }
+  // History and event records taken since construction.
+  std::int64_t records() const { return records_; }
+
+ private:
+  void line(std::string_view text);
+
+  Options opt_;
+  Commit commit_;
+  Publish publish_;
+  std::vector<std::string> cols_;
+  RunBatch batch_;
+  std::int64_t batch_records_ = 0;  // in batch_ (for the store's count)
+  std::string partial_;
+  std::int64_t offset_ = 0;
+  std::int64_t records_ = 0;
+  bool truncate_pending_;
+  Clock::time_point last_flush_ = Clock::now();
+  std::optional<std::string> summary_, error_;
+};
+
+}  // namespace tube::server

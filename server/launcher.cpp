@@ -1,0 +1,71 @@
+#include "launcher.hpp"
+
+#include <fcntl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+
+#include "local_launcher.hpp"
+
+namespace tube::server {
+
+namespace fs = std::filesystem;
+
+std::unique_ptr<Launcher> make_launcher(const ServerConfig& cfg) {
+  if (cfg.launcher != "local") throw std::runtime_error("no launcher '" + cfg.launcher + "'");
+  return std::make_unique<LocalLauncher>(cfg.workers);
+}
+
+void write_file_atomic(const fs::path& path, const std::string& text) {
+  const fs::path tmp = path.string() + ".tmp";
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw std::runtime_error("cannot write " + tmp.string() + ": " + std::strerror(errno));
+  std::size_t off = 0;
+  while (off < text.size()) {
+    const ssize_t n = ::write(fd, text.data() + off, text.size() - off);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      ::close(fd);
+      throw std::runtime_error("cannot write " + tmp.string() + ": " + std::strerror(errno));
+    }
+    off += static_cast<std::size_t>(n);
+  }
+  ::fsync(fd);
+  ::close(fd);
+  fs::rename(tmp, path);
+}
+
+std::string log_tail(const fs::path& log, std::uintmax_t from, std::size_t max_bytes) {
+  std::error_code ec;
+  const std::uintmax_t size = fs::file_size(log, ec);
+  if (ec || size <= from) return "";
+  const std::uintmax_t start = std::max<std::uintmax_t>(from, size > max_bytes ? size - max_bytes : 0);
+  std::ifstream in(log, std::ios::binary);
+  in.seekg(static_cast<std::streamoff>(start));
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (start > from) {
+    const auto nl = text.find('\n');
+    if (nl != std::string::npos) text = "..." + text.substr(nl);
+  }
+  while (!text.empty() && (text.back() == '\n' || text.back() == '\r')) text.pop_back();
+  return text;
+}
+
+std::string describe_wait_status(int status) {
+  if (WIFEXITED(status)) return "exit code " + std::to_string(WEXITSTATUS(status));
+  if (WIFSIGNALED(status))
+    return std::string("killed by signal ") + std::to_string(WTERMSIG(status)) + " (" + strsignal(WTERMSIG(status)) +
+           ")";
+  return "status " + std::to_string(status);
+}
+
+std::int64_t wait_status_code(int status) {
+  if (WIFEXITED(status)) return WEXITSTATUS(status);
+  if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
+  return -1;
+}
+
+}  // namespace tube::server

@@ -1,0 +1,247 @@
+// The NDJSON ingest (server/ingest.hpp) on its own, without processes: the engine's
+// lines fed in any pieces into a real run store, the checkpoint line, a resumed
+// attempt's repeated records, and a re-attached reader going on from the stored
+// offset. The stored rows must be those of one uninterrupted stream, no row lost
+// and none twice.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "ids.hpp"
+#include "ingest.hpp"
+#include "server_util.hpp"
+#include "store.hpp"
+
+using namespace tube::server;
+using tube::server_test::TempDir;
+using nlohmann::json;
+using line = nlohmann::ordered_json;  // the engine writes its keys in its own order
+
+namespace {
+
+std::string history(std::int64_t step, double ke) {
+  return line({{"type", "history"}, {"step", step}, {"time", step * 1e-3}, {"kinetic_energy", ke}}).dump() + "\n";
+}
+std::string event(std::int64_t step) {
+  return line({{"type", "event"}, {"event", "bond_break"}, {"step", step}, {"cluster", 0}}).dump() + "\n";
+}
+std::string checkpoint(std::int64_t step) {
+  return line({{"type", "checkpoint"}, {"step", step}, {"time", step * 1e-3}}).dump() + "\n";
+}
+std::string progress(double f) { return line({{"type", "progress"}, {"fraction", f}}).dump() + "\n"; }
+
+// One run in a fresh store, and ingests that commit into it as the executor's do.
+struct Fixture {
+  TempDir dir;
+  Store store{(dir.path() / "server.db").string()};
+  RunRecord run;
+  std::vector<std::pair<std::string, std::string>> published;
+  int commits = 0;
+  Fixture() {
+    run.id = new_run_id();
+    run.owner = "local";
+    run.kind = "scene";
+    run.spec = run.engine_spec = R"({"kind":"scene"})";
+    run.created_at = now_rfc3339();
+    store.insert_run(run);
+  }
+  std::unique_ptr<NdjsonIngest> ingest(bool truncate = false, std::int64_t offset = 0, std::size_t batch_rows = 500,
+                                       double batch_seconds = 3600) {
+    NdjsonIngest::Options o;
+    o.columns = json::parse(store.get_run(run.id)->history_columns).get<std::vector<std::string>>();
+    o.truncate_at_first_record = truncate;
+    o.start_offset = offset;
+    o.track_offset = true;
+    o.batch_rows = batch_rows;
+    o.batch_seconds = batch_seconds;
+    return std::make_unique<NdjsonIngest>(
+        o,
+        [this](const RunBatch& b) {
+          store.apply_batch(run.id, b);
+          ++commits;
+        },
+        [this](const std::string& e, const std::string& d) { published.emplace_back(e, d); });
+  }
+  std::vector<std::string> rows() {
+    std::vector<std::string> out;
+    store.for_each_history_row(run.id, [&](const std::string& r) { out.push_back(r); });
+    return out;
+  }
+};
+
+// What an uninterrupted stream stores: the reference of the tests below.
+std::vector<std::string> reference_rows(const std::string& stream, std::vector<std::string>* events = nullptr) {
+  Fixture f;
+  auto in = f.ingest();
+  in->feed(stream);
+  in->finish();
+  if (events) *events = f.store.event_rows(f.run.id);
+  return f.rows();
+}
+
+}  // namespace
+
+TEST(server_ingest, LinesInAnyPiecesStoreTheSameRows) {
+  const std::string stream = progress(0.1) + history(0, 1.5) + event(3) + history(5, 0.25) +
+                             line({{"type", "history"}, {"step", 10}, {"time", 0.01}, {"kinetic_energy", 0.125},
+                                   {"contacts", 7}})
+                                 .dump() +
+                             "\n" + progress(1.0) + json({{"type", "summary"}, {"steps", 10}}).dump() + "\n";
+  std::vector<std::string> events;
+  const auto whole = reference_rows(stream, &events);
+  ASSERT_EQ(whole.size(), 3u);
+  // Columns in order of appearance; a row stored before a column appeared is
+  // shorter (GET /history reads the missing values as null).
+  EXPECT_EQ(whole[0], "[0,0.0,1.5]");
+  EXPECT_EQ(whole[2], "[10,0.01,0.125,7]");
+  ASSERT_EQ(events.size(), 1u);
+  EXPECT_EQ(json::parse(events[0])["step"], 3);
+
+  // Byte by byte, and in uneven pieces: the same rows, events, summary and offset.
+  for (std::size_t piece : {std::size_t(1), std::size_t(7), std::size_t(100)}) {
+    Fixture f;
+    auto in = f.ingest();
+    for (std::size_t at = 0; at < stream.size(); at += piece) in->feed(std::string_view(stream).substr(at, piece));
+    in->finish();
+    EXPECT_EQ(f.rows(), whole) << "pieces of " << piece;
+    EXPECT_EQ(f.store.event_rows(f.run.id), events);
+    ASSERT_TRUE(in->summary());
+    EXPECT_EQ(json::parse(*in->summary())["steps"], 10);
+    EXPECT_EQ(in->offset(), static_cast<std::int64_t>(stream.size()));
+    EXPECT_EQ(in->records(), 4);
+    const auto rec = f.store.get_run(f.run.id);
+    EXPECT_EQ(rec->progress, 1.0);
+    EXPECT_EQ(rec->output_offset, static_cast<std::int64_t>(stream.size()));
+    EXPECT_EQ(rec->output_records, 4);
+    EXPECT_EQ(json::parse(rec->history_columns), json({"step", "time", "kinetic_energy", "contacts"}));
+    // Progress and engine events go to the listeners as they come.
+    ASSERT_EQ(f.published.size(), 3u);
+    EXPECT_EQ(f.published[0].first, "progress");
+    EXPECT_EQ(f.published[1].first, "engine_event");
+  }
+}
+
+TEST(server_ingest, APartialLineWaitsForItsEnd) {
+  Fixture f;
+  auto in = f.ingest(false, 0, 1, 3600);  // batch_rows 1: every whole record is committed at once
+  const std::string line = history(0, 2.0);
+  in->feed(line.substr(0, 10));
+  in->flush();
+  EXPECT_TRUE(f.rows().empty());
+  EXPECT_EQ(in->offset(), 0);
+  in->feed(line.substr(10));
+  EXPECT_EQ(f.rows().size(), 1u);
+  EXPECT_EQ(in->offset(), static_cast<std::int64_t>(line.size()));
+  // At the end of the stream a last line without its newline is taken...
+  in->feed(history(1, 3.0).substr(0, history(1, 3.0).size() - 1));
+  in->finish();
+  EXPECT_EQ(f.rows().size(), 2u);
+  // ... and half a record (an engine killed mid-write) is dropped.
+  auto again = f.ingest();
+  again->feed(history(2, 4.0) + "{\"type\":\"history\",\"st");
+  again->finish();
+  EXPECT_EQ(f.rows().size(), 3u);
+  EXPECT_EQ(again->records(), 1);
+}
+
+TEST(server_ingest, TheCheckpointLineCommitsWhatPrecedesIt) {
+  Fixture f;
+  auto in = f.ingest();  // no batch would be due by rows or time
+  const std::string before = history(0, 1) + history(1, 1) + event(1) + history(2, 1);
+  in->feed(before);
+  EXPECT_EQ(f.commits, 0);
+  in->feed(checkpoint(3));
+  EXPECT_EQ(f.commits, 1);
+  EXPECT_EQ(f.rows().size(), 3u);
+  EXPECT_EQ(f.store.event_rows(f.run.id).size(), 1u);
+  // The stored offset includes the checkpoint line: a re-attached reader starts after it.
+  EXPECT_EQ(f.store.get_run(f.run.id)->output_offset, static_cast<std::int64_t>((before + checkpoint(3)).size()));
+  EXPECT_EQ(f.store.get_run(f.run.id)->output_records, 4);
+  in->feed(history(3, 1));
+  EXPECT_EQ(f.rows().size(), 3u);  // pending until the next commit
+  in->tick(NdjsonIngest::Clock::now() + std::chrono::hours(2));
+  EXPECT_EQ(f.rows().size(), 4u);
+}
+
+TEST(server_ingest, AResumedAttemptReplacesTheRepeatedSegment) {
+  // The uninterrupted run: rows 0..6, a bond break at step 4.
+  const std::string head = history(0, 6) + history(1, 5) + history(2, 4);
+  const std::string tail = history(3, 3) + event(4) + history(4, 2) + history(5, 1);
+  const std::string end = history(6, 0.5) + json({{"type", "summary"}}).dump() + "\n";
+  std::vector<std::string> ref_events;
+  const auto ref = reference_rows(head + checkpoint(3) + tail + end, &ref_events);
+
+  Fixture f;
+  {
+    // Attempt 1: everything up to step 5 is stored (a batch went out after the
+    // checkpoint), then the engine is killed without another checkpoint.
+    auto a1 = f.ingest();
+    a1->feed(head + checkpoint(3) + tail);
+    a1->flush();
+    ASSERT_EQ(f.rows().size(), 6u);
+  }
+  {
+    // Attempt 2 resumes at the checkpoint (step 3) and repeats steps 3..5 before
+    // going on: they replace the stored ones.
+    auto a2 = f.ingest(true);
+    a2->feed(tail + end);
+    a2->finish();
+  }
+  EXPECT_EQ(f.rows(), ref);
+  EXPECT_EQ(f.store.event_rows(f.run.id), ref_events);
+}
+
+TEST(server_ingest, AReattachedReaderGoesOnFromTheStoredOffset) {
+  // A resumed attempt's file as the server follows it: the first commit falls
+  // between an event and the history row of the same step (the engine writes a
+  // step's events before its row). A restarted server reads on from the stored
+  // offset and must not drop that event as a "repeated" record.
+  Fixture f;
+  {
+    auto a1 = f.ingest();
+    a1->feed(history(0, 3) + history(1, 2) + history(2, 1) + checkpoint(3) + event(3) + history(3, 0.5));
+    a1->finish();
+  }
+  const std::string resumed = event(3) + history(3, 0.5) + history(4, 0.25) + json({{"type", "summary"}}).dump() + "\n";
+  const std::size_t first = event(3).size();
+  std::int64_t stored = 0;
+  f.store.set_slurm_job(f.run.id, "2");  // the resumed attempt's job: a new file, from byte 0
+  {
+    auto a2 = f.ingest(true);
+    a2->feed(resumed.substr(0, first));
+    a2->flush();  // the event is stored with its offset; then the server is killed
+    stored = f.store.get_run(f.run.id)->output_offset;
+    ASSERT_EQ(stored, static_cast<std::int64_t>(first));
+    a2->feed(resumed.substr(first, 10));  // read, never committed
+  }
+  const RunRecord rec = *f.store.get_run(f.run.id);
+  ASSERT_EQ(rec.output_records, 1);
+  {
+    // As Executor::adopt builds it: truncate only while nothing of the attempt is stored.
+    auto a3 = f.ingest(rec.output_records == 0, rec.output_offset);
+    a3->feed(resumed.substr(static_cast<std::size_t>(rec.output_offset)));
+    a3->finish();
+    EXPECT_EQ(a3->offset(), static_cast<std::int64_t>(resumed.size()));
+  }
+  std::vector<std::string> ref_events;
+  const auto ref = reference_rows(history(0, 3) + history(1, 2) + history(2, 1) + checkpoint(3) + event(3) +
+                                      history(3, 0.5) + history(4, 0.25),
+                                  &ref_events);
+  EXPECT_EQ(f.rows(), ref);
+  EXPECT_EQ(f.store.event_rows(f.run.id), ref_events);
+}
+
+TEST(server_ingest, ErrorRecordsAndLinesThatAreNotRecords) {
+  Fixture f;
+  auto in = f.ingest();
+  in->feed("dem: not JSON at all\n[1,2,3]\n{\"no_type\":1}\n");
+  in->feed(json({{"type", "error"}, {"message", "overlap deeper than 1 x the rounding radius"},
+                 {"where", {{"step", 12}}}})
+               .dump() +
+           "\n");
+  in->finish();
+  EXPECT_TRUE(f.rows().empty());
+  ASSERT_TRUE(in->error_message());
+  EXPECT_EQ(*in->error_message(), "overlap deeper than 1 x the rounding radius (at {\"step\":12})");
+  EXPECT_FALSE(in->summary());
+}
