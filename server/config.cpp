@@ -1,6 +1,7 @@
 #include "config.hpp"
 
 #include <cmath>
+#include <sstream>
 #include <stdexcept>
 #include <thread>
 
@@ -45,6 +46,9 @@ const char* server_usage() {
          "             [--max-queued-per-user N (20)] [--checkpoint-every S (60)] [--cancel-grace S (5)]\n"
          "             [--max-sse N (64)] [--http-threads N (max-sse + 32)] [--heartbeat S (15)]\n"
          "             [--max-attempts N (3)] [--web-root DIR (../share/tube-dem/web beside dem-server)]\n"
+         "             [--run-dir DIR (DATA/runs)] [--launcher local|slurm (local)]\n"
+         "             [--slurm-partition P] [--slurm-account A] [--slurm-extra 'SBATCH OPTIONS']\n"
+         "             [--slurm-poll S (2)] [--slurm-settle S (10)]\n"
          "  dem-server token add NAME [--admin] --data DIR     prints a new API token\n"
          "  dem-server token list --data DIR\n"
          "  dem-server token remove NAME --data DIR\n"
@@ -78,8 +82,28 @@ ServerConfig parse_server_args(const std::vector<std::string>& args) {
     else if (a == "--http-threads") c.http_threads = static_cast<int>(parse_int(a, value(), 2, 20000));
     else if (a == "--heartbeat") c.heartbeat = parse_seconds(a, value(), 0.05);
     else if (a == "--max-attempts") c.max_attempts = static_cast<int>(parse_int(a, value(), 1, 100));
+    else if (a == "--run-dir") c.run_dir = value();
+    else if (a == "--launcher") {
+      c.launcher = value();
+      if (c.launcher != "local" && c.launcher != "slurm")
+        throw std::invalid_argument("--launcher must be local or slurm (got '" + c.launcher + "')");
+    } else if (a == "--slurm-partition") c.slurm_partition = value();
+    else if (a == "--slurm-account") c.slurm_account = value();
+    else if (a == "--slurm-extra") {
+      std::istringstream words(value());
+      for (std::string w; words >> w;) {
+        if (w.rfind("-", 0) != 0 && c.slurm_extra.empty())
+          throw std::invalid_argument("--slurm-extra takes sbatch options, e.g. '--time=24:00:00 --qos=long' (got '" +
+                                      w + "')");
+        c.slurm_extra.push_back(w);
+      }
+    } else if (a == "--slurm-poll") c.slurm_poll = parse_seconds(a, value(), 0.1);
+    else if (a == "--slurm-settle") c.slurm_settle = parse_seconds(a, value(), 0);
     else throw std::invalid_argument("unknown option '" + a + "'");
   }
+  const bool slurm_option = !c.slurm_partition.empty() || !c.slurm_account.empty() || !c.slurm_extra.empty();
+  if (slurm_option && c.launcher != "slurm")
+    throw std::invalid_argument("--slurm-partition, --slurm-account and --slurm-extra need --launcher slurm");
   if (c.max_threads == 0) c.max_threads = std::max(1u, std::thread::hardware_concurrency());
   if (c.http_threads == 0) c.http_threads = c.max_sse + 32;
   if (c.http_threads <= c.max_sse)

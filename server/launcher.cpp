@@ -9,13 +9,14 @@
 #include <fstream>
 
 #include "local_launcher.hpp"
+#include "slurm_launcher.hpp"
 
 namespace tube::server {
 
 namespace fs = std::filesystem;
 
 std::unique_ptr<Launcher> make_launcher(const ServerConfig& cfg) {
-  if (cfg.launcher != "local") throw std::runtime_error("no launcher '" + cfg.launcher + "'");
+  if (cfg.launcher == "slurm") return std::make_unique<SlurmLauncher>(cfg);
   return std::make_unique<LocalLauncher>(cfg.workers);
 }
 
