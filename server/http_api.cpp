@@ -301,6 +301,11 @@ json HttpApi::run_json(const RunRecord& r, bool with_spec) {
               {"xdmf", self + "/result.xdmf"},
               {"log", self + "/log"}}}};
   if (r.sample_run) j["sample_run"] = *r.sample_run;
+  // Launchers: what started its last attempt (null: nothing yet), its Slurm job,
+  // and why a queued run waits (Slurm's reason: Priority, Resources, ...).
+  j["launcher"] = r.launcher ? json(*r.launcher) : json(nullptr);
+  j["slurm_job_id"] = r.slurm_job_id ? json(*r.slurm_job_id) : json(nullptr);
+  j["queue_reason"] = r.state == "queued" && r.queue_reason ? json(*r.queue_reason) : json(nullptr);
   if (with_spec) j["spec"] = json::parse(r.spec);
   return j;
 }
@@ -317,6 +322,7 @@ void HttpApi::service_info(Ctx& c) {
              {"auth", store_.token_count() > 0 ? "bearer-token" : "none (loopback only, owner 'local')"},
              {"caller", {{"owner", c.caller.owner}, {"admin", c.caller.admin}}},
              {"workers", cfg_.workers},
+             {"launcher", exec_.launcher_name()},
              {"limits",
               {{"max_body_bytes", cfg_.max_body_bytes},
                {"max_shells", cfg_.max_shells},
@@ -329,7 +335,8 @@ void HttpApi::service_info(Ctx& c) {
 }
 
 void HttpApi::metrics(Ctx& c) {
-  Gauges g{store_.count_by_state(), exec_.running(), hub_.listeners()};
+  Gauges g{store_.count_by_state(), exec_.running(), hub_.listeners(),
+           store_.count_by_launcher_state(exec_.launcher_name())};
   c.res.set_content(metrics_.render(g), "text/plain; version=0.0.4; charset=utf-8");
 }
 

@@ -16,8 +16,12 @@ std::string Metrics::render(const Gauges& g) {
   const auto q = g.runs_by_state.find("queued");
   o << "# HELP tube_queue_depth Runs waiting for a worker.\n# TYPE tube_queue_depth gauge\n"
     << "tube_queue_depth " << (q == g.runs_by_state.end() ? 0 : q->second) << "\n";
-  o << "# HELP tube_runs_executing Engine child processes running now.\n# TYPE tube_runs_executing gauge\n"
+  o << "# HELP tube_runs_executing Runs executing now (engine child processes, Slurm jobs that have started).\n# TYPE tube_runs_executing gauge\n"
     << "tube_runs_executing " << g.executing << "\n";
+  o << "# HELP tube_runs_by_launcher Runs in the store by launcher (what started their last attempt, or will start "
+       "them) and state.\n# TYPE tube_runs_by_launcher gauge\n";
+  for (const auto& [key, n] : g.runs_by_launcher_state)
+    o << "tube_runs_by_launcher{launcher=\"" << key.first << "\",state=\"" << key.second << "\"} " << n << "\n";
   o << "# HELP tube_sse_listeners Open /runs/{id}/events streams.\n# TYPE tube_sse_listeners gauge\n"
     << "tube_sse_listeners " << g.sse_listeners << "\n";
   o << "# HELP tube_http_requests_total HTTP requests answered, by status code.\n"

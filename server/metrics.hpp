@@ -1,5 +1,6 @@
 // Prometheus text exposition (format 0.0.4) at /metrics: runs per state, queue
-// depth, runs executing, SSE listeners, HTTP requests by status code.
+// depth, runs executing, runs per launcher and state, SSE listeners, HTTP requests
+// by status code.
 #pragma once
 
 #include <cstdint>
@@ -13,6 +14,7 @@ struct Gauges {
   std::map<std::string, std::int64_t> runs_by_state;
   int executing = 0;
   int sse_listeners = 0;
+  std::map<std::pair<std::string, std::string>, std::int64_t> runs_by_launcher_state;  // (launcher, state)
 };
 
 class Metrics {

@@ -80,6 +80,13 @@ function stateBadge(state) {
   return h('span', { class: `state state-${state}`, 'data-state': state }, state);
 }
 
+// Why a queued run waits, in its launcher's words (Slurm: Priority, Resources, ...).
+function queueNote(r) {
+  if (r.state !== 'queued' || !r.queue_reason) return null;
+  const where = r.launcher === 'slurm' ? `in Slurm${r.slurm_job_id ? ` (job ${r.slurm_job_id})` : ''}: ` : '';
+  return h('div', { class: 'muted small queue-reason', 'data-reason': r.queue_reason }, `${where}${r.queue_reason}`);
+}
+
 function progressBar(p, state) {
   const pct = Math.max(0, Math.min(1, p || 0)) * 100;
   return h(
@@ -140,7 +147,7 @@ function runsPage() {
     return h('tr', { 'data-id': r.id, 'data-state': r.state },
       h('td', {}, h('a', { href: `#/runs/${r.id}` }, r.name || r.id), r.name ? h('div', { class: 'muted id' }, r.id) : null),
       h('td', {}, r.kind),
-      h('td', {}, stateBadge(r.state), r.error ? h('div', { class: 'error small', title: r.error }, r.error.slice(0, 80)) : null),
+      h('td', {}, stateBadge(r.state), queueNote(r), r.error ? h('div', { class: 'error small', title: r.error }, r.error.slice(0, 80)) : null),
       h('td', {}, progressBar(r.progress, r.state)),
       h('td', {}, r.owner),
       h('td', { title: r.created_at ? `submitted ${when(r.created_at)}` : '' }, when(r.started_at) || h('span', { class: 'muted' }, 'not yet')),
@@ -398,9 +405,11 @@ function runPage(id) {
       h('div', { class: 'meta' },
         progressBar(run.progress, run.state),
         h('span', {}, `${run.kind} · owner ${run.owner} · submitted ${when(run.created_at)}`),
+        run.slurm_job_id && run.state !== 'queued' ? h('span', {}, ` · Slurm job ${run.slurm_job_id}`) : null,
         run.started_at ? h('span', {}, ` · started ${when(run.started_at)} · ${runDuration(run)}`) : null,
         run.progress_detail?.eta_seconds > 0 && !FINAL.has(run.state) ? h('span', {}, ` · about ${duration(run.progress_detail.eta_seconds)} left`) : null,
         h('span', { class: 'live muted', id: 'live' })),
+      queueNote(run),
       run.error ? h('p', { class: 'error', id: 'run-error' }, run.error) : null,
       h('div', { class: 'actions' }, ...actions));
     const l = (text, path, file) => {
