@@ -16,6 +16,7 @@ if [ "${1:-}" != "--serve" ]; then
     libgtest-dev
     jq        # the curl walk-through tests (tests/curl/)
     chromium  # the web page's end-to-end tests (tests/web/, driven by playwright-core)
+    slurm-wlm munge  # dem-server --launcher slurm's tests on a single-node cluster (scripts/slurm-local.sh)
   )
 fi
 # npm: the build vendors the web page's libraries with it (server/web/web.cmake),

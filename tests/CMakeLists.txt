@@ -22,8 +22,28 @@ foreach(src ${test_srcs})
   target_link_libraries(${name} PRIVATE ${lib} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     TUBE_SOURCE_DIR="${CMAKE_SOURCE_DIR}" TUBE_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+  if(name STREQUAL "server_slurm_test")
+    continue()  # on the test cluster: below
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
 endforeach()
+
+# ---- dem-server --launcher slurm (issue 19) on a real single-node Slurm cluster:
+# scripts/slurm-local.sh starts munged, slurmctld and slurmd under the build folder
+# (the slurm_cluster fixture) and stops them after the last test; the tests take
+# the cluster one at a time (they count its CPUs).
+if(TARGET server_slurm_test)
+  set(slurm_dir ${CMAKE_BINARY_DIR}/slurm-cluster)
+  add_test(NAME slurm_cluster_start COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/slurm-local.sh start ${slurm_dir})
+  add_test(NAME slurm_cluster_stop COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/slurm-local.sh stop ${slurm_dir})
+  set_tests_properties(slurm_cluster_start PROPERTIES FIXTURES_SETUP slurm_cluster TIMEOUT 120 LABELS slurm
+                       RESOURCE_LOCK tube_slurm)
+  set_tests_properties(slurm_cluster_stop PROPERTIES FIXTURES_CLEANUP slurm_cluster TIMEOUT 120 LABELS slurm
+                       RESOURCE_LOCK tube_slurm)
+  gtest_discover_tests(server_slurm_test DISCOVERY_TIMEOUT 60
+                       PROPERTIES TIMEOUT 400 FIXTURES_REQUIRED slurm_cluster RESOURCE_LOCK tube_slurm LABELS slurm
+                                  ENVIRONMENT TUBE_SLURM_DIR=${slurm_dir})
+endif()
 
 # ---- tests/curl (issue 5): the README's curl and demctl walk-throughs, each script
 # starting its own dem-server on a free port (tests/curl/lib/server.bash). They need
