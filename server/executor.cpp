@@ -227,7 +227,10 @@ void Executor::loop() {
     }
     if (stopping && active_.empty()) return;
     if (!stopping) launch_new();
-    wait_for_output(active_.empty() ? 2000 : 200);
+    // An engine that has closed its stdout is about to be reaped: look again soon.
+    bool ending = false;
+    for (const auto& [id, a] : active_) ending = ending || (a->fd >= 0 && a->eof);
+    wait_for_output(active_.empty() ? 2000 : ending ? 20 : 200);
     for (auto& [id, a] : active_) {
       try {
         read_output(*a, std::size_t(1) << 20);
@@ -411,6 +414,31 @@ void Executor::poll_states() {
     if (!a->handle.empty()) ids.push_back(id), handles.push_back(a->handle);
   if (handles.empty()) return;
   const std::vector<AttemptState> states = launcher_->poll(handles);
+  // Queue reasons change for many runs at once (a node drained, a job ended): one
+  // transaction for them all, so that submissions do not wait behind 200 commits.
+  std::vector<std::pair<std::string, std::string>> waiting;
+  for (std::size_t k = 0; k < ids.size() && k < states.size(); ++k) {
+    Active& a = *active_.at(ids[k]);
+    const AttemptState& st = states[k];
+    if (st.phase == AttemptState::Phase::queued &&
+        (a.phase != AttemptState::Phase::queued || (!st.reason.empty() && st.reason != a.reason))) {
+      if (!st.reason.empty()) a.reason = st.reason;
+      waiting.emplace_back(ids[k], a.reason);
+    }
+  }
+  try {
+    store_.mark_waiting(waiting);
+  } catch (const std::exception& e) {
+    std::cerr << "dem-server: cannot store the queue reasons: " << e.what() << "\n";
+    waiting.clear();
+  }
+  for (const auto& [id, reason] : waiting) {
+    {
+      std::lock_guard lock(m_);
+      active_.at(id)->phase = AttemptState::Phase::queued;
+    }
+    publish_state(id, "queued", nlohmann::json({{"queue_reason", reason}}).dump());
+  }
   for (std::size_t k = 0; k < ids.size() && k < states.size(); ++k) {
     Active& a = *active_.at(ids[k]);
     const AttemptState& st = states[k];
@@ -426,15 +454,6 @@ void Executor::poll_states() {
           a.ran = true;
         }
         publish_state(a.rec.id, "running");
-      } else if (st.phase == AttemptState::Phase::queued &&
-                 (a.phase != AttemptState::Phase::queued || (!st.reason.empty() && st.reason != a.reason))) {
-        if (!st.reason.empty()) a.reason = st.reason;
-        store_.mark_waiting(a.rec.id, a.reason);
-        {
-          std::lock_guard lock(m_);
-          a.phase = AttemptState::Phase::queued;
-        }
-        publish_state(a.rec.id, "queued", nlohmann::json({{"queue_reason", a.reason}}).dump());
       }
     } catch (const std::exception& e) {
       std::cerr << "dem-server: run " << ids[k] << ": " << e.what() << "\n";

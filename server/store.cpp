@@ -373,6 +373,19 @@ void Store::mark_waiting(const std::string& id, const std::optional<std::string>
   s.run();
 }
 
+void Store::mark_waiting(const std::vector<std::pair<std::string, std::string>>& id_reasons) {
+  if (id_reasons.empty()) return;
+  std::lock_guard lock(mutex_);
+  Transaction tx(db_);
+  Stmt s(db_, "UPDATE runs SET state = 'queued', queue_reason = ? WHERE id = ? AND state IN ('queued', 'running')");
+  for (const auto& [id, reason] : id_reasons) {
+    s.bind(1, reason).bind(2, id);
+    s.run();
+    s.reset();
+  }
+  tx.commit();
+}
+
 void Store::request_cancel(const std::string& id) {
   std::lock_guard lock(mutex_);
   Stmt s(db_, "UPDATE runs SET cancel_requested = 1 WHERE id = ?");

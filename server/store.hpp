@@ -144,6 +144,8 @@ class Store {
   void mark_running(const std::string& id, const std::string& now);
   // The job waits in Slurm: queued with the scheduler's reason.
   void mark_waiting(const std::string& id, const std::optional<std::string>& reason);
+  // The same for many runs, in one transaction (one squeue's news).
+  void mark_waiting(const std::vector<std::pair<std::string, std::string>>& id_reasons);
   // A cancel of a run whose job is in Slurm: remembered until the job has ended.
   void request_cancel(const std::string& id);
   // Queued or running runs that have a Slurm job (to follow, also after a restart).

@@ -302,11 +302,20 @@ TEST(server_slurm, KillNineOfTheServerReattachesToItsJobs) {
   {
     Server srv(data, slurm_args(), port);
     auto c = srv.client();
-    for (int k = 0; k < 2; ++k) ids.push_back(submit(c, long_radial_spec()));
+    json slower = long_radial_spec();  // runs through both restarts
+    slower["radial"]["plate_velocity"] = 0.004;
+    ids.push_back(submit(c, slower));
+    ids.push_back(submit(c, long_radial_spec()));
     for (const auto& id : ids) {
       ASSERT_TRUE(eventually([&] { return rows_stored(c, id) > 3; })) << id;
       jobs.push_back(body_json(c.Get(("/runs/" + id).c_str()))["slurm_job_id"]);
     }
+    // A graceful stop first: the jobs go on, the next server follows them.
+    EXPECT_EQ(srv.stop(), 0);
+    EXPECT_EQ(job_state(jobs[0]), "RUNNING");
+    srv.start();
+    const std::size_t before = rows_stored(c, ids[0]);
+    ASSERT_TRUE(eventually([&] { return rows_stored(c, ids[0]) > before; }, 60s));
     srv.kill9();
   }
   // The jobs go on without the server: their output files grow.
