@@ -327,8 +327,11 @@ std::optional<RunRecord> Store::claim_next_unsubmitted() {
   Transaction tx(db_);
   std::optional<RunRecord> rec;
   {
+    // As claim_next_queued takes them, and not while a job holds it already; a run
+    // on another's result (sample_run) waits until that one has succeeded.
     Stmt s(db_, (std::string("SELECT ") + kRunColumns +
-                 " FROM runs WHERE state = 'queued' AND slurm_job_id IS NULL ORDER BY seq LIMIT 1")
+                 " FROM runs WHERE state = 'queued' AND slurm_job_id IS NULL AND (sample_run IS NULL OR EXISTS "
+                 "(SELECT 1 FROM runs p WHERE p.id = runs.sample_run AND p.state = 'succeeded')) ORDER BY seq LIMIT 1")
                     .c_str());
     if (!s.step()) return std::nullopt;
     rec = read_run(s);
