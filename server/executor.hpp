@@ -19,7 +19,6 @@
 // NDJSON files on from the stored offset, so no row is lost or stored twice.
 #pragma once
 
-#include <atomic>
 #include <map>
 #include <memory>
 #include <mutex>

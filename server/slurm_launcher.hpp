@@ -18,7 +18,6 @@
 
 #include <chrono>
 #include <map>
-#include <set>
 
 #include "command.hpp"
 #include "launcher.hpp"
