@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "auth.hpp"
+#include "campaigns.hpp"
 #include "config.hpp"
 #include "executor.hpp"
 #include "http_api.hpp"
@@ -146,6 +147,14 @@ int serve(const ServerConfig& cfg) {
     std::cerr << "dem-server: recovering interrupted runs failed: " << e.what() << "\n";
     return 1;
   }
+  // Chained runs whose sample run failed while the server was down fail now.
+  SampleWatcher watcher(*store, hub);
+  try {
+    watcher.sweep();
+  } catch (const std::exception& e) {
+    std::cerr << "dem-server: failing the runs of failed samples: " << e.what() << "\n";
+    return 1;
+  }
   httplib::Server svr;
   HttpApi api(*store, exec, hub, metrics, c, info);
   api.install(svr);
@@ -157,6 +166,7 @@ int serve(const ServerConfig& cfg) {
   }
   c.port = port;
   exec.start();
+  watcher.start();
   std::atomic<bool> signalled{false};
   std::thread signals([&] {
     int sig = 0;
@@ -173,6 +183,7 @@ int serve(const ServerConfig& cfg) {
   svr.listen_after_bind();
   hub.shutdown();
   exec.stop();
+  watcher.stop();
   // The signal thread is still in sigwait when listen ended for another reason.
   if (!signalled) pthread_kill(signals.native_handle(), SIGTERM);
   signals.join();

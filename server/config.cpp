@@ -45,6 +45,7 @@ const char* server_usage() {
          "             [--max-queued-per-user N (20)] [--checkpoint-every S (60)] [--cancel-grace S (5)]\n"
          "             [--max-sse N (64)] [--http-threads N (max-sse + 32)] [--heartbeat S (15)]\n"
          "             [--max-attempts N (3)] [--web-root DIR (../share/tube-dem/web beside dem-server)]\n"
+         "             [--max-campaign-members N (1000)]\n"
          "  dem-server token add NAME [--admin] --data DIR     prints a new API token\n"
          "  dem-server token list --data DIR\n"
          "  dem-server token remove NAME --data DIR\n"
@@ -77,6 +78,7 @@ ServerConfig parse_server_args(const std::vector<std::string>& args) {
     else if (a == "--max-sse") c.max_sse = static_cast<int>(parse_int(a, value(), 1, 10000));
     else if (a == "--http-threads") c.http_threads = static_cast<int>(parse_int(a, value(), 2, 20000));
     else if (a == "--heartbeat") c.heartbeat = parse_seconds(a, value(), 0.05);
+    else if (a == "--max-campaign-members") c.max_campaign_members = static_cast<int>(parse_int(a, value(), 1, 1000000));
     else if (a == "--max-attempts") c.max_attempts = static_cast<int>(parse_int(a, value(), 1, 100));
     else throw std::invalid_argument("unknown option '" + a + "'");
   }

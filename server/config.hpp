@@ -19,6 +19,7 @@ struct ServerConfig {
   int max_shells = 5000;                 // deposition clusters / scene shells per spec (422)
   int max_bodies = 20000;                // scene bodies per spec (422)
   int max_queued_per_user = 20;          // queued + running runs per owner (429)
+  int max_campaign_members = 1000;       // member runs of one campaign (422)
   double checkpoint_every = 60;          // s of wall time between child checkpoints
   double cancel_grace = 5;               // s between SIGTERM and SIGKILL
   int max_sse = 64;                      // concurrent /events listeners (503 past it)

@@ -13,6 +13,7 @@
 #include <set>
 #include <sstream>
 
+#include "campaigns.hpp"
 #include "embedded.hpp"
 #include "ids.hpp"
 #include "problem.hpp"
@@ -105,6 +106,7 @@ HttpApi::HttpApi(Store& store, Executor& exec, EventHub& hub, Metrics& counters,
     : store_(store), exec_(exec), hub_(hub), metrics_(counters), cfg_(cfg), engine_(std::move(engine)),
       auth_(store) {
   add_web_routes(*this);
+  add_campaign_routes(*this);
   const std::string id = "/runs/([^/]+)";
   route("GET", "/health", [this](Ctx& c) { health(c); });
   route("GET", "/service-info", [this](Ctx& c) { service_info(c); });
@@ -301,6 +303,7 @@ json HttpApi::run_json(const RunRecord& r, bool with_spec) {
               {"xdmf", self + "/result.xdmf"},
               {"log", self + "/log"}}}};
   if (r.sample_run) j["sample_run"] = *r.sample_run;
+  if (r.campaign) j["campaign"] = campaign_of_run(*r.campaign, r.campaign_member);
   if (with_spec) j["spec"] = json::parse(r.spec);
   return j;
 }
@@ -322,6 +325,7 @@ void HttpApi::service_info(Ctx& c) {
                {"max_shells", cfg_.max_shells},
                {"max_bodies", cfg_.max_bodies},
                {"max_queued_per_user", cfg_.max_queued_per_user},
+               {"max_campaign_members", cfg_.max_campaign_members},
                {"max_threads", cfg_.max_threads},
                {"max_sse_listeners", cfg_.max_sse}}},
              {"runs", store_.count_by_state()},
@@ -357,6 +361,19 @@ void HttpApi::submit(Ctx& c) {
   } catch (const json::parse_error& e) {
     throw HttpError(400, std::string("the body is not JSON: ") + e.what());
   }
+  RunRecord rec = prepare_run(doc, c.caller);
+  if (store_.count_unfinished(rec.owner) >= cfg_.max_queued_per_user)
+    throw HttpError(429, "'" + rec.owner + "' has " + std::to_string(cfg_.max_queued_per_user) +
+                             " runs queued or running already (--max-queued-per-user): wait for one to finish")
+        .header("Retry-After", "60");
+  store_.insert_run(rec);
+  hub_.publish(rec.id, "state", json({{"id", rec.id}, {"state", rec.state}}).dump());  // for GET /events
+  exec_.notify();
+  c.res.set_header("Location", "/runs/" + rec.id);
+  send_json(c.res, 201, run_json(rec));
+}
+
+RunRecord HttpApi::prepare_run(const json& doc, const Caller& caller, const std::string& pending_sample) {
   // A path on the server's disk is not the user's to name: samples come from runs.
   if (at_pointer(doc, "/oedometer/sample/file"))
     throw HttpError(422, "the spec is not valid",
@@ -391,7 +408,7 @@ void HttpApi::submit(Ctx& c) {
 
   RunRecord rec;
   rec.id = new_run_id();
-  rec.owner = c.caller.owner;
+  rec.owner = caller.owner;
   rec.kind = spec.kind;
   rec.name = spec.name;
   rec.spec = res.dump();
@@ -399,18 +416,22 @@ void HttpApi::submit(Ctx& c) {
   if (spec.kind == "oedometer" && spec.oedometer.source == OedometerSpec::Source::run) {
     const std::string sid = spec.oedometer.sample_run;
     const std::string ptr = "/oedometer/sample/run";
-    std::optional<RunRecord> s;
-    if (looks_like_run_id(sid)) s = store_.get_run(sid);
-    if (!s || !c.caller.may_see(s->owner))
-      throw HttpError(422, "the spec is not valid", json::array({{{"pointer", ptr}, {"message", "no run with id '" + sid + "'"}}}));
-    if (s->kind != "deposition")
-      throw HttpError(422, "the spec is not valid",
-                      json::array({{{"pointer", ptr}, {"message", "run " + sid + " is a " + s->kind + " run, not a deposition"}}}));
     const fs::path file = fs::absolute(fs::path(exec_.run_dir(sid)) / "result.h5");
-    if (s->state != "succeeded" || !fs::exists(file))
-      throw HttpError(422, "the spec is not valid",
-                      json::array({{{"pointer", ptr},
-                                    {"message", "deposition run " + sid + " has not succeeded (state: " + s->state + ")"}}}));
+    // A pending sample is a deposition stored together with this run: it has not run
+    // yet, and this one waits in the queue until it has succeeded.
+    if (pending_sample.empty() || sid != pending_sample) {
+      std::optional<RunRecord> s;
+      if (looks_like_run_id(sid)) s = store_.get_run(sid);
+      if (!s || !caller.may_see(s->owner))
+        throw HttpError(422, "the spec is not valid", json::array({{{"pointer", ptr}, {"message", "no run with id '" + sid + "'"}}}));
+      if (s->kind != "deposition")
+        throw HttpError(422, "the spec is not valid",
+                        json::array({{{"pointer", ptr}, {"message", "run " + sid + " is a " + s->kind + " run, not a deposition"}}}));
+      if (s->state != "succeeded" || !fs::exists(file))
+        throw HttpError(422, "the spec is not valid",
+                        json::array({{{"pointer", ptr},
+                                      {"message", "deposition run " + sid + " has not succeeded (state: " + s->state + ")"}}}));
+    }
     engine_spec["oedometer"]["sample"] = {{"file", file.string()}};
     rec.sample_run = sid;
   }
@@ -418,15 +439,7 @@ void HttpApi::submit(Ctx& c) {
   const int per_run = std::max(1, cfg_.max_threads / std::max(1, cfg_.workers));
   rec.threads = spec.threads > 0 ? std::min(spec.threads, cfg_.max_threads) : per_run;
   rec.created_at = now_rfc3339();
-  if (store_.count_unfinished(rec.owner) >= cfg_.max_queued_per_user)
-    throw HttpError(429, "'" + rec.owner + "' has " + std::to_string(cfg_.max_queued_per_user) +
-                             " runs queued or running already (--max-queued-per-user): wait for one to finish")
-        .header("Retry-After", "60");
-  store_.insert_run(rec);
-  hub_.publish(rec.id, "state", json({{"id", rec.id}, {"state", rec.state}}).dump());  // for GET /events
-  exec_.notify();
-  c.res.set_header("Location", "/runs/" + rec.id);
-  send_json(c.res, 201, run_json(rec));
+  return rec;
 }
 
 void HttpApi::list(Ctx& c) {

@@ -65,10 +65,16 @@ class HttpApi {
   };
   void route(const std::string& method, const std::string& pattern, Handler h, bool open = false);
   friend void add_web_routes(HttpApi& api);  // web.cpp: the page, snapshots, /events
+  friend void add_campaign_routes(HttpApi& api);  // campaigns.cpp: /campaigns
   void dispatch(const std::string& method, const httplib::Request& req, httplib::Response& res,
                 const httplib::ContentReader* reader);
   std::string read_body(Ctx& c);
   RunRecord visible_run(Ctx& c, const std::string& id);
+  // The run a spec document makes, not yet stored: validated (422 with each error's
+  // pointer), within this server's limits (422), its sample run resolved. A sample
+  // run named `pending_sample` is taken as a run about to be stored with it (a
+  // campaign's first stage): the new run then waits in the queue until it succeeds.
+  RunRecord prepare_run(const nlohmann::json& doc, const Caller& caller, const std::string& pending_sample = "");
   // Answers with a Server-Sent Events stream: takes a listener slot (503 past
   // --max-sse), then writes first() once and next() again and again (next waits
   // on the hub, up to ~0.5 s, for something to say); either sets *end to close

@@ -11,9 +11,11 @@ namespace {
 constexpr const char* kRunColumns =
     "id, seq, owner, kind, name, state, spec, engine_spec, sample_run, threads, created_at, "
     "started_at, finished_at, progress, progress_detail, history_columns, summary, error, "
-    "exit_status, resume, attempts";
+    "exit_status, resume, attempts, campaign, campaign_member";
 
 }  // namespace
+
+const char* Store::run_columns() { return kRunColumns; }
 
 bool is_state(const std::string& s) {
   return std::any_of(std::begin(kStates), std::end(kStates), [&](const char* k) { return s == k; });
@@ -88,25 +90,31 @@ RunRecord Store::read_run(Stmt& s) {
   if (!s.is_null(18)) r.exit_status = s.i64(18);
   r.resume = s.i64(19) != 0;
   r.attempts = static_cast<int>(s.i64(20));
+  r.campaign = s.opt_text(21);
+  r.campaign_member = s.opt_text(22);
   return r;
 }
 
 void Store::insert_run(RunRecord& rec) {
   std::lock_guard lock(mutex_);
   Transaction tx(db_);
+  insert_run_locked(rec);
+  tx.commit();
+}
+
+void Store::insert_run_locked(RunRecord& rec) {
   {
     Stmt s(db_, "SELECT COALESCE(MAX(seq), 0) + 1 FROM runs");
     s.step();
     rec.seq = s.i64(0);
   }
   Stmt s(db_,
-         "INSERT INTO runs (id, seq, owner, kind, name, state, spec, engine_spec, sample_run, threads, created_at) "
-         "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+         "INSERT INTO runs (id, seq, owner, kind, name, state, spec, engine_spec, sample_run, threads, created_at, "
+         "campaign, campaign_member) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
   s.bind(1, rec.id).bind(2, rec.seq).bind(3, rec.owner).bind(4, rec.kind).bind(5, rec.name);
   s.bind(6, rec.state).bind(7, rec.spec).bind(8, rec.engine_spec).bind(9, rec.sample_run);
-  s.bind(10, rec.threads).bind(11, rec.created_at);
+  s.bind(10, rec.threads).bind(11, rec.created_at).bind(12, rec.campaign).bind(13, rec.campaign_member);
   s.run();
-  tx.commit();
 }
 
 std::optional<RunRecord> Store::get_run(const std::string& id) {
@@ -171,7 +179,11 @@ std::optional<RunRecord> Store::claim_next_queued(const std::string& now) {
   Transaction tx(db_);
   std::optional<RunRecord> rec;
   {
-    Stmt s(db_, (std::string("SELECT ") + kRunColumns + " FROM runs WHERE state = 'queued' ORDER BY seq LIMIT 1")
+    // A run on the result of another waits until that one has succeeded (a campaign's
+    // second stage); fail_runs_without_sample() ends it when that one cannot.
+    Stmt s(db_, (std::string("SELECT ") + kRunColumns +
+                 " FROM runs WHERE state = 'queued' AND (sample_run IS NULL OR EXISTS (SELECT 1 FROM runs p "
+                 "WHERE p.id = runs.sample_run AND p.state = 'succeeded')) ORDER BY seq LIMIT 1")
                     .c_str());
     if (!s.step()) return std::nullopt;
     rec = read_run(s);

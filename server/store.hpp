@@ -47,6 +47,8 @@ struct RunRecord {
   std::optional<std::int64_t> exit_status;
   bool resume = false;
   int attempts = 0;
+  std::optional<std::string> campaign;         // the campaign that made it (campaigns.hpp)
+  std::optional<std::string> campaign_member;  // JSON: stage, index, point, seed
 };
 
 struct ListQuery {
@@ -70,6 +72,20 @@ struct RunBatch {
   bool empty() const {
     return history.empty() && events.empty() && !progress && !history_columns && !truncate_from_step;
   }
+};
+
+// A campaign (issue 18): one request that made many member runs (campaigns.hpp).
+struct CampaignRecord {
+  std::string id;
+  std::int64_t seq = 0;
+  std::string owner;
+  std::string name;
+  std::string request;     // JSON, as submitted
+  std::string parameters;  // JSON array of the varied pointers
+  std::string seeds;       // JSON array
+  std::string kinds;       // JSON object {"base": kind[, "then": kind]}
+  std::string created_at;
+  std::optional<std::string> canceled_at;
 };
 
 struct TokenInfo {
@@ -98,8 +114,8 @@ class Store {
   bool sample_in_use(const std::string& run_id);
   std::vector<std::string> ids_in_state(const std::string& state);
 
-  // Oldest queued run, switched to running (started_at set on its first start,
-  // attempts counted), or nullopt.
+  // Oldest queued run whose sample run (if any) has succeeded, switched to running
+  // (started_at set on its first start, attempts counted), or nullopt.
   std::optional<RunRecord> claim_next_queued(const std::string& now);
   // queued -> canceled; false when the run was not queued.
   bool cancel_if_queued(const std::string& id, const std::string& now, const std::string& why);
@@ -123,6 +139,25 @@ class Store {
   std::int64_t history_count(const std::string& id);
   std::vector<std::string> event_rows(const std::string& id);
 
+  // Campaigns (defined in store_campaigns.cpp). insert_campaign stores the campaign
+  // and its members in one transaction, assigning the seqs, when the owner's queued
+  // and running runs plus the new ones stay within max_unfinished; false (nothing
+  // stored) otherwise.
+  bool insert_campaign(CampaignRecord& c, std::vector<RunRecord>& members, std::int64_t max_unfinished);
+  std::optional<CampaignRecord> get_campaign(const std::string& id);
+  // Newest first; at most limit + 1 rows (the extra one tells that a next page exists).
+  std::vector<CampaignRecord> list_campaigns(const std::optional<std::string>& owner, int limit,
+                                             std::optional<std::int64_t> before_seq);
+  // Every member run of a campaign, in submission order.
+  std::vector<RunRecord> campaign_runs(const std::string& campaign_id);
+  void mark_campaign_canceled(const std::string& id, const std::string& now);
+  // Deletes the campaign and its member runs (rows) in one transaction; false when the
+  // campaign was not there or a member is not finished.
+  bool delete_campaign(const std::string& id);
+  // Queued runs whose sample run failed, was canceled or is gone: failed now, each
+  // with the reason ("sample run R failed: ..."). Returns their ids.
+  std::vector<std::string> fail_runs_without_sample(const std::string& now);
+
   // Tokens (only their SHA-256 is stored).
   void add_token(const std::string& name, const std::string& hash, bool admin, const std::string& now);
   bool remove_token(const std::string& name);
@@ -133,6 +168,8 @@ class Store {
  private:
   void migrate();
   RunRecord read_run(Stmt& s);
+  void insert_run_locked(RunRecord& rec);  // under mutex_, inside a transaction
+  static const char* run_columns();        // the columns read_run reads, in order
   std::mutex mutex_;
   Db db_;
 };
