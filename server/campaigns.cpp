@@ -29,11 +29,11 @@ using ojson = nlohmann::ordered_json;
 
 // ---- statistics ---------------------------------------------------------------------
 
-json describe(const std::vector<double>& values) {
+ojson describe(const std::vector<double>& values) {
   std::vector<double> v;
   for (double x : values)
     if (std::isfinite(x)) v.push_back(x);
-  json out = {{"count", v.size()}, {"mean", nullptr}, {"std", nullptr}, {"min", nullptr}, {"max", nullptr}};
+  ojson out = {{"count", v.size()}, {"mean", nullptr}, {"std", nullptr}, {"min", nullptr}, {"max", nullptr}};
   if (v.empty()) return out;
   // Two passes (mean, then the squared deviations): no cancellation for values far
   // from zero, and the same order of sums every time (the members' submission order).
@@ -629,7 +629,7 @@ ojson stats_json(const CampaignRecord& c, const std::vector<RunRecord>& members)
     grp["unfinished"] = unfinished;
     grp["failed_members"] = failed_ids;
     ojson f = ojson::object();
-    for (const std::string& key : fields) f[key] = ojson::parse(describe(values[key]).dump());
+    for (const std::string& key : fields) f[key] = describe(values[key]);
     grp["fields"] = f;
     out["groups"].push_back(std::move(grp));
   }
@@ -1008,7 +1008,7 @@ void Service::history(const CampaignRecord& c, const httplib::Request& req, http
     }
     ojson count = ojson::array(), mean = ojson::array(), sd = ojson::array();
     for (const auto& vs : at) {
-      const json d = describe(vs);
+      const ojson d = describe(vs);
       count.push_back(vs.size());
       mean.push_back(d["mean"].is_null() ? ojson(nullptr) : ojson(d["mean"].get<double>()));
       sd.push_back(d["std"].is_null() ? ojson(nullptr) : ojson(d["std"].get<double>()));

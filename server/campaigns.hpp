@@ -70,7 +70,7 @@ class SampleWatcher {
 
 // count, mean, sample standard deviation (n - 1; null when count < 2), min, max of the
 // finite values, as a JSON object; count 0 gives nulls.
-nlohmann::json describe(const std::vector<double>& values);
+nlohmann::ordered_json describe(const std::vector<double>& values);
 
 // One member's curve (x, y) resampled on `grid`: linear interpolation between the two
 // rows around each grid point, null outside [first x, last x] (no extrapolation). Rows
