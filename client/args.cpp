@@ -30,6 +30,20 @@ const char* const kHelp =
     "  info                      the server's /service-info (version, kinds, limits, counts)\n"
     "  schema KIND               the JSON Schema of a run kind\n"
     "\n"
+    "campaigns (sweeps and ensembles of runs from one request):\n"
+    "  campaign submit FILE [--wait]   submit a campaign ({name, base, vary, seeds, then}); prints its\n"
+    "                            id. --wait: one progress bar for the whole campaign to its end\n"
+    "  campaign list [--limit N] [--page-token T] [--json]\n"
+    "                            campaigns, newest first: id, name, state, members, done, created\n"
+    "  campaign show ID          the campaign as JSON (members, their states, counts, progress)\n"
+    "  campaign table ID [--csv] [--columns a,b,...]\n"
+    "                            one row per member: parameters, seed, state, summary fields\n"
+    "  campaign stats ID [--json] [--fields a,b,...]\n"
+    "                            per parameter point: count, mean, sample standard deviation,\n"
+    "                            min and max of each numeric summary field (succeeded members)\n"
+    "  campaign cancel ID        cancel every member not finished\n"
+    "  campaign delete ID        delete a finished campaign, its member runs and their files\n"
+    "\n"
     "options:\n"
     "  --server URL   the server (default: $TUBE_SERVER, else http://127.0.0.1:8080)\n"
     "  --token T      sent as 'Authorization: Bearer T' (default: $TUBE_TOKEN)\n"
@@ -39,8 +53,8 @@ const char* const kHelp =
     "(exit 3); a JSON spec the server refuses comes back with each error's JSON pointer.\n"
     "\n"
     "exit codes:\n"
-    "  0  success (submit --wait, watch: the run succeeded)\n"
-    "  1  the run failed or was canceled (submit --wait, watch)\n"
+    "  0  success (submit --wait, watch: the run succeeded; campaign submit --wait: every member)\n"
+    "  1  the run failed or was canceled (submit --wait, watch; campaign submit --wait: a member)\n"
     "  2  usage error (bad command line, unreadable FILE)\n"
     "  3  invalid spec or request: FILE not JSON (checked here), or refused by the server\n"
     "     (400, 413, 415, 422; e.g. an unknown --kind or history column)\n"
@@ -58,8 +72,8 @@ struct CommandSpec {
   std::vector<std::string> without;      // flags
 };
 
-const std::array<CommandSpec, 13>& commands() {
-  static const std::array<CommandSpec, 13> table{{
+const std::array<CommandSpec, 20>& commands() {
+  static const std::array<CommandSpec, 20> table{{
       {"submit", 1, {}, {"--wait"}},
       {"list", 0, {"--state", "--kind", "--limit", "--page-token"}, {"--json"}},
       {"show", 1, {}, {}},
@@ -73,12 +87,19 @@ const std::array<CommandSpec, 13>& commands() {
       {"info", 0, {}, {}},
       {"schema", 1, {}, {}},
       {"help", 0, {}, {}},
+      {"campaign submit", 1, {}, {"--wait"}},
+      {"campaign list", 0, {"--limit", "--page-token"}, {"--json"}},
+      {"campaign show", 1, {}, {}},
+      {"campaign table", 1, {"--columns"}, {"--csv"}},
+      {"campaign stats", 1, {"--fields"}, {"--json"}},
+      {"campaign cancel", 1, {}, {}},
+      {"campaign delete", 1, {}, {}},
   }};
   return table;
 }
 
 const char* positional_name(const std::string& command) {
-  if (command == "submit") return "FILE";
+  if (command == "submit" || command == "campaign submit") return "FILE";
   if (command == "schema") return "KIND";
   return "ID";
 }
@@ -143,7 +164,7 @@ Args parse_args(const std::vector<std::string>& argv, const Getenv& getenv) {
       // A command option: whether it takes a value depends on the command, known once
       // all words are read; every command option that takes a value is listed here.
       static const std::vector<std::string> valued = {"--state", "--kind", "--limit", "--page-token", "--columns",
-                                                      "--output"};
+                                                      "--output", "--fields"};
       if (contains(valued, name)) {
         options.emplace_back(name, take_value());
       } else {
@@ -163,6 +184,15 @@ Args parse_args(const std::vector<std::string>& argv, const Getenv& getenv) {
     throw UsageError("missing command");
   }
   a.command = words.front();
+  std::size_t first_arg = 1;
+  if (a.command == "campaign") {  // two words: `campaign submit`, `campaign stats`, ...
+    if (words.size() < 2) {
+      if (a.help) return a;
+      throw UsageError("'campaign' needs one of submit, list, show, table, stats, cancel, delete");
+    }
+    a.command += " " + words[1];
+    first_arg = 2;
+  }
   if (a.command == "help") {
     a.help = true;
     a.command.clear();
@@ -171,7 +201,7 @@ Args parse_args(const std::vector<std::string>& argv, const Getenv& getenv) {
   const auto& table = commands();
   const auto spec = std::find_if(table.begin(), table.end(), [&](const CommandSpec& c) { return a.command == c.name; });
   if (spec == table.end()) throw UsageError("unknown command '" + a.command + "'");
-  a.positional.assign(words.begin() + 1, words.end());
+  a.positional.assign(words.begin() + static_cast<std::ptrdiff_t>(first_arg), words.end());
 
   for (const auto& [name, val] : options) {
     if (contains(spec->with_value, name)) {

@@ -14,6 +14,7 @@
 #include <sstream>
 #include <thread>
 
+#include "campaign_commands.hpp"
 #include "format.hpp"
 #include "problem.hpp"
 #include "progress.hpp"
@@ -421,6 +422,7 @@ int run_command(const Args& a, Transport& t, Io& io) {
   if (c == "health") return show_path("/health", "health", true, t, io);
   if (c == "info") return show_path("/service-info", "info", false, t, io);
   if (c == "schema") return show_path("/schemas/" + url_encode(arg), "schema " + arg, false, t, io);
+  if (c.rfind("campaign ", 0) == 0) return run_campaign_command(a, t, io);
   throw UsageError("unknown command '" + c + "'");  // parse_args lets none through
 }
 
