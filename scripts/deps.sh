@@ -16,6 +16,7 @@ if [ "${1:-}" != "--serve" ]; then
     libgtest-dev
     jq        # the curl walk-through tests (tests/curl/)
     chromium  # the web page's end-to-end tests (tests/web/, driven by playwright-core)
+    python3 python3-pandas python3-pip python3-setuptools  # the Python client's tests (client/python/)
   )
 fi
 # npm: the build vendors the web page's libraries with it (server/web/web.cmake),

@@ -47,6 +47,19 @@ foreach(src ${client_tests})
 endforeach()
 # ---- end tests/curl ----
 
+# ---- the Python client (issue 18, client/python/) against a real dem-server, with
+# Debian's python3 (and python3-pandas for the DataFrame variants; scripts/deps.sh).
+if(TARGET dem-server)
+  find_program(TUBE_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+  find_program(TUBE_PYTHON3 NAMES python3)
+  if(TUBE_PYTHON3)
+    add_test(NAME python_client
+             COMMAND ${TUBE_PYTHON3} -m unittest discover -s ${CMAKE_SOURCE_DIR}/client/python/tests -v)
+    set_tests_properties(python_client PROPERTIES ENVIRONMENT "TUBE_BIN_DIR=${CMAKE_BINARY_DIR}/bin;PYTHONDONTWRITEBYTECODE=1"
+                         TIMEOUT 400 LABELS python)
+  endif()
+endif()
+
 # ---- tests/web (issue 6): the web page end to end in headless Chromium (Debian's
 # chromium, driven by playwright-core from npm, installed by the web_e2e_setup
 # fixture into the build folder). Each test starts its own dem-server; one at a time
