@@ -8,6 +8,11 @@ source "$(dirname "$0")/lib/server.bash" "$1"
 start_server --workers 2 --max-threads 1
 export PATH="$bin:$PATH"
 
+curl -sS --max-time 10 "$server/openapi.json" |
+  jq -e '[.paths | has("/campaigns", "/campaigns/{id}", "/campaigns/{id}/table", "/campaigns/{id}/stats",
+                     "/campaigns/{id}/history", "/campaigns/{id}/cancel")] | all' >/dev/null ||
+  fail "/openapi.json lacks a campaign route"
+
 # --- submit: 201, Location, 6 members (2 frictions x 3 seeds) ---
 curl -sS --max-time 30 -D "$work/headers" -X POST -H 'Content-Type: application/json' \
   --data @"$specs/campaign.json" "$server/campaigns" >"$work/campaign.json"

@@ -306,7 +306,9 @@ TEST(server_api, OpenApiDocumentValidates) {
   EXPECT_EQ(doc["openapi"].get<std::string>().substr(0, 2), "3.");
   for (const char* p : {"/health", "/service-info", "/metrics", "/openapi.json", "/schemas/{kind}", "/runs", "/runs/{id}",
                         "/runs/{id}/cancel", "/runs/{id}/history", "/runs/{id}/events", "/runs/{id}/result.h5",
-                        "/runs/{id}/result.xdmf", "/runs/{id}/log"})
+                        "/runs/{id}/result.xdmf", "/runs/{id}/log", "/campaigns", "/campaigns/{id}",
+                        "/campaigns/{id}/cancel", "/campaigns/{id}/table", "/campaigns/{id}/stats",
+                        "/campaigns/{id}/history"})
     EXPECT_TRUE(doc["paths"].contains(p)) << p;
   std::ofstream(dir.path() / "openapi.json") << r->body;
   // The validator comes from the npm registry into the build folder once.
