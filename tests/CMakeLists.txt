@@ -73,7 +73,7 @@ if(TARGET dem-server AND TARGET tube_web)
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/web/setup.cmake)
   set_tests_properties(web_e2e_setup PROPERTIES FIXTURES_SETUP web_e2e LABELS web TIMEOUT 300)
   foreach(pair "runlist:run list shows" "form:form submits" "plots:run pages draw" "view3d:3-D view renders"
-               "tokens:with tokens")
+               "tokens:with tokens" "campaign:campaign page draws")
     string(REPLACE ":" ";" p "${pair}")
     list(GET p 0 name)
     list(GET p 1 pattern)

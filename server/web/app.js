@@ -3,9 +3,11 @@
 // live plots of its history) and a 3-D view of its snapshots. Hash routes:
 //   #/                 runs            #/new[/<kind>]   submit a run
 //   #/runs/<id>        one run         #/runs/<id>/3d[/<snapshot>]   3-D view
+//   #/campaigns        campaigns       #/campaigns/<id>  one campaign (campaigns.js)
 
 import { ApiError, downloadLink, getJson, getText, getToken, onUnauthorised, request, setToken, stream } from './api.js';
 import { duration, fill, fmt, h, when } from './dom.js';
+import { campaignPage, campaignsPage } from './campaigns.js';
 import { schemaForm } from './form.js';
 import { RunPlots } from './plots.js';
 
@@ -65,8 +67,12 @@ function route() {
   const path = location.hash.replace(/^#/, '') || '/';
   const parts = path.split('/').filter(Boolean).map(decodeURIComponent);
   document.querySelectorAll('[data-nav]').forEach((a) => a.classList.toggle('active',
-    (parts[0] === 'new' && a.dataset.nav === 'new') || (!parts.length && a.dataset.nav === 'runs')));
+    (parts[0] === 'new' && a.dataset.nav === 'new') || (!parts.length && a.dataset.nav === 'runs') ||
+    (parts[0] === 'campaigns' && a.dataset.nav === 'campaigns')));
+  const ui = { view, say, problemText, stateBadge, progressBar };
   if (!parts.length) current = runsPage();
+  else if (parts[0] === 'campaigns' && parts[1]) current = campaignPage(parts[1], ui);
+  else if (parts[0] === 'campaigns') current = campaignsPage(ui);
   else if (parts[0] === 'new') current = newRunPage(parts[1]);
   else if (parts[0] === 'runs' && parts[1] && parts[2] === '3d') current = view3dPage(parts[1], parts[3]);
   else if (parts[0] === 'runs' && parts[1]) current = runPage(parts[1]);
@@ -416,7 +422,8 @@ function runPage(id) {
       // A server that writes result.xdmf links it (it names <id>.h5: save both in one folder).
       run.state === 'succeeded' && run.links?.xdmf ? l('result.xdmf', run.links.xdmf, `${id}.xdmf`) : null,
       run.state === 'succeeded' ? h('a', { class: 'button primary', href: `#/runs/${id}/3d`, id: 'open-3d' }, '3-D view') : null,
-      run.sample_run ? h('a', { href: `#/runs/${run.sample_run}` }, 'its sample') : null);
+      run.sample_run ? h('a', { href: `#/runs/${run.sample_run}` }, 'its sample') : null,
+      run.campaign ? h('a', { href: `#/campaigns/${run.campaign.id}`, id: 'its-campaign' }, 'its campaign') : null);
     fill(summaryBox, summaryTable(run.summary));
     specBox.textContent = JSON.stringify(run.spec, null, 2);
   }

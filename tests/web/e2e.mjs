@@ -62,14 +62,14 @@ after(async () => {
 
 // ---- a dem-server of its own per test ---------------------------------------------
 
-async function startServer({ tokens = [] } = {}) {
+async function startServer({ tokens = [], args = [] } = {}) {
   const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'tube-web-e2e-'));
   const data = path.join(dir, 'data');
   const tok = {};
   for (const name of tokens)
     tok[name] = execFileSync(opt.server, ['token', 'add', name, '--data', data], { stdio: ['ignore', 'pipe', 'ignore'] })
       .toString().trim();
-  const child = spawn(opt.server, ['--port', '0', '--data', data, '--checkpoint-every', '0', '--cancel-grace', '1'], {
+  const child = spawn(opt.server, ['--port', '0', '--data', data, '--checkpoint-every', '0', '--cancel-grace', '1', ...args], {
     stdio: ['ignore', 'ignore', 'pipe'],
   });
   let log = '';
@@ -426,6 +426,86 @@ test('with tokens the page asks for one, keeps it in the tab and lists only its 
     const file = await (await download).path();
     assert.match(fs.readFileSync(file, 'utf8'), /^step,time,/);
     await shot(page, 'tokens-run');
+  } finally {
+    await close().finally(srv.stop);
+  }
+});
+
+test('campaign page draws error bars, one point per parameter value, and the members\' curves with their band', async () => {
+  const srv = await startServer({ args: ['--workers', '2', '--max-threads', '1'] });
+  const { page, close } = await openPage(srv.base);
+  try {
+    // Three frictions x two seeds of two-shell depositions (about a second each).
+    const base = { kind: 'deposition', threads: 1, output: { history_every: 0.001 },
+      deposition: { clusters: 2, mould_diameter: 0.04, initial_speed: 0.0, max_time: 0.2, orientations: 'random', rest_kinetic_energy: 1e-2, rest_time: 0.01 } };
+    const sub = await srv.api('/campaigns', { method: 'POST', body: { name: 'web sweep', base, vary: [{ pointer: '/deposition/friction', values: [0.3, 0.05, 0.15] }], seeds: 2 } });
+    assert.equal(sub.status, 201, sub.text);
+    const id = sub.json.id;
+    const end = Date.now() + 240_000;
+    let k;
+    while (Date.now() < end) {
+      k = (await srv.api(`/campaigns/${id}`)).json;
+      if (k.finished === k.members_total) break;
+      await new Promise((r) => setTimeout(r, 200));
+    }
+    assert.equal(k.state, 'succeeded', JSON.stringify(k.counts));
+    const stats = (await srv.api(`/campaigns/${id}/stats`)).json;
+
+    await page.goto(`${srv.base}/#/campaigns`);
+    const row = page.locator(`#campaigns tr[data-id="${id}"]`);
+    await row.waitFor();
+    assert.match(await row.textContent(), /web sweep/);
+    assert.match(await row.textContent(), /6\/6/);
+    await row.locator('a').first().click();
+    await page.waitForURL(new RegExp(`#/campaigns/${id}$`));
+
+    // n against friction: one point per friction value, sorted, at the stats' means,
+    // and an error bar (mean +- sd) drawn at each.
+    const fig = page.locator('figure[data-plot="campaign-field"][data-errorbars="3"]');
+    await fig.waitFor();
+    assert.equal(await fig.getAttribute('data-points'), '3');
+    const plotted = await fig.evaluate((el) => ({ x: el.uplot.data[0], mean: el.uplot.data[1], sd: el.bars.sds[0] }));
+    assert.deepEqual(plotted.x, [0.05, 0.15, 0.3]);
+    for (let i = 0; i < 3; i++) {
+      const g = stats.groups.find((x) => x.point['/deposition/friction'] === plotted.x[i]);
+      assert.equal(plotted.mean[i], g.fields.number_density.mean);
+      assert.equal(plotted.sd[i], g.fields.number_density.std);
+    }
+    // The bars are on the canvas: pixels of the series colour along each bar, away from its marker.
+    const inked = await fig.evaluate((el) => {
+      const u = el.uplot;
+      const ctx = u.ctx;
+      return el.uplot.data[0].map((x, i) => {
+        const m = u.data[1][i], sd = el.bars.sds[0][i];
+        const px = Math.round(u.valToPos(x, 'x', true));
+        const top = u.valToPos(m + sd, 'y', true), mid = u.valToPos(m, 'y', true);
+        if (Math.abs(mid - top) < 10) return 'short';
+        const py = Math.round(top + (mid - top) * 0.25);
+        const d = ctx.getImageData(px - 1, py, 3, 1).data;
+        let ink = 0;
+        for (let j = 0; j < d.length; j += 4) if (d[j + 3] > 0 && d[j] + d[j + 1] + d[j + 2] < 600) ink++;
+        return ink > 0 ? 'inked' : `blank at ${px},${py}`;
+      });
+    });
+    console.log(`campaign field plot, error bar pixels: ${inked.join(', ')}`);
+    assert.ok(inked.every((v) => v !== 'blank' && !v.startsWith('blank')), inked.join(', '));
+    assert.ok(inked.includes('inked'), 'at least one bar long enough to test');
+
+    // The members' curves, each point's mean and band, on one plot.
+    const curves = page.locator('figure[data-plot="campaign-curves"][data-members="6"]');
+    await curves.waitFor();
+    assert.equal(await curves.getAttribute('data-groups'), '3');
+    const shape = await curves.evaluate((el) => ({ series: el.uplot.series.length, bands: el.uplot.bands?.length ?? el.uplot.opts?.bands?.length }));
+    assert.equal(shape.series, 1 + 6 + 3 * 3, 'x, six members, and per point mean + sd, mean - sd, mean');
+
+    // A link to every member's run page.
+    const links = page.locator('#members a.member-link');
+    assert.equal(await links.count(), 6);
+    await shot(page, 'campaign');
+    await links.first().click();
+    await page.waitForURL(/#\/runs\/[0-9a-f]{32}$/);
+    await page.waitForSelector('#its-campaign');
+    assert.equal(await page.getAttribute('#its-campaign', 'href'), `#/campaigns/${id}`);
   } finally {
     await close().finally(srv.stop);
   }
