@@ -128,8 +128,9 @@ namespace {
 // ---- the request ----------------------------------------------------------------------
 
 struct Vary {
-  std::string pointer;
-  json values;  // a non-empty array
+  std::string pointer;  // "" when it was not a pointer (the request is refused then)
+  json values;          // a non-empty array
+  std::size_t at = 0;   // its index in the request's vary list
 };
 
 struct Plan {
@@ -173,8 +174,15 @@ json error(const std::string& pointer, const std::string& message) {
   return {{"pointer", pointer}, {"message", message}};
 }
 
-HttpError invalid(const json& errors, const std::string& what = "the campaign is not valid") {
-  return HttpError(422, what + ": " + std::to_string(errors.size()) + " problem(s)", errors);
+// At most this many errors are listed in one answer (the count says how many there are).
+constexpr std::size_t kMaxErrors = 100;
+
+HttpError invalid(json errors, const std::string& what = "the campaign is not valid") {
+  const std::size_t n = errors.size();
+  if (n > kMaxErrors) errors.erase(errors.begin() + static_cast<std::ptrdiff_t>(kMaxErrors), errors.end());
+  return HttpError(422, what + ": " + std::to_string(n) + " problem(s)" +
+                            (n > kMaxErrors ? " (the first " + std::to_string(kMaxErrors) + " listed)" : ""),
+                   errors);
 }
 
 Plan parse_request(const json& doc, std::size_t max_members) {
@@ -275,6 +283,7 @@ Plan parse_request(const json& doc, std::size_t max_members) {
         for (const auto& [key, x] : v.items())
           if (key != "pointer" && key != "values") errors.push_back(error(at + "/" + key, "unknown key: a vary entry has pointer and values"));
         Vary out;
+        out.at = i;
         bool ok = true;
         if (!v.contains("pointer") || !v["pointer"].is_string() || v["pointer"].get<std::string>().empty() ||
             v["pointer"].get<std::string>()[0] != '/') {
@@ -291,9 +300,10 @@ Plan parse_request(const json& doc, std::size_t max_members) {
           } else if (schema && !spec_detail::schema_node_at(*schema, tokens)) {
             why = "names no property of the " + p.base_kind + " run spec (GET /schemas/" + p.base_kind + ")";
           } else {
-            for (std::size_t j = 0; j < p.vary.size() && why.empty(); ++j)
-              if (is_prefix_pointer(p.vary[j].pointer, out.pointer) || is_prefix_pointer(out.pointer, p.vary[j].pointer))
-                why = "overlaps /vary/" + std::to_string(j) + "/pointer (" + p.vary[j].pointer + ")";
+            for (const Vary& w : p.vary)
+              if (!w.pointer.empty() && why.empty() &&
+                  (is_prefix_pointer(w.pointer, out.pointer) || is_prefix_pointer(out.pointer, w.pointer)))
+                why = "overlaps /vary/" + std::to_string(w.at) + "/pointer (" + w.pointer + ")";
           }
           if (!why.empty()) {
             errors.push_back(error(at + "/pointer", why));
@@ -305,14 +315,15 @@ Plan parse_request(const json& doc, std::size_t max_members) {
           ok = false;
         } else {
           const json& vals = v["values"];
-          for (std::size_t k = 0; k < vals.size(); ++k)
-            for (std::size_t j = 0; j < k; ++j)
-              if (vals[k] == vals[j]) {
-                errors.push_back(error(at + "/values/" + std::to_string(k), "repeats /values/" + std::to_string(j) + " (" +
-                                                                                 vals[j].dump() + ")"));
-                ok = false;
-                break;
-              }
+          std::map<std::string, std::size_t> seen;  // canonical text -> first index
+          for (std::size_t k = 0; k < vals.size(); ++k) {
+            const auto [it, fresh] = seen.emplace(vals[k].dump(), k);
+            if (!fresh) {
+              errors.push_back(error(at + "/values/" + std::to_string(k),
+                                     "repeats /values/" + std::to_string(it->second) + " (" + it->first + ")"));
+              ok = false;
+            }
+          }
           out.values = vals;
         }
         // Counted for the limit even when something else is wrong (the errors win).
@@ -363,7 +374,7 @@ std::string request_pointer(const Plan& p, const std::string& stage, const std::
   if (stage == "base")
     for (std::size_t k = 0; k < p.vary.size(); ++k)
       if (is_prefix_pointer(p.vary[k].pointer, spec_ptr))
-        return "/vary/" + std::to_string(k) + "/values/" + std::to_string(idx[k]) + spec_ptr.substr(p.vary[k].pointer.size());
+        return "/vary/" + std::to_string(p.vary[k].at) + "/values/" + std::to_string(idx[k]) + spec_ptr.substr(p.vary[k].pointer.size());
   if (!p.seeds.empty() && is_prefix_pointer("/seed", spec_ptr))
     return p.seeds_is_count ? "/seeds" : "/seeds/" + std::to_string(seed_index);
   return "/" + stage + spec_ptr;
@@ -757,7 +768,7 @@ void Service::submit(const std::string& body, const std::string& content_type, c
             const std::string msg = err.value("message", std::string());
             const std::string rp = request_pointer(plan, stage, sp, idx, si);
             ++problems;
-            if (!seen.insert(rp + "\n" + msg).second || errors.size() >= 100) continue;
+            if (!seen.insert(rp + "\n" + msg).second || errors.size() >= kMaxErrors) continue;
             errors.push_back({{"pointer", rp},
                               {"spec_pointer", sp},
                               {"stage", stage},

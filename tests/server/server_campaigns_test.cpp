@@ -417,6 +417,17 @@ TEST(server_campaigns, EveryValidationErrorNamesItsPointer) {
   EXPECT_EQ(e["point"], json({{"/deposition/friction", -1}}));
   EXPECT_EQ(e["member"], 1);
   EXPECT_NE(e["message"].get<std::string>().find("deposition/friction=-1"), std::string::npos) << e.dump();
+  // A bad entry is reported alone: the next one is not said to overlap it, and a long
+  // list of repeated values is answered at once.
+  r = post_json(c, "/campaigns", with(ok, "vary", {{{"pointer", "deposition"}, {"values", {1}}}, {{"pointer", "/deposition/friction"}, {"values", {0.1}}}}));
+  EXPECT_TRUE(error_at(body_json(r), "/vary/0/pointer").is_object()) << r->body;
+  EXPECT_TRUE(error_at(body_json(r), "/vary/1/pointer").is_null()) << r->body;
+  json many = json::array();
+  for (int k = 0; k < 20000; ++k) many.push_back(k % 2);
+  r = post_json(c, "/campaigns", with(ok, "vary", {{{"pointer", "/deposition/friction"}, {"values", many}}}));
+  EXPECT_EQ(r->status, 422);
+  EXPECT_TRUE(error_at(body_json(r), "/vary/0/values/2").is_object());
+  EXPECT_EQ(body_json(r)["errors"].size(), 100u) << "the first 100 of 19998 listed";
   // Bodies that are not campaigns at all.
   EXPECT_EQ(c.Post("/campaigns", "{\"base\": ", "application/json")->status, 400);
   EXPECT_EQ(c.Post("/campaigns", ok.dump(), "text/plain")->status, 415);
