@@ -2,7 +2,8 @@
 // depositions to success with its table, stats and history checked against the
 // members' own summaries and histories, computed here independently; chained
 // oedometers with one parent forced to fail; every validation error with its
-// pointer; kill -9 and restart in the middle of a chained campaign; cancel and delete.
+// pointer; kill -9 and restart in the middle of a chained campaign, and with a parent
+// failed by the restart; cancel and delete, of the campaign and of one member.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -558,6 +559,9 @@ TEST(server_campaigns, CancelAndDelete) {
   std::vector<std::string> members;
   for (const auto& m : k["members"]) members.push_back(m["id"]);
   EXPECT_TRUE(fs::exists(srv.data() / "runs" / first));
+  // A member deleted on its own, like any run: the campaign has one member less.
+  EXPECT_EQ(c.Delete(("/runs/" + last).c_str())->status, 204);
+  EXPECT_EQ(get(c, "/campaigns/" + id)["members_total"], 2);
   r = c.Delete(("/campaigns/" + id).c_str());
   EXPECT_EQ(r->status, 204) << r->body;
   EXPECT_EQ(c.Get(("/campaigns/" + id).c_str())->status, 404);
@@ -567,4 +571,35 @@ TEST(server_campaigns, CancelAndDelete) {
   }
   EXPECT_EQ(get(c, "/campaigns")["campaigns"].size(), 0u);
   EXPECT_EQ(c.Delete(("/campaigns/" + id).c_str())->status, 404);
+}
+
+TEST(server_campaigns, AParentFailedWhileTheServerWasDownFailsItsChildAfterTheRestart) {
+  TempDir dir;
+  const fs::path data = dir.path() / "data";
+  const int port = free_port();
+  json base = tiny_deposition();
+  base["deposition"]["orientations"] = "horizontal";
+  base["deposition"]["max_time"] = 0.3;
+  std::string id, parent, child;
+  {
+    // One start per run: the deposition interrupted by the kill is failed at the restart.
+    Server srv(data, {"--max-attempts", "1"}, port);
+    auto c = srv.client();
+    id = submit_campaign(c, {{"base", base}, {"then", then_oedometer()}});
+    ASSERT_FALSE(id.empty());
+    const json k = get(c, "/campaigns/" + id);
+    parent = k["members"][0]["id"];
+    child = k["members"][1]["id"];
+    wait_state(c, parent, {"running"});
+    srv.kill9();
+    std::this_thread::sleep_for(300ms);
+  }
+  Server srv(data, {"--max-attempts", "1"}, port);
+  auto c = srv.client();
+  const json p = wait_state(c, parent, {"failed", "succeeded"});
+  ASSERT_EQ(p["state"], "failed") << p.dump(2);
+  const json r = wait_state(c, child, {"failed", "succeeded", "canceled"}, 30s);
+  EXPECT_EQ(r["state"], "failed");
+  EXPECT_EQ(r["error"].get<std::string>().rfind("sample run " + parent + " failed: the run was interrupted", 0), 0u) << r["error"];
+  EXPECT_EQ(get(c, "/campaigns/" + id)["state"], "failed");
 }
