@@ -213,6 +213,7 @@ Plan parse_request(const json& doc, std::size_t max_members) {
       errors.push_back(error(at + "/kind", "must be one of " + json(kinds).dump()));
       return "";
     }
+    if (s.contains("name") && !s["name"].is_string()) errors.push_back(error(at + "/name", "must be a string"));
     return s["kind"].get<std::string>();
   };
   p.base_kind = kind_of("base");
@@ -733,9 +734,13 @@ void Service::submit(const std::string& body, const std::string& content_type, c
   c.created_at = now_rfc3339();
 
   // Every member is made and validated before anything is stored (all or nothing).
-  const std::string prefix = !plan.name.empty() ? plan.name
-                             : plan.base.value("name", std::string()).empty() ? "campaign " + c.id.substr(0, 8)
-                                                                               : plan.base["name"].get<std::string>();
+  // A name that is not a string is the member's validation error, not ours.
+  auto name_of = [](const json& spec) {
+    return spec.contains("name") && spec["name"].is_string() ? spec["name"].get<std::string>() : std::string();
+  };
+  const std::string prefix = !plan.name.empty()         ? plan.name
+                             : !name_of(plan.base).empty() ? name_of(plan.base)
+                                                           : "campaign " + c.id.substr(0, 8);
   std::vector<RunRecord> members;
   json errors = json::array();
   std::set<std::string> seen;  // (pointer, message) reported once
@@ -799,7 +804,7 @@ void Service::submit(const std::string& body, const std::string& content_type, c
       const std::string parent_id = parent ? parent->id : new_run_id();
       child["oedometer"]["sample"] = {{"run", parent_id}};
       if (seed) child["seed"] = *seed;
-      const std::string then_prefix = plan.then.value("name", std::string()).empty() ? prefix : plan.then["name"].get<std::string>();
+      const std::string then_prefix = name_of(plan.then).empty() ? prefix : name_of(plan.then);
       child["name"] = then_prefix + (label.empty() ? "" : " [" + label + "]");
       if (auto r = make("then", child, parent_id); r && parent) members.push_back(*r);
     }

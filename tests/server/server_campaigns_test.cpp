@@ -359,6 +359,8 @@ TEST(server_campaigns, EveryValidationErrorNamesItsPointer) {
   then_sample["oedometer"]["sample"] = {{"run", "0123456789abcdef0123456789abcdef"}};
   json then_bad = then_oedometer();
   then_bad["oedometer"]["max_strain"] = -1;
+  json base_named = dep;
+  base_named["name"] = 5;
   json base_bad = dep;
   base_bad["deposition"]["frictionn"] = 0.1;
   const std::vector<Case> cases = {
@@ -394,6 +396,7 @@ TEST(server_campaigns, EveryValidationErrorNamesItsPointer) {
       {"a member's value out of range", with(ok, "vary", {{{"pointer", "/deposition/friction"}, {"values", {0.1, -1}}}}),
        "/vary/0/values/1"},
       {"a bad key in base", {{"base", base_bad}, {"vary", vary}}, "/base/deposition"},
+      {"a base name that is not text", {{"base", base_named}, {"vary", vary}}, "/base/name"},
       {"a bad value in then", with(ok, "then", then_bad), "/then/oedometer/max_strain"},
       {"too many members", with(with(ok, "seeds", 4), "vary", {{{"pointer", "/deposition/friction"}, {"values", {0.1, 0.2}}}, {{"pointer", "/deposition/clusters"}, {"values", {2, 3}}}}),
        "/vary"},
