@@ -49,6 +49,7 @@ const char* server_usage() {
          "             [--run-dir DIR (DATA/runs)] [--launcher local|slurm (local)]\n"
          "             [--slurm-partition P] [--slurm-account A] [--slurm-extra 'SBATCH OPTIONS']\n"
          "             [--slurm-poll S (2)] [--slurm-settle S (10)]\n"
+         "             [--max-campaign-members N (1000)]\n"
          "  dem-server token add NAME [--admin] --data DIR     prints a new API token\n"
          "  dem-server token list --data DIR\n"
          "  dem-server token remove NAME --data DIR\n"
@@ -81,6 +82,7 @@ ServerConfig parse_server_args(const std::vector<std::string>& args) {
     else if (a == "--max-sse") c.max_sse = static_cast<int>(parse_int(a, value(), 1, 10000));
     else if (a == "--http-threads") c.http_threads = static_cast<int>(parse_int(a, value(), 2, 20000));
     else if (a == "--heartbeat") c.heartbeat = parse_seconds(a, value(), 0.05);
+    else if (a == "--max-campaign-members") c.max_campaign_members = static_cast<int>(parse_int(a, value(), 1, 1000000));
     else if (a == "--max-attempts") c.max_attempts = static_cast<int>(parse_int(a, value(), 1, 100));
     else if (a == "--run-dir") c.run_dir = value();
     else if (a == "--launcher") {
