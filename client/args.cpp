@@ -3,11 +3,12 @@
 #include <algorithm>
 #include <array>
 #include <cctype>
+#include <string>
 
 namespace tube::client {
 
 const char* const kHelp =
-    "usage: demctl [--server URL] [--token T] COMMAND [ARGS]\n"
+    "usage: demctl [--server URL] [--token T] [--cacert FILE] [--retry-for S] COMMAND [ARGS]\n"
     "\n"
     "The client of the tube-dem job service (dem-server).\n"
     "\n"
@@ -33,6 +34,11 @@ const char* const kHelp =
     "options:\n"
     "  --server URL   the server (default: $TUBE_SERVER, else http://127.0.0.1:8080)\n"
     "  --token T      sent as 'Authorization: Bearer T' (default: $TUBE_TOKEN)\n"
+    "  --cacert FILE  an https server's certificate or its CA, PEM (default: $TUBE_CACERT,\n"
+    "                 else the system's certificate authorities)\n"
+    "  --retry-for S  watch, submit --wait: how long to keep trying while the server is away\n"
+    "                 (a restart), with growing pauses up to 10 s, before exit 7\n"
+    "                 (default: $TUBE_RETRY_FOR, else 300 seconds)\n"
     "  -h, --help     this text;  --version  demctl's version\n"
     "\n"
     "A FILE that is not valid JSON is reported here, with its name and position, and not sent\n"
@@ -46,7 +52,8 @@ const char* const kHelp =
     "     (400, 413, 415, 422; e.g. an unknown --kind or history column)\n"
     "  4  not found (404: no such run, or no result file yet)\n"
     "  5  not authorised (401, 403: missing or wrong token)\n"
-    "  6  conflict or limit (409: e.g. cancel of a finished run; 429: too many runs)\n"
+    "  6  conflict or limit (409: e.g. cancel of a finished run; 429: too many runs;\n"
+    "     507: your runs' files fill your disk quota)\n"
     "  7  server unreachable, or any other HTTP error (5xx, unexpected answer)\n";
 
 namespace {
@@ -106,7 +113,7 @@ Args parse_args(const std::vector<std::string>& argv, const Getenv& getenv) {
   // Global options may come anywhere, so collect them first and the rest in order.
   std::vector<std::pair<std::string, std::optional<std::string>>> options;  // name, value if given with '='
   std::vector<std::string> words;
-  std::optional<std::string> server, token;
+  std::optional<std::string> server, token, retry_for, cacert;
   bool only_positional = false;
   for (size_t i = 0; i < argv.size(); ++i) {
     const std::string& w = argv[i];
@@ -135,6 +142,10 @@ Args parse_args(const std::vector<std::string>& argv, const Getenv& getenv) {
       server = take_value();
     } else if (name == "--token") {
       token = take_value();
+    } else if (name == "--cacert") {
+      cacert = take_value();
+    } else if (name == "--retry-for") {
+      retry_for = take_value();
     } else if (name == "--help") {
       a.help = true;
     } else if (name == "--version") {
@@ -157,6 +168,23 @@ Args parse_args(const std::vector<std::string>& argv, const Getenv& getenv) {
   const char* env_token = getenv("TUBE_TOKEN");
   a.server = server ? *server : (env_server && *env_server ? env_server : "http://127.0.0.1:8080");
   a.token = token ? *token : (env_token ? env_token : "");
+  const char* env_cacert = getenv("TUBE_CACERT");
+  a.cacert = cacert ? *cacert : (env_cacert ? env_cacert : "");
+  const char* env_retry = getenv("TUBE_RETRY_FOR");
+  if (retry_for || (env_retry && *env_retry)) {
+    const std::string v = retry_for ? *retry_for : env_retry;
+    const std::string from = retry_for ? "--retry-for" : "TUBE_RETRY_FOR";
+    std::size_t used = 0;
+    double s = -1;
+    try {
+      s = std::stod(v, &used);
+    } catch (...) {
+      used = 0;
+    }
+    if (used != v.size() || !(s >= 0) || s > 1e7)
+      throw UsageError(from + " must be a number of seconds >= 0 (got '" + v + "')");
+    a.retry_for = s;
+  }
 
   if (words.empty()) {
     if (a.help || a.version) return a;

@@ -20,6 +20,10 @@ struct UsageError : std::runtime_error {
 struct Args {
   std::string server;  // --server, else $TUBE_SERVER, else http://127.0.0.1:8080
   std::string token;   // --token, else $TUBE_TOKEN, else none (no Authorization header)
+  std::string cacert;  // --cacert, else $TUBE_CACERT: an https server's certificate or CA (PEM)
+  // --retry-for, else $TUBE_RETRY_FOR, else 300: seconds in a row that `watch` and
+  // `submit --wait` keep trying while the server is away (a restart) before exit 7.
+  double retry_for = 300;
   bool help = false;     // --help / -h / `demctl help`
   bool version = false;  // --version
   std::string command;   // "" with --help or --version alone

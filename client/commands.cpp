@@ -26,8 +26,8 @@ namespace {
 using nlohmann::json;
 
 constexpr int kEventReadTimeoutS = 30;  // silence on the event stream before re-checking the run
-constexpr int kMaxConsecutiveFailures = 5;
-constexpr double kRetryDelayS = 1.0;
+constexpr double kRetryDelayS = 1.0;     // between polls and event-stream reconnects
+constexpr double kMaxBackoffS = 10.0;    // the longest wait between tries while the server is away
 
 bool ok(int status) { return status >= 200 && status < 300; }
 
@@ -68,8 +68,8 @@ enum class Display { kProgressBar, kLines };
 
 class Follower {
  public:
-  Follower(const std::string& id, Display display, Transport& t, Io& io)
-      : id_(id), display_(display), t_(t), io_(io), bar_(io.err, io.err_is_terminal, id) {}
+  Follower(const std::string& id, Display display, double retry_for, Transport& t, Io& io)
+      : id_(id), display_(display), retry_for_(retry_for), t_(t), io_(io), bar_(io.err, io.err_is_terminal, id) {}
 
   int run() {
     int rc = kExitOk;
@@ -91,27 +91,31 @@ class Follower {
   // Follows the run to a final state: the event stream while it lasts, the run itself
   // after the stream ends (server restart, a proxy's timeout) or when there is none.
   // Returns an exit code other than kExitOk only for an error answer.
+  //
+  // Once the server has answered, an outage (a restart, a proxy without its backend)
+  // is waited out: tries with a growing pause (1, 2, 4, ... up to 10 s) for up to
+  // retry_for seconds in a row, said on stderr; only then TransportError (exit 7).
+  // The first contact is not retried: a wrong --server fails at once.
   int follow() {
     if (const int rc = refresh(); rc != kExitOk) return rc;
-    int failures = 0;
     bool polling = false;  // the server offers no event stream: poll the run instead
     while (!is_final_state(status_.state)) {
       try {
         if (!polling) {
           const HttpResponse r = stream_events();
+          back();
           if (is_final_state(status_.state)) break;
           if (!ok(r.status)) {
             if (r.status == 401 || r.status == 403 || r.status == 404) return report(r, io_, "watch " + id_);
             polling = true;
           }
         }
-        if (polling) io_.sleep(kRetryDelayS);
-        if (const int rc = refresh(); rc != kExitOk) return rc;
-        failures = 0;
-        if (!polling && !is_final_state(status_.state)) io_.sleep(kRetryDelayS);  // no busy reconnects
-      } catch (const TransportError&) {
-        if (++failures >= kMaxConsecutiveFailures) throw;
-        io_.sleep(kRetryDelayS);
+        if (polling) pause(kRetryDelayS);
+        if (const int rc = refresh(/*transient_throws=*/true); rc != kExitOk) return rc;
+        back();
+        if (!polling && !is_final_state(status_.state)) pause(kRetryDelayS);  // no busy reconnects
+      } catch (const TransportError& e) {
+        away(e.what());
       }
     }
     // A final state from an event may come without the error message: fetch the run.
@@ -119,8 +123,48 @@ class Follower {
     return kExitOk;
   }
 
-  int refresh() {
+  // The server is away: the first time, say so; then wait the next pause, or give up
+  // (rethrow) once retry_for_ seconds have passed since it went.
+  void away(const std::string& why) {
+    if (!outage_) {
+      outage_ = true;
+      outage_start_ = clock();
+      backoff_ = kRetryDelayS;
+      if (display_ == Display::kProgressBar) bar_.finish();
+      io_.err << "demctl: lost the server (" << why << "); retrying for up to " << format_seconds(retry_for_)
+              << " (--retry-for, TUBE_RETRY_FOR)\n";
+    }
+    const double gone = clock() - outage_start_;
+    if (gone >= retry_for_)
+      throw TransportError(why + "; gave up after " + format_seconds(gone) + " of retrying (--retry-for)");
+    pause(std::min(backoff_, retry_for_ - gone));
+    backoff_ = std::min(2 * backoff_, kMaxBackoffS);
+  }
+
+  void back() {
+    if (!outage_) return;
+    outage_ = false;
+    io_.err << "demctl: the server is back after " << format_seconds(clock() - outage_start_) << "\n";
+  }
+
+  void pause(double s) {
+    io_.sleep(s);
+    slept_ += s;
+  }
+  double clock() const { return io_.now ? io_.now() : slept_; }
+
+  static std::string format_seconds(double s) {
+    std::ostringstream o;
+    o << static_cast<long>(s + 0.5) << " s";
+    return o.str();
+  }
+
+  // transient_throws: a 502, 503 or 504 (a proxy whose backend is restarting) counts
+  // as the server being away, not as an answer.
+  int refresh(bool transient_throws = false) {
     const HttpResponse r = t_.send(get(run_path(id_)));
+    if (transient_throws && (r.status == 502 || r.status == 503 || r.status == 504))
+      throw TransportError("the server answered HTTP " + std::to_string(r.status));
     if (!ok(r.status)) return report(r, io_, "run " + id_);
     const json j = json::parse(r.body, nullptr, false);
     if (!j.is_object()) return unexpected(r, io_, "run " + id_);
@@ -180,6 +224,9 @@ class Follower {
 
   std::string id_;
   Display display_;
+  double retry_for_;
+  bool outage_ = false;
+  double outage_start_ = 0, backoff_ = kRetryDelayS, slept_ = 0;
   Transport& t_;
   Io& io_;
   ProgressReporter bar_;
@@ -226,7 +273,7 @@ int submit(const Args& a, Transport& t, Io& io) {
   io.out << id << "\n";
   io.out.flush();
   if (!a.flag("--wait")) return kExitOk;
-  return Follower(id, Display::kProgressBar, t, io).run();
+  return Follower(id, Display::kProgressBar, a.retry_for, t, io).run();
 }
 
 int list(const Args& a, Transport& t, Io& io) {
@@ -412,7 +459,7 @@ int run_command(const Args& a, Transport& t, Io& io) {
   if (c == "submit") return submit(a, t, io);
   if (c == "list") return list(a, t, io);
   if (c == "show") return show_path(run_path(arg), "show " + arg, false, t, io);
-  if (c == "watch") return Follower(arg, Display::kLines, t, io).run();
+  if (c == "watch") return Follower(arg, Display::kLines, a.retry_for, t, io).run();
   if (c == "cancel") return cancel(a, t, io);
   if (c == "history") return history(a, t, io);
   if (c == "download") return download(a, t, io);
@@ -436,9 +483,10 @@ int demctl_main(int argc, char** argv) {
       return kExitOk;
     }
     const ServerUrl url = parse_server_url(a.server);
-    const auto transport = make_http_transport(url, a.token);
+    const auto transport = make_http_transport(url, a.token, a.cacert);
     Io io{std::cin, std::cout, std::cerr, static_cast<bool>(::isatty(STDERR_FILENO)),
-          [](double s) { std::this_thread::sleep_for(std::chrono::duration<double>(s)); }};
+          [](double s) { std::this_thread::sleep_for(std::chrono::duration<double>(s)); },
+          [] { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }};
     return run_command(a, *transport, io);
   } catch (const UsageError& e) {
     std::cerr << "demctl: " << e.what() << "\n(demctl --help lists the commands and options)\n";

@@ -16,6 +16,9 @@ struct Io {
   std::ostream& err;      // messages and the progress bar
   bool err_is_terminal = false;
   std::function<void(double seconds)> sleep;  // between reconnects and polls
+  // Seconds on a steady clock (how long the server has been away); empty: the
+  // time slept, which is what the unit tests' scripted servers take.
+  std::function<double()> now = {};
 };
 
 // Runs a parsed command (not --help / --version) and returns its exit code (problem.hpp).

@@ -11,8 +11,9 @@ constexpr int kReadTimeoutS = 60;  // a history of a long run can take a while t
 
 class HttplibTransport : public Transport {
  public:
-  HttplibTransport(const ServerUrl& server, const std::string& token)
-      : origin_(server.origin()), base_(server.base_path), client_(origin_) {
+  HttplibTransport(const ServerUrl& server, const std::string& token, const std::string& ca_file)
+      : origin_(server.origin()), base_(server.base_path), ca_file_(ca_file), client_(origin_) {
+    if (!ca_file_.empty()) client_.set_ca_cert_path(ca_file_.c_str());
     client_.set_connection_timeout(kConnectTimeoutS);
     client_.set_read_timeout(kReadTimeoutS);
     // No keep-alive: a command makes a handful of requests, and a connection the
@@ -36,6 +37,7 @@ class HttplibTransport : public Transport {
                       int read_timeout_s) override {
     // A client of its own: the read timeout is per connection, and a stream is long-lived.
     httplib::Client c(origin_);
+    if (!ca_file_.empty()) c.set_ca_cert_path(ca_file_.c_str());
     c.set_connection_timeout(kConnectTimeoutS);
     c.set_read_timeout(read_timeout_s);
     int status = 0;
@@ -87,6 +89,15 @@ class HttplibTransport : public Transport {
       case httplib::Error::Write:
         why = "the request could not be sent (write error)";
         break;
+      case httplib::Error::SSLConnection:
+        why = "the TLS handshake failed (is it an https server? an http:// URL for an http one)";
+        break;
+      case httplib::Error::SSLServerVerification:
+        why = "its TLS certificate is not trusted here (give the certificate or its CA with --cacert FILE)";
+        break;
+      case httplib::Error::SSLLoadingCerts:
+        why = "the --cacert file could not be loaded (a PEM file)";
+        break;
       default:
         why = httplib::to_string(e);
     }
@@ -102,15 +113,16 @@ class HttplibTransport : public Transport {
     return out;
   }
 
-  std::string origin_, base_;
+  std::string origin_, base_, ca_file_;
   httplib::Client client_;
   httplib::Headers headers_;
 };
 
 }  // namespace
 
-std::unique_ptr<Transport> make_http_transport(const ServerUrl& server, const std::string& token) {
-  return std::make_unique<HttplibTransport>(server, token);
+std::unique_ptr<Transport> make_http_transport(const ServerUrl& server, const std::string& token,
+                                               const std::string& ca_file) {
+  return std::make_unique<HttplibTransport>(server, token, ca_file);
 }
 
 }  // namespace tube::client

@@ -18,6 +18,7 @@ int exit_code_for_status(int status) {
       return kExitAuth;
     case 409:
     case 429:
+    case 507:  // the user's disk quota (--max-disk-per-user)
       return kExitConflict;
     default:
       return kExitServer;

@@ -45,7 +45,10 @@ class Transport {
 };
 
 // cpp-httplib against `server`, every request carrying "Authorization: Bearer <token>"
-// when the token is not empty, and the URL's base path prefixed to every path.
-std::unique_ptr<Transport> make_http_transport(const ServerUrl& server, const std::string& token);
+// when the token is not empty, and the URL's base path prefixed to every path. An
+// https server's certificate is checked against `ca_file` (PEM) when given, else
+// against the system's certificate authorities.
+std::unique_ptr<Transport> make_http_transport(const ServerUrl& server, const std::string& token,
+                                               const std::string& ca_file = "");
 
 }  // namespace tube::client

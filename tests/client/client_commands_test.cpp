@@ -171,9 +171,39 @@ TEST_F(ClientCommands, WatchGivesUpWhenTheServerStaysAway) {
   server.on("GET /runs/r1", 200, R"({"id":"r1","state":"running"})");
   server.on("GET /runs/r1", Scripted{{}, {}, true});
   server.on("GET /runs/r1/events", Scripted{{}, {}, true});
-  const Outcome r = run({"watch", "r1"});
+  const Outcome r = run({"watch", "r1", "--retry-for", "60"});
   EXPECT_EQ(r.rc, kExitServer);
   EXPECT_NE(r.err.find("connection"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("retrying for up to 60 s"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("gave up after 60 s"), std::string::npos) << r.err;
+  EXPECT_DOUBLE_EQ(slept, 60);  // pauses of 1, 2, 4, 8, 10, ... s, the last cut to the budget
+}
+
+// A restart takes longer than five one-second retries: the run goes on to succeed,
+// and so must watch (it gave up with exit 7 before).
+TEST_F(ClientCommands, WatchWaitsOutARestart) {
+  server.on("GET /runs/r1", 200, R"({"id":"r1","state":"running"})");
+  server.on("GET /runs/r1/events", Scripted{{}, {}, true});
+  for (int k = 0; k < 7; ++k) server.on("GET /runs/r1/events", Scripted{{}, {}, true});
+  server.on("GET /runs/r1/events", events({"data: {\"state\":\"succeeded\"}\n\n"}));
+  const Outcome r = run({"watch", "r1"});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(r.out, "state running\nstate succeeded\n");
+  EXPECT_NE(r.err.find("lost the server"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("retrying for up to 300 s"), std::string::npos) << r.err;
+  EXPECT_GT(slept, 5);
+}
+
+TEST_F(ClientCommands, SubmitWaitWaitsOutAProxysBadGateway) {
+  server.on("POST /runs", {{201, R"({"id":"r1","state":"queued"})", "application/json", "/runs/r1"}, {}, false});
+  server.on("GET /runs/r1", 200, R"({"id":"r1","state":"running"})");
+  server.on("GET /runs/r1", 502, R"({"title":"Bad Gateway","status":502})");
+  server.on("GET /runs/r1", 200, R"({"id":"r1","state":"succeeded"})");
+  server.on("GET /runs/r1/events", 503, R"({"title":"Service Unavailable","status":503})");  // --max-sse: poll
+  const Outcome r = run({"submit", "--wait", temp("radial.json", R"({"kind":"radial"})").string()});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_NE(r.err.find("HTTP 502"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("the server is back"), std::string::npos) << r.err;
 }
 
 TEST_F(ClientCommands, UnknownIdIsExitCode4) {
