@@ -31,6 +31,7 @@ const char* kUsage =
     "usage:\n"
     "  dem run SPEC.json --out DIR [--threads N] [--run-id ID] [--parallel-min N]\n"
     "          [--checkpoint-every SECONDS (default 600, 0 = none)] [--resume [--resume-any-engine]]\n"
+    "          [--runs-dir DIR (an oedometer's sample {\"run\": ID} is DIR/ID/result.h5)]\n"
     "  dem validate SPEC.json\n"
     "  dem version\n"
     "SPEC.json may be '-' for standard input.\n";
@@ -84,7 +85,7 @@ int dem_main(int argc, char** argv) {
   }
   if (cmd != "run" && cmd != "validate") return usage("unknown command '" + cmd + "'");
 
-  std::string spec_path, out_dir, run_id = "local";
+  std::string spec_path, out_dir, run_id = "local", runs_dir;
   int threads = 0, parallel_min = 0;
   bool resume = false, resume_any_engine = false;
   double checkpoint_every = 600;
@@ -127,6 +128,10 @@ int dem_main(int argc, char** argv) {
       if (v->empty() || *end != '\0' || !(t >= 0) || !std::isfinite(t))
         return usage("--checkpoint-every must be a number of seconds >= 0 (0 = no checkpoints)");
       checkpoint_every = t;
+    } else if (a == "--runs-dir" && cmd == "run") {
+      const std::string* v = value("--runs-dir");
+      if (!v) return usage("--runs-dir needs a directory");
+      runs_dir = *v;
     } else if (a == "--run-id" && cmd == "run") {
       const std::string* v = value("--run-id");
       if (!v) return usage("--run-id needs a value");
@@ -153,6 +158,19 @@ int dem_main(int argc, char** argv) {
     spec = parse_spec(text);
   } catch (const SpecError& e) {
     return report_invalid(e, spec_path);
+  }
+
+  // The job service names a deposition by its run id (it is what the user wrote, and
+  // what result.h5 keeps as the spec); the file is found in its run folders.
+  if (spec.kind == "oedometer" && spec.oedometer.source == OedometerSpec::Source::run && !runs_dir.empty()) {
+    const std::string& id = spec.oedometer.sample_run;
+    const bool plain = !id.empty() && id.size() <= 128 && id.find_first_not_of(
+        "0123456789abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ_-") == std::string::npos;
+    if (!plain)
+      return report_invalid(SpecError(std::vector<SpecIssue>{
+                                {"/oedometer/sample/run", "'" + id + "' is not a run id (letters, digits, _ and -)"}}),
+                            spec_path);
+    spec.oedometer.sample_file = (std::filesystem::path(runs_dir) / id / "result.h5").string();
   }
 
   if (cmd == "validate") {

@@ -483,25 +483,30 @@ struct LoadedSample {
 };
 
 // Rebuilds a deposited sample from its result.h5 into `w` (no bodies yet).
+// A sample named by run id (the job service, dem run --runs-dir) is spoken of by its
+// id: the messages reach the user, the server's paths are not theirs to see.
 LoadedSample load_sample(const RunSpec& spec, const std::string& path, World& w) {
-  const std::string at = "/oedometer/sample/file";
+  const bool by_run = spec.oedometer.source == OedometerSpec::Source::run;
+  const std::string at = by_run ? "/oedometer/sample/run" : "/oedometer/sample/file";
+  const std::string name = by_run ? "run " + spec.oedometer.sample_run : "'" + path + "'";
   std::unique_ptr<ResultReader> file;
   try {
     file = std::make_unique<ResultReader>(path);
   } catch (const std::exception& e) {
-    throw SpecError(std::vector<SpecIssue>{{at, e.what()}});
+    throw SpecError(std::vector<SpecIssue>{
+        {at, by_run ? "the result file of " + name + " cannot be read" : std::string(e.what())}});
   }
   const RootInfo root = file->root();
   if (root.kind != "deposition") {
     throw SpecError(std::vector<SpecIssue>{
-        {at, "'" + path + "' is the result of a '" + root.kind + "' run, not of a deposition"}});
+        {at, name + " is the result of a '" + root.kind + "' run, not of a deposition"}});
   }
   RunSpec dep;
   try {
     dep = parse_spec(root.spec);
   } catch (const SpecError& e) {
     throw SpecError(std::vector<SpecIssue>{
-        {at, "the spec stored in '" + path + "' is not valid for this engine version: " + e.what()}});
+        {at, "the spec stored in " + name + " is not valid for this engine version: " + e.what()}});
   }
   const ShellGeometry& a = dep.shell;
   const ShellGeometry& b = spec.shell;
@@ -509,7 +514,7 @@ LoadedSample load_sample(const RunSpec& spec, const std::string& path, World& w)
       a.length != b.length || a.sectors != b.sectors || a.rounding_radius != b.rounding_radius ||
       dep.shell_density != spec.shell_density) {
     throw SpecError(std::vector<SpecIssue>{
-        {"/shell", "the sample in '" + path + "' was deposited with the shell " +
+        {"/shell", "the sample in " + name + " was deposited with the shell " +
                        dep.resolved.at("shell").dump() + ": give the same `shell` group"}});
   }
   const Snapshot fin = file->final_state();
@@ -567,11 +572,11 @@ SampleScene build_oedometer(const RunSpec& spec, std::ostream& log) {
   std::vector<SpecIssue> issues;
   double diameter = 0;
   nlohmann::json deposition_summary;
-  if (o.source == OedometerSpec::Source::run) {
+  if (o.source == OedometerSpec::Source::run && o.sample_file.empty()) {
     throw SpecError(std::vector<SpecIssue>{
         {"/oedometer/sample/run",
-         "a sample given by run id needs the server (it resolves the id to the run's "
-         "result.h5); on the command line give {\"file\": \"<path>/result.h5\"}"}});
+         "a sample given by run id needs the job service's run folders (dem run --runs-dir "
+         "DIR reads DIR/<id>/result.h5); on the command line give {\"file\": \"<path>/result.h5\"}"}});
   }
   if (o.source == OedometerSpec::Source::deposition) {
     // Deposit inline, in the same world, then compress it.
