@@ -9,12 +9,14 @@ packages=(
   build-essential cmake ninja-build git pkg-config
   libeigen3-dev libhdf5-dev nlohmann-json3-dev libvalijson-dev
   libcpp-httplib-dev libsqlite3-dev
+  libssl-dev  # dem-server's HTTPS (--tls-cert/--tls-key)
   curl      # the README's examples
 )
 if [ "${1:-}" != "--serve" ]; then
   packages+=(
     libgtest-dev
     jq        # the curl walk-through tests (tests/curl/)
+    openssl   # the HTTPS walk-through (tests/curl/https.sh) makes its certificate
     chromium  # the web page's end-to-end tests (tests/web/, driven by playwright-core)
   )
 fi

@@ -4,6 +4,8 @@
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 find_package(SQLite3 REQUIRED)
+# HTTPS (guarded_server.cpp): OpenSSL directly; Debian's cpp-httplib is built with it.
+find_package(OpenSSL REQUIRED)
 
 set(TUBE_MIGRATIONS_DIR ${CMAKE_SOURCE_DIR}/schemas/migrations)
 set(TUBE_OPENAPI ${CMAKE_SOURCE_DIR}/schemas/openapi.json)
@@ -17,11 +19,12 @@ add_custom_command(
   COMMENT "Embedding SQL migrations and the OpenAPI document")
 
 add_library(tube_server STATIC
-  app.cpp auth.cpp config.cpp executor.cpp http_api.cpp ids.cpp metrics.cpp problem.cpp
+  app.cpp auth.cpp auth_throttle.cpp backup.cpp child_setup.cpp config.cpp data_lock.cpp executor.cpp
+  guarded_server.cpp http_api.cpp ids.cpp metrics.cpp problem.cpp retention.cpp
   sha256.cpp sqlite.cpp sse.cpp store.cpp web.cpp ${TUBE_EMBEDDED_CPP})
 target_include_directories(tube_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(tube_server PRIVATE TUBE_SERVER_VERSION="${PROJECT_VERSION}")
-target_link_libraries(tube_server PUBLIC tube_spec tube_io PkgConfig::HTTPLIB SQLite::SQLite3 Threads::Threads
+target_link_libraries(tube_server PUBLIC tube_spec tube_io PkgConfig::HTTPLIB SQLite::SQLite3 OpenSSL::SSL Threads::Threads
                       nlohmann_json::nlohmann_json)
 
 add_executable(dem-server main.cpp)

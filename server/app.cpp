@@ -1,8 +1,13 @@
 #include "app.hpp"
 
 #include <httplib.h>
+#include <netdb.h>
 #include <signal.h>
+#include <sys/socket.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 
 #include <atomic>
 #include <cstdio>
@@ -11,10 +16,14 @@
 #include <thread>
 
 #include "auth.hpp"
+#include "backup.hpp"
 #include "config.hpp"
+#include "data_lock.hpp"
 #include "executor.hpp"
+#include "guarded_server.hpp"
 #include "http_api.hpp"
 #include "metrics.hpp"
+#include "retention.hpp"
 #include "sse.hpp"
 #include "store.hpp"
 
@@ -30,6 +39,34 @@ int usage(const std::string& why) {
 }
 
 fs::path db_path(const std::string& data) { return fs::path(data) / "server.db"; }
+
+// Why host:port cannot be bound, from a bind of our own (httplib says only that it
+// failed): "the port is in use", "not an address of this machine", ...
+std::string bind_failure(const std::string& host, int port) {
+  addrinfo hints{}, *found = nullptr;
+  hints.ai_socktype = SOCK_STREAM;
+  hints.ai_flags = AI_PASSIVE;
+  if (::getaddrinfo(host.c_str(), std::to_string(port).c_str(), &hints, &found) != 0 || !found)
+    return "'" + host + "' is not a host name or address this machine can resolve";
+  std::string why = "bind failed";
+  const int s = ::socket(found->ai_family, found->ai_socktype, found->ai_protocol);
+  const int yes = 1;
+  if (s >= 0) ::setsockopt(s, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+  if (s >= 0 && ::bind(s, found->ai_addr, found->ai_addrlen) != 0) {
+    if (errno == EADDRINUSE)
+      why = "the port is in use (by another dem-server, or another program: `ss -ltnp 'sport = :" +
+            std::to_string(port) + "'` names it); give another --port";
+    else if (errno == EADDRNOTAVAIL)
+      why = host + " is not an address of this machine";
+    else if (errno == EACCES)
+      why = "permission denied (ports below 1024 need privileges)";
+    else
+      why = std::strerror(errno);
+  }
+  if (s >= 0) ::close(s);
+  ::freeaddrinfo(found);
+  return why;
+}
 
 // `dem version` of the engine binary: "0.1.0 (git b54d132)".
 EngineInfo engine_info(const std::string& path) {
@@ -116,6 +153,15 @@ int serve(const ServerConfig& cfg) {
   }
   ServerConfig c = cfg;
   c.data_dir = fs::absolute(cfg.data_dir).string();
+  // Before anything reads the folder: a second server must not recover (kill) the
+  // first one's engines.
+  std::unique_ptr<DataLock> lock;
+  try {
+    lock = std::make_unique<DataLock>(c.data_dir, "serve");
+  } catch (const std::exception& e) {
+    std::cerr << "dem-server: " << e.what() << "\n";
+    return 1;
+  }
 
   std::unique_ptr<Store> store;
   try {
@@ -131,12 +177,48 @@ int serve(const ServerConfig& cfg) {
               << c.data_dir << "\nor listen on 127.0.0.1.\n";
     return 2;
   }
+  if (!is_loopback_host(c.host) && c.tls_cert.empty() && !c.insecure_http) {
+    std::cerr << "dem-server: refusing to listen on " << c.host
+              << " without TLS: API tokens would cross the network in clear. Give --tls-cert FILE --tls-key FILE\n"
+                 "(README, \"A shared lab server\", says how to make them), or --insecure-http when something\n"
+                 "else encrypts the traffic (a TLS proxy on this machine, a private network you trust).\n";
+    return 2;
+  }
   const EngineInfo info = engine_info(engine);
   if (info.version.empty()) {
     std::cerr << "dem-server: " << engine << " version gave no answer: is it the tube-dem engine?\n";
     return 2;
   }
 
+  ConnectionLimits limits;
+  limits.head_timeout = c.header_timeout;
+  limits.max_head_bytes = c.max_header_bytes;
+  limits.body_timeout = c.body_timeout;
+  GuardedServer svr(limits);
+  if (!c.tls_cert.empty()) {
+    try {
+      svr.use_tls(c.tls_cert, c.tls_key);
+    } catch (const std::exception& e) {
+      std::cerr << "dem-server: " << e.what() << "\n";
+      return 2;
+    }
+  }
+  // httplib's default sets SO_REUSEPORT, with which a second server binds the same
+  // port and the kernel splits the connections between the two. SO_REUSEADDR alone
+  // only lets a restart bind over connections still in TIME_WAIT.
+  svr.set_socket_options([](int sock) {
+    const int yes = 1;
+    ::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+  });
+  // Bound before the recovery, so that a port in use fails the start before it
+  // touches a run. --port 0: the kernel picks a free port (tests); the log names it.
+  const int port = c.port == 0 ? svr.bind_to_any_port(c.host) : (svr.bind_to_port(c.host, c.port) ? c.port : -1);
+  if (port <= 0) {
+    std::cerr << "dem-server: cannot listen on " << c.host << ":" << c.port << ": " << bind_failure(c.host, c.port)
+              << "\n";
+    return 1;
+  }
+  c.port = port;
   EventHub hub;
   Metrics metrics;
   Executor exec(*store, hub, c, engine);
@@ -146,16 +228,8 @@ int serve(const ServerConfig& cfg) {
     std::cerr << "dem-server: recovering interrupted runs failed: " << e.what() << "\n";
     return 1;
   }
-  httplib::Server svr;
   HttpApi api(*store, exec, hub, metrics, c, info);
   api.install(svr);
-  // --port 0: the kernel picks a free port (tests); the log line below names it.
-  const int port = c.port == 0 ? svr.bind_to_any_port(c.host) : (svr.bind_to_port(c.host, c.port) ? c.port : -1);
-  if (port <= 0) {
-    std::cerr << "dem-server: cannot listen on " << c.host << ":" << c.port << " (in use, or not an address here)\n";
-    return 1;
-  }
-  c.port = port;
   exec.start();
   std::atomic<bool> signalled{false};
   std::thread signals([&] {
@@ -167,7 +241,8 @@ int serve(const ServerConfig& cfg) {
     hub.shutdown();
     svr.stop();
   });
-  std::cerr << "dem-server: listening on http://" << c.host << ":" << c.port << " (data " << c.data_dir
+  std::cerr << "dem-server: listening on " << (svr.tls() ? "https" : "http") << "://" << c.host << ":" << c.port
+            << " (data " << c.data_dir
             << ", engine " << info.version << ", " << c.workers << " worker(s), "
             << (store->token_count() ? "tokens required" : "no tokens: owner 'local'") << ")\n";
   svr.listen_after_bind();
@@ -193,6 +268,9 @@ int server_main(int argc, char** argv) {
     return 0;
   }
   if (!args.empty() && args[0] == "token") return token_command(args);
+  if (!args.empty() && args[0] == "prune") return prune_command({args.begin() + 1, args.end()});
+  if (!args.empty() && args[0] == "backup") return backup_command({args.begin() + 1, args.end()});
+  if (!args.empty() && args[0] == "restore") return restore_command({args.begin() + 1, args.end()});
   ServerConfig cfg;
   try {
     cfg = parse_server_args(args);

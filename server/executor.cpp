@@ -3,7 +3,6 @@
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
-#include <sys/prctl.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -18,6 +17,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "child_setup.hpp"
 #include "ids.hpp"
 
 extern char** environ;
@@ -33,14 +33,16 @@ namespace {
 void write_file_atomic(const fs::path& path, const std::string& text) {
   const fs::path tmp = path.string() + ".tmp";
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw std::runtime_error("cannot write " + tmp.string() + ": " + std::strerror(errno));
+  // Named by the file's name only: the message may become a run's error, which
+  // users read, and the server's folders are not theirs to see.
+  if (fd < 0) throw std::runtime_error("cannot write " + tmp.filename().string() + ": " + std::strerror(errno));
   std::size_t off = 0;
   while (off < text.size()) {
     const ssize_t n = ::write(fd, text.data() + off, text.size() - off);
     if (n < 0) {
       if (errno == EINTR) continue;
       ::close(fd);
-      throw std::runtime_error("cannot write " + tmp.string() + ": " + std::strerror(errno));
+      throw std::runtime_error("cannot write " + tmp.filename().string() + ": " + std::strerror(errno));
     }
     off += static_cast<std::size_t>(n);
   }
@@ -67,11 +69,29 @@ std::string log_tail(const fs::path& log, std::uintmax_t from, std::size_t max_b
   return text;
 }
 
+// How the engine ended, as the end of a sentence about it: "exited with code 3
+// (invalid spec)", "was killed by signal 9 (SIGKILL, Killed)". The codes are the
+// engine CLI's (README).
 std::string describe_status(int status) {
-  if (WIFEXITED(status)) return "exit code " + std::to_string(WEXITSTATUS(status));
-  if (WIFSIGNALED(status)) return std::string("killed by signal ") + std::to_string(WTERMSIG(status)) + " (" +
-                                  strsignal(WTERMSIG(status)) + ")";
-  return "status " + std::to_string(status);
+  if (WIFEXITED(status)) {
+    const int code = WEXITSTATUS(status);
+    std::string what = "exited with code " + std::to_string(code);
+    if (code == 1) what += " (the run failed)";
+    if (code == 2) what += " (a usage error)";
+    if (code == 3) what += " (invalid spec)";
+    if (code == 127) what += " (the engine binary could not be started)";
+    if (code == 128 + SIGTERM || code == 128 + SIGINT)
+      what = std::string("stopped on ") + (code == 128 + SIGTERM ? "SIGTERM" : "SIGINT") + " (exit code " +
+             std::to_string(code) + ")";
+    return what;
+  }
+  if (WIFSIGNALED(status)) {
+    const int sig = WTERMSIG(status);
+    const char* abbrev = sigabbrev_np(sig);
+    return "was killed by signal " + std::to_string(sig) + " (" + (abbrev ? "SIG" + std::string(abbrev) + ", " : "") +
+           strsignal(sig) + ")";
+  }
+  return "ended with wait status " + std::to_string(status);
 }
 
 std::int64_t status_code(int status) {
@@ -88,9 +108,14 @@ void kill_survivor(const fs::path& dir) {
   std::ifstream pf(dir / "child.pid");
   pid_t pid = 0;
   if (!(pf >> pid) || pid <= 1) return;
-  std::ifstream cf("/proc/" + std::to_string(pid) + "/cmdline", std::ios::binary);
+  // Children run in their run folder (older ones named it on their command line).
+  const std::string proc = "/proc/" + std::to_string(pid);
+  std::error_code ec;
+  const fs::path cwd = fs::read_symlink(proc + "/cwd", ec);
+  const bool here = !ec && cwd == fs::weakly_canonical(dir, ec);
+  std::ifstream cf(proc + "/cmdline", std::ios::binary);
   std::string cmd((std::istreambuf_iterator<char>(cf)), std::istreambuf_iterator<char>());
-  if (cmd.find(dir.string()) == std::string::npos) return;
+  if (!here && cmd.find(dir.string()) == std::string::npos) return;
   ::kill(-pid, SIGKILL);
   ::kill(pid, SIGKILL);
   for (int k = 0; k < 200 && ::kill(pid, 0) == 0; ++k) {
@@ -100,6 +125,45 @@ void kill_survivor(const fs::path& dir) {
     if (rp != std::string::npos && rp + 2 < s.size() && s[rp + 2] == 'Z') break;  // a zombie: dead
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
+}
+
+// The checkpoint a resume may start from. The engine writes `checkpoint` before it
+// prints the line that says so, and the rows before that line may still be in the
+// pipe: a server killed in between would resume past rows it never stored (a gap in
+// the history). So the executor keeps a second name, `checkpoint.committed`, linked
+// to the checkpoint once the rows before it are committed, and a resume starts from
+// that one. Run folders of servers before this scheme (no marker file) resume from
+// `checkpoint` as they always did. Returns whether a checkpoint to resume from is
+// there (as `checkpoint`).
+constexpr const char* kCommitMarker = "checkpoints-committed";
+bool resumable_checkpoint(const fs::path& dir) {
+  std::error_code ec;
+  const fs::path ckpt = dir / "checkpoint", committed = dir / "checkpoint.committed";
+  if (fs::exists(committed, ec)) {
+    // `checkpoint` becomes the committed file (both names, one file: asking again
+    // gives the same answer).
+    if (!fs::equivalent(committed, ckpt, ec)) {
+      const fs::path tmp = dir / "checkpoint.resume.tmp";
+      fs::remove(tmp, ec);
+      fs::create_hard_link(committed, tmp, ec);
+      if (!ec) fs::rename(tmp, ckpt, ec);
+    }
+    return !ec;
+  }
+  if (fs::exists(dir / kCommitMarker, ec)) {
+    fs::remove(dir / "checkpoint", ec);  // never committed: its rows may be missing
+    return false;
+  }
+  return fs::exists(dir / "checkpoint", ec);
+}
+
+// The engine's current checkpoint is the one to resume from (its rows are stored).
+void commit_checkpoint(const fs::path& dir) {
+  const fs::path tmp = dir / "checkpoint.committed.tmp";
+  std::error_code ec;
+  fs::remove(tmp, ec);
+  fs::create_hard_link(dir / "checkpoint", tmp, ec);  // the same file: the engine renames a new one over its name
+  if (!ec) fs::rename(tmp, dir / "checkpoint.committed", ec);
 }
 
 }  // namespace
@@ -135,7 +199,7 @@ void Executor::recover() {
                     std::nullopt, now);
       continue;
     }
-    const bool resume = fs::exists(dir / "checkpoint");
+    const bool resume = resumable_checkpoint(dir);
     store_.requeue(id, resume,
                    resume ? "interrupted by a server crash; resumed from its checkpoint"
                           : "interrupted by a server crash before its first checkpoint; started again");
@@ -228,17 +292,19 @@ void Executor::execute(const RunRecord& rec) {
   const fs::path spec_path = dir / "spec.json";
   const fs::path log_path = dir / "log";
   write_file_atomic(spec_path, rec.engine_spec);
-  const bool resume = rec.resume && fs::exists(dir / "checkpoint");
+  const bool resume = rec.resume && resumable_checkpoint(dir);
   if (!resume) {
     // A fresh start: nothing of an earlier attempt may mix into this one.
     std::error_code ec;
     fs::remove(dir / "checkpoint", ec);
+    fs::remove(dir / "checkpoint.committed", ec);
     fs::remove(dir / "result.h5", ec);
     if (rec.resume) store_.reset_outputs(rec.id);
   }
 
+  std::ofstream(dir / kCommitMarker).flush();
   const int log_fd = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
-  if (log_fd < 0) throw std::runtime_error("cannot open " + log_path.string() + ": " + std::strerror(errno));
+  if (log_fd < 0) throw std::runtime_error(std::string("cannot open the run's log: ") + std::strerror(errno));
   std::error_code ec;
   const std::uintmax_t log_start = fs::exists(log_path) ? fs::file_size(log_path, ec) : 0;
   {
@@ -252,7 +318,10 @@ void Executor::execute(const RunRecord& rec) {
 
   // Everything the child needs is built before fork(): after it, only
   // async-signal-safe calls until exec.
-  std::vector<std::string> args = {engine_, "run", spec_path.string(), "--out", dir.string(),
+  // Paths relative to the run folder, the child's working directory: what the
+  // engine says about its files (the log, its errors) names no server path, and a
+  // sample given by run id is read from ../<id>/result.h5.
+  std::vector<std::string> args = {engine_, "run", "spec.json", "--out", ".", "--runs-dir", "..",
                                    "--run-id", rec.id, "--threads", std::to_string(rec.threads),
                                    "--checkpoint-every", std::to_string(cfg_.checkpoint_every)};
   if (resume) args.push_back("--resume");
@@ -274,20 +343,14 @@ void Executor::execute(const RunRecord& rec) {
   }
   const int devnull = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
   const pid_t parent = ::getpid();
+  const std::string dir_text = dir.string();
   const pid_t pid = ::fork();
   if (pid < 0) {
     ::close(log_fd), ::close(out_pipe[0]), ::close(out_pipe[1]), ::close(devnull);
     throw std::runtime_error(std::string("fork failed: ") + std::strerror(errno));
   }
   if (pid == 0) {
-    ::setpgid(0, 0);  // its own group: cancel signals reach the whole run
-    // Dies with the server's worker thread (it outlives the child by design); the
-    // getppid check closes the race where the server died before prctl.
-    ::prctl(PR_SET_PDEATHSIG, SIGTERM);
-    if (::getppid() != parent) ::_exit(127);
-    ::dup2(devnull, 0);
-    ::dup2(out_pipe[1], 1);
-    ::dup2(log_fd, 2);
+    if (!prepare_engine_child(parent, dir_text.c_str(), devnull, out_pipe[1], log_fd)) ::_exit(127);
     ::execve(argv[0], argv.data(), envp.data());
     const char msg[] = "dem-server: cannot execute the engine binary\n";
     if (::write(2, msg, sizeof msg - 1) < 0) {
@@ -377,6 +440,7 @@ void Executor::execute(const RunRecord& rec) {
       // a kill -9 of the server can only lose records the resumed child repeats
       // (no gap in the stored history).
       flush();
+      commit_checkpoint(dir);
     } else if (type == "summary") {
       summary = j.dump();
     } else if (type == "error") {
@@ -440,28 +504,44 @@ void Executor::execute(const RunRecord& rec) {
   flush();
   std::error_code rm;
   fs::remove(dir / "child.pid", rm);
+  {
+    // A cancel or stop may have come after the last look (the child can end before
+    // the loop sees the flag): the outcome follows what was asked of it.
+    std::lock_guard lock(m_);
+    cancel = active_[rec.id].cancel;
+    stopping = stopping_;
+  }
 
   const std::string now = now_rfc3339();
   const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0 && summary && fs::exists(dir / "result.h5");
   if (ok) {
+    // The engine removed its checkpoint; the second name goes too.
+    std::error_code ec;
+    fs::remove(dir / "checkpoint.committed", ec);
     store_.finish(rec.id, "succeeded", summary, std::nullopt, 0, now);
     publish_state(rec.id, "succeeded");
   } else if (cancel) {
-    store_.finish(rec.id, "canceled", std::nullopt, "canceled while running (" + describe_status(status) + ")",
-                  status_code(status), now);
+    std::string why = "canceled while running: the engine " + describe_status(status);
+    if (kill_sent) {
+      std::ostringstream grace;
+      grace << cfg_.cancel_grace;
+      why += ", after it did not stop within --cancel-grace " + grace.str() + " s of its SIGTERM";
+    }
+    if (fs::exists(dir / "checkpoint")) why += "; its checkpoint is kept";
+    store_.finish(rec.id, "canceled", std::nullopt, why, status_code(status), now);
     publish_state(rec.id, "canceled");
   } else if (stopping) {
     // The server is stopping: the run is not the run's fault. Queued again, to resume
     // from its checkpoint when there is one; this start is not counted.
-    const bool has_ckpt = fs::exists(dir / "checkpoint");
+    const bool has_ckpt = fs::exists(dir / "checkpoint.committed");
     store_.requeue(rec.id, has_ckpt,
                    has_ckpt ? "the server stopped; it resumes from its checkpoint at the next start"
                             : "the server stopped before its first checkpoint; it starts again at the next start");
     store_.uncount_attempt(rec.id);
     publish_state(rec.id, "queued");
   } else {
-    std::string why = error_message ? *error_message : "the engine ended with " + describe_status(status);
-    if (error_message) why += " (" + describe_status(status) + ")";
+    std::string why = error_message ? *error_message : "the engine " + describe_status(status);
+    if (error_message) why += " (the engine " + describe_status(status) + ")";
     if (WIFEXITED(status) && WEXITSTATUS(status) == 0) why = "the engine exited 0 without a summary or result.h5";
     const std::string tail = log_tail(log_path, log_start);
     if (!tail.empty()) why += "\n--- log tail ---\n" + tail;

@@ -14,8 +14,10 @@
 #include <sstream>
 
 #include "embedded.hpp"
+#include "guarded_server.hpp"
 #include "ids.hpp"
 #include "problem.hpp"
+#include "retention.hpp"
 #include "web.hpp"
 
 namespace tube::server {
@@ -65,6 +67,19 @@ bool is_json_media_type(const std::string& ct) {
                                       t.compare(t.size() - 5, 5, "+json") == 0);
 }
 
+// Query parameters a route does not take are an error, not silently ignored: a
+// typo such as `?stat=running` would otherwise list every run. A parameter given
+// twice is one too (only one value would count).
+void check_params(const httplib::Request& req, const std::vector<std::string>& known) {
+  std::set<std::string> seen;
+  for (const auto& [name, value] : req.params) {
+    if (std::find(known.begin(), known.end(), name) == known.end())
+      throw HttpError(400, "unknown query parameter '" + name + "'; " + req.path + " takes " +
+                               (known.empty() ? std::string("none") : json(known).dump()));
+    if (!seen.insert(name).second) throw HttpError(400, "the query parameter '" + name + "' is given twice");
+  }
+}
+
 void send_json(httplib::Response& res, int status, const json& j) {
   res.status = status;
   res.set_content(j.dump(), "application/json");
@@ -103,7 +118,7 @@ std::vector<std::string> contract_columns(const std::string& kind) {
 HttpApi::HttpApi(Store& store, Executor& exec, EventHub& hub, Metrics& counters, const ServerConfig& cfg,
                  EngineInfo engine)
     : store_(store), exec_(exec), hub_(hub), metrics_(counters), cfg_(cfg), engine_(std::move(engine)),
-      auth_(store) {
+      auth_(store), throttle_(cfg.auth_failures) {
   add_web_routes(*this);
   const std::string id = "/runs/([^/]+)";
   route("GET", "/health", [this](Ctx& c) { health(c); });
@@ -156,6 +171,13 @@ void HttpApi::install(httplib::Server& svr) {
   svr.set_error_handler(httplib::Server::HandlerWithResponse([](const httplib::Request&, httplib::Response& res) {
     if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
     std::string detail = "the request could not be processed";
+    // The connection layer cut the request (guarded_server.hpp); httplib saw a 400.
+    if (const int cut = GuardedServer::request_cut_status()) {
+      res.status = cut;
+      res.set_header("Connection", "close");
+    }
+    if (res.status == 408) detail = "the request head did not arrive within --header-timeout";
+    if (res.status == 431) detail = "the request head (request line and headers) is longer than --max-header-bytes";
     if (res.status == 413) detail = "the request body is larger than this server accepts";
     if (res.status == 400) detail = "the request is not valid HTTP";
     if (res.status == 414) detail = "the request URI is too long";
@@ -194,7 +216,19 @@ void HttpApi::dispatch(const std::string& method, const httplib::Request& req, h
       }
     }
     if (path != "/health" && !(hit && hit->open)) {
-      const Caller caller = auth_.authenticate(req);  // 401 before anything is revealed
+      // 401 before anything is revealed; 429 for an address that keeps trying wrong tokens.
+      if (const int wait = throttle_.blocked_for(req.remote_addr))
+        throw HttpError(429, "too many failed authentications from " + req.remote_addr + " (--auth-failures " +
+                                 std::to_string(cfg_.auth_failures) + " a minute): try again in " +
+                                 std::to_string(wait) + " s")
+            .header("Retry-After", std::to_string(wait));
+      Caller caller;
+      try {
+        caller = auth_.authenticate(req);
+      } catch (const HttpError& e) {
+        if (e.status() == 401 && req.has_header("Authorization")) throttle_.failed(req.remote_addr, e.detail());
+        throw;
+      }
       if (allowed.empty()) throw HttpError(404, "no such resource: " + path + " (see /openapi.json)");
       if (allowed.count("GET")) allowed.insert("HEAD");
       std::string allow;
@@ -263,6 +297,8 @@ std::string HttpApi::read_body(Ctx& c) {
     throw HttpError(413, "the request body is larger than " + std::to_string(limit) +
                              " bytes (--max-body)")
         .header("Connection", "close");
+  if (!ok && GuardedServer::request_cut_status() == 408)
+    throw HttpError(408, "the request body did not arrive within --body-timeout").header("Connection", "close");
   if (!ok) throw HttpError(400, "the request body could not be read (malformed or interrupted transfer)");
   return body;
 }
@@ -309,13 +345,15 @@ void HttpApi::health(Ctx& c) { send_json(c.res, 200, {{"status", "ok"}}); }
 
 void HttpApi::service_info(Ctx& c) {
   json kinds = run_kinds();
-  send_json(c.res, 200,
-            {{"service", "tube-dem"},
+  json caller = {{"owner", c.caller.owner}, {"admin", c.caller.admin}};
+  if (cfg_.max_disk_per_user)
+    caller["disk_used_bytes"] = owner_disk_bytes(store_, fs::path(cfg_.data_dir) / "runs", c.caller.owner);
+  json info = {{"service", "tube-dem"},
              {"version", TUBE_SERVER_VERSION},
              {"engine", {{"version", engine_.version}, {"git_revision", engine_.git_revision}}},
              {"run_kinds", kinds},
              {"auth", store_.token_count() > 0 ? "bearer-token" : "none (loopback only, owner 'local')"},
-             {"caller", {{"owner", c.caller.owner}, {"admin", c.caller.admin}}},
+             {"caller", caller},
              {"workers", cfg_.workers},
              {"limits",
               {{"max_body_bytes", cfg_.max_body_bytes},
@@ -325,7 +363,9 @@ void HttpApi::service_info(Ctx& c) {
                {"max_threads", cfg_.max_threads},
                {"max_sse_listeners", cfg_.max_sse}}},
              {"runs", store_.count_by_state()},
-             {"executing", exec_.running()}});
+             {"executing", exec_.running()}};
+  if (cfg_.max_disk_per_user) info["limits"]["max_disk_per_user_bytes"] = cfg_.max_disk_per_user;
+  send_json(c.res, 200, info);
 }
 
 void HttpApi::metrics(Ctx& c) {
@@ -406,12 +446,13 @@ void HttpApi::submit(Ctx& c) {
     if (s->kind != "deposition")
       throw HttpError(422, "the spec is not valid",
                       json::array({{{"pointer", ptr}, {"message", "run " + sid + " is a " + s->kind + " run, not a deposition"}}}));
-    const fs::path file = fs::absolute(fs::path(exec_.run_dir(sid)) / "result.h5");
+    const fs::path file = fs::path(exec_.run_dir(sid)) / "result.h5";
     if (s->state != "succeeded" || !fs::exists(file))
       throw HttpError(422, "the spec is not valid",
                       json::array({{{"pointer", ptr},
                                     {"message", "deposition run " + sid + " has not succeeded (state: " + s->state + ")"}}}));
-    engine_spec["oedometer"]["sample"] = {{"file", file.string()}};
+    // The engine reads it by id too (dem run --runs-dir): its result.h5 keeps the
+    // spec as the user wrote it, with no server path in it.
     rec.sample_run = sid;
   }
   rec.engine_spec = engine_spec.dump();
@@ -422,7 +463,22 @@ void HttpApi::submit(Ctx& c) {
     throw HttpError(429, "'" + rec.owner + "' has " + std::to_string(cfg_.max_queued_per_user) +
                              " runs queued or running already (--max-queued-per-user): wait for one to finish")
         .header("Retry-After", "60");
-  store_.insert_run(rec);
+  if (cfg_.max_disk_per_user > 0) {
+    // 507, not 429: waiting does not help, only deleting runs does (the quota is the
+    // user's share of the server's storage).
+    const std::uint64_t used = owner_disk_bytes(store_, fs::path(cfg_.data_dir) / "runs", rec.owner);
+    if (used >= cfg_.max_disk_per_user)
+      throw HttpError(507, "the runs of '" + rec.owner + "' hold " + human_bytes(used) + " of files, at or over " +
+                               "this server's quota of " + human_bytes(cfg_.max_disk_per_user) +
+                               " per user (--max-disk-per-user): delete finished runs (DELETE /runs/{id}) "
+                               "to submit new ones");
+  }
+  try {
+    store_.insert_run(rec);
+  } catch (const SampleGone& e) {
+    throw HttpError(422, "the spec is not valid",
+                    json::array({{{"pointer", "/oedometer/sample/run"}, {"message", e.what()}}}));
+  }
   hub_.publish(rec.id, "state", json({{"id", rec.id}, {"state", rec.state}}).dump());  // for GET /events
   exec_.notify();
   c.res.set_header("Location", "/runs/" + rec.id);
@@ -430,6 +486,7 @@ void HttpApi::submit(Ctx& c) {
 }
 
 void HttpApi::list(Ctx& c) {
+  check_params(c.req, {"state", "kind", "limit", "page_token"});
   ListQuery q;
   if (!c.caller.admin) q.owner = c.caller.owner;
   if (c.req.has_param("state")) {
@@ -475,11 +532,34 @@ void HttpApi::delete_run(Ctx& c) {
   const RunRecord r = visible_run(c, c.match[1]);
   if (!is_final_state(r.state))
     throw HttpError(409, "run " + r.id + " is " + r.state + ": cancel it first, only finished runs can be deleted");
-  if (r.kind == "deposition" && store_.sample_in_use(r.id))
-    throw HttpError(409, "run " + r.id + " is the sample of a queued or running oedometer run");
+  // A deposition stays while oedometers name it as their sample: their specs say
+  // `sample.run` = this id, and what they measured is only checkable (or rerun)
+  // with it. Deleting the oedometers first frees it.
+  auto refuse_dependants = [&] {
+    std::vector<std::string> mine;
+    std::size_t others = 0;
+    for (const auto& [dep, owner] : store_.dependants(r.id)) {
+      if (c.caller.may_see(owner)) mine.push_back(dep);
+      else ++others;
+    }
+    if (mine.empty() && others == 0) return;
+    std::string names;
+    for (std::size_t k = 0; k < mine.size(); ++k) names += (k ? ", " : "") + mine[k];
+    const std::size_t n = mine.size() + others;
+    throw HttpError(409, "run " + r.id + " is the sample of " + std::to_string(n) + " oedometer run" +
+                             (n == 1 ? "" : "s") + (names.empty() ? "" : ": " + names) +
+                             (others ? (names.empty() ? " " : " and ") + std::to_string(others) + " of other users"
+                                     : std::string()) +
+                             "; delete " + (n == 1 ? "it" : "them") + " first");
+  };
+  if (r.kind == "deposition") refuse_dependants();
   // The row first: a crash between the two leaves an orphan folder, never a run
-  // whose files are gone.
-  store_.delete_run(r.id);
+  // whose files are gone. The store refuses again if an oedometer on it came in
+  // since the check above.
+  if (!store_.delete_run(r.id)) {
+    refuse_dependants();
+    throw HttpError(404, "no run with id '" + r.id + "'");
+  }
   std::error_code ec;
   fs::remove_all(exec_.run_dir(r.id), ec);
   c.res.status = 204;
@@ -505,6 +585,7 @@ void HttpApi::cancel(Ctx& c) {
 }
 
 void HttpApi::history(Ctx& c) {
+  check_params(c.req, {"columns", "format"});
   const RunRecord r = visible_run(c, c.match[1]);
   std::vector<std::string> cols = json::parse(r.history_columns).get<std::vector<std::string>>();
   const bool known = !cols.empty();
@@ -664,7 +745,7 @@ void HttpApi::result(Ctx& c) {
                              (r.state == "succeeded" ? std::string(" (it is missing from the data folder)")
                                                      : " yet: it is " + r.state));
   auto in = std::make_shared<std::ifstream>(file, std::ios::binary);
-  if (!*in) throw HttpError(500, "cannot open " + file.string());
+  if (!*in) throw HttpError(500, "cannot open the result file of run " + r.id);
   const std::size_t size = fs::file_size(file);
   c.res.set_header("Content-Disposition", "attachment; filename=\"" + r.id + ".h5\"");
   c.res.set_content_provider(size, "application/x-hdf5",
@@ -690,7 +771,7 @@ void HttpApi::result_xdmf(Ctx& c) {
                                   ? std::string(" (missing from the data folder, or the run predates result.xdmf)")
                                   : " yet: it is " + r.state));
   std::ifstream in(file, std::ios::binary);
-  if (!in) throw HttpError(500, "cannot open " + file.string());
+  if (!in) throw HttpError(500, "cannot open the XDMF file of run " + r.id);
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   const std::string from = ">result.h5:/", to = ">" + r.id + ".h5:/";
   std::string out;

@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "auth.hpp"
+#include "auth_throttle.hpp"
 #include "config.hpp"
 #include "executor.hpp"
 #include "metrics.hpp"
@@ -100,6 +101,7 @@ class HttpApi {
   ServerConfig cfg_;
   EngineInfo engine_;
   Auth auth_;
+  AuthThrottle throttle_;
   std::vector<Route> routes_;
 };
 

@@ -99,6 +99,12 @@ void Store::insert_run(RunRecord& rec) {
     s.step();
     rec.seq = s.i64(0);
   }
+  if (rec.sample_run) {
+    Stmt q(db_, "SELECT state FROM runs WHERE id = ?");
+    q.bind(1, *rec.sample_run);
+    if (!q.step()) throw SampleGone("run " + *rec.sample_run + " is gone (deleted)");
+    if (q.text(0) != "succeeded") throw SampleGone("run " + *rec.sample_run + " has not succeeded (" + q.text(0) + ")");
+  }
   Stmt s(db_,
          "INSERT INTO runs (id, seq, owner, kind, name, state, spec, engine_spec, sample_run, threads, created_at) "
          "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
@@ -157,10 +163,28 @@ bool Store::sample_in_use(const std::string& run_id) {
   return s.i64(0) > 0;
 }
 
+std::vector<std::pair<std::string, std::string>> Store::dependants(const std::string& run_id) {
+  std::lock_guard lock(mutex_);
+  Stmt s(db_, "SELECT id, owner FROM runs WHERE sample_run = ? ORDER BY seq");
+  s.bind(1, run_id);
+  std::vector<std::pair<std::string, std::string>> out;
+  while (s.step()) out.emplace_back(s.text(0), s.text(1));
+  return out;
+}
+
 std::vector<std::string> Store::ids_in_state(const std::string& state) {
   std::lock_guard lock(mutex_);
   Stmt s(db_, "SELECT id FROM runs WHERE state = ? ORDER BY seq");
   s.bind(1, state);
+  std::vector<std::string> out;
+  while (s.step()) out.push_back(s.text(0));
+  return out;
+}
+
+std::vector<std::string> Store::ids_of_owner(const std::string& owner) {
+  std::lock_guard lock(mutex_);
+  Stmt s(db_, "SELECT id FROM runs WHERE owner = ? ORDER BY seq");
+  s.bind(1, owner);
   std::vector<std::string> out;
   while (s.step()) out.push_back(s.text(0));
   return out;
@@ -293,7 +317,7 @@ void Store::uncount_attempt(const std::string& id) {
 bool Store::delete_run(const std::string& id) {
   std::lock_guard lock(mutex_);
   Transaction tx(db_);
-  Stmt s(db_, "DELETE FROM runs WHERE id = ?");
+  Stmt s(db_, "DELETE FROM runs WHERE id = ?1 AND NOT EXISTS (SELECT 1 FROM runs WHERE sample_run = ?1)");
   s.bind(1, id);
   s.run();
   const bool gone = s.changes() > 0;

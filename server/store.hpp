@@ -78,6 +78,10 @@ struct TokenInfo {
   std::string created_at;
 };
 
+struct SampleGone : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 class Store {
  public:
   // Opens (creating) the database and applies the pending migrations. Throws
@@ -87,7 +91,9 @@ class Store {
   int schema_version();
   static int latest_schema_version();
 
-  // Runs. insert_run assigns rec.seq.
+  // Runs. insert_run assigns rec.seq. A run with a sample_run is only inserted while
+  // that run exists and has succeeded (checked in the same transaction, so a delete
+  // cannot slip in between); else it throws SampleGone.
   void insert_run(RunRecord& rec);
   std::optional<RunRecord> get_run(const std::string& id);
   // Newest first; at most q.limit + 1 rows (the extra one tells that a next page exists).
@@ -96,7 +102,10 @@ class Store {
   std::int64_t count_unfinished(const std::string& owner);
   // Any queued or running oedometer reading this deposition run's result?
   bool sample_in_use(const std::string& run_id);
+  // The runs (id, owner) whose sample is this deposition run, in any state.
+  std::vector<std::pair<std::string, std::string>> dependants(const std::string& run_id);
   std::vector<std::string> ids_in_state(const std::string& state);
+  std::vector<std::string> ids_of_owner(const std::string& owner);
 
   // Oldest queued run, switched to running (started_at set on its first start,
   // attempts counted), or nullopt.
@@ -115,7 +124,8 @@ class Store {
   void reset_outputs(const std::string& id);
   // A start that the server's own stop interrupted does not count (max_attempts).
   void uncount_attempt(const std::string& id);
-  // Deletes a finished run and its rows; false if it was not there.
+  // Deletes a run and its rows; false if it was not there or another run names it
+  // as its sample (dependants()).
   bool delete_run(const std::string& id);
 
   // History: one call per row, in order, with the stored JSON array text.

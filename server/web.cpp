@@ -115,9 +115,9 @@ WebRoot find_web_root(const std::string& configured) {
 // the app's own files are revalidated each time (cheap: 304 on the ETag).
 void serve_file(const WebRoot& root, const std::string& rel, const httplib::Request& req, httplib::Response& res) {
   if (!root.ok)
-    throw HttpError(503, "the web page is not installed: " + (root.dir / "index.html").string() +
-                             " is missing. Build with -DTUBE_SERVICE=ON (which needs npm: scripts/deps.sh) or "
-                             "start dem-server with --web-root DIR; the REST API works without it (/openapi.json)");
+    throw HttpError(503, "the web page is not installed on this server (its log at start names the folder it "
+                         "looked in). Build with -DTUBE_SERVICE=ON (which needs npm: scripts/deps.sh) or "
+                         "start dem-server with --web-root DIR; the REST API works without it (/openapi.json)");
   if (!web_path_is_safe(rel)) throw HttpError(404, "no such file: only files below the web root are served");
   std::error_code ec;
   const fs::path file = fs::weakly_canonical(root.dir / rel, ec);
@@ -138,7 +138,7 @@ void serve_file(const WebRoot& root, const std::string& rel, const httplib::Requ
     return;
   }
   std::ifstream in(file, std::ios::binary);
-  if (!in) throw HttpError(500, "cannot read " + file.string());
+  if (!in) throw HttpError(500, "cannot read the web page's file " + rel);
   std::string body((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   res.status = 200;
   res.set_content(std::move(body), web_content_type(file.string()));
@@ -165,7 +165,9 @@ auto with_result(const fs::path& file, F&& f) {
   } catch (const HttpError&) {
     throw;
   } catch (const std::exception& e) {
-    throw HttpError(500, std::string("cannot read the result file: ") + e.what());
+    // The library's message names the file's path: the operator's to read, not the user's.
+    std::cerr << "dem-server: cannot read " << file.string() << ": " << e.what() << "\n";
+    throw HttpError(500, "cannot read the run's result file (the server's log says why)");
   }
 }
 

@@ -54,7 +54,9 @@ struct Output {
   int code = -1;
   std::string out, err;
 };
-inline Output run_server_command(const std::vector<std::string>& args, const fs::path& tmp) {
+// With timeout_s > 0 the command is killed after that many seconds (exit code 124):
+// for a command that, broken, would run on (a server that should not have started).
+inline Output run_server_command(const std::vector<std::string>& args, const fs::path& tmp, int timeout_s = 0) {
   // Single-quoted words; appends only (GCC 12 warns falsely on "lit" + string chains).
   auto quoted = [](const std::string& w) {
     std::string q = "'";
@@ -62,7 +64,8 @@ inline Output run_server_command(const std::vector<std::string>& args, const fs:
     q.append("'");
     return q;
   };
-  std::string cmd = quoted(bin("dem-server").string());
+  std::string cmd = timeout_s > 0 ? "timeout -s KILL " + std::to_string(timeout_s) + " " : std::string();
+  cmd.append(quoted(bin("dem-server").string()));
   for (const auto& a : args) cmd.append(" ").append(quoted(a));
   const fs::path o = tmp / "cmd.out", e = tmp / "cmd.err";
   cmd.append(" >").append(quoted(o.string())).append(" 2>").append(quoted(e.string()));
@@ -155,6 +158,7 @@ class Server {
     return c;
   }
   int port() const { return port_; }
+  pid_t pid() const { return pid_; }
   const fs::path& data() const { return data_; }
   std::string log() const { return read_text(log_); }
 

@@ -49,16 +49,18 @@ trap cleanup EXIT
 
 # start_server [dem-server options...]: on a free port (a few tries: another process
 # may take the port between the probe and the bind), then waits for /health (20 s).
+# TUBE_PORT=N: that port (a restart); TUBE_SCHEME=https: a server given --tls-cert/
+# --tls-key (curl then needs CURL_CA_BUNDLE=CERT.pem).
 start_server() {
   local engine=()
   [[ -n "${TUBE_ENGINE:-}" ]] && engine=(--engine "$TUBE_ENGINE")
   for _ in 1 2 3 4 5; do
-    port=$((20000 + RANDOM % 40000))
+    port=${TUBE_PORT:-$((20000 + RANDOM % 40000))}
     (echo >"/dev/tcp/127.0.0.1/$port") 2>/dev/null && continue  # taken
     "$bin/dem-server" --host 127.0.0.1 --port "$port" --data "$work/data" "${engine[@]}" "$@" \
       >>"$work/server.log" 2>&1 &
     server_pid=$!
-    server="http://127.0.0.1:$port"
+    server="${TUBE_SCHEME:-http}://127.0.0.1:$port"
     for _ in $(seq 200); do
       if ! kill -0 "$server_pid" 2>/dev/null; then
         wait "$server_pid" 2>/dev/null || true
@@ -74,6 +76,14 @@ start_server() {
     [[ -n "$server_pid" ]] && fail "dem-server did not answer /health within 20 s"
   done
   fail "dem-server did not start (5 ports tried)"
+}
+
+# stop_server: SIGTERM, and waits until it is gone (its runs go back to the queue).
+stop_server() {
+  [[ -n "$server_pid" ]] || return 0
+  kill -TERM "$server_pid" 2>/dev/null || true
+  wait "$server_pid" 2>/dev/null || true
+  server_pid=""
 }
 
 # http METHOD PATH [curl args...]: sets $status and $body (the body also in $work/body).
