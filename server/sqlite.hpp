@@ -18,7 +18,8 @@ struct DbError : std::runtime_error {
 
 class Db {
  public:
-  explicit Db(const std::string& path);
+  // read_only: a connection that can only read (the store's reader pool).
+  explicit Db(const std::string& path, bool read_only = false);
   Db(const Db&) = delete;
   Db& operator=(const Db&) = delete;
   ~Db();

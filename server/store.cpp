@@ -22,7 +22,8 @@ bool is_final_state(const std::string& s) {
   return s == "succeeded" || s == "failed" || s == "canceled";
 }
 
-Store::Store(const std::string& path) : db_(path) {
+Store::Store(const std::string& path, std::size_t readers)
+    : path_(path), db_(path), max_readers_(std::max<std::size_t>(1, readers)) {
   // WAL: readers never block the writer; synchronous=FULL: a committed transaction
   // survives a power cut, not only a process kill (runs are hours of work).
   db_.exec("PRAGMA journal_mode=WAL");
@@ -31,11 +32,39 @@ Store::Store(const std::string& path) : db_(path) {
   migrate();
 }
 
+Store::Reader::~Reader() {
+  {
+    std::lock_guard lock(store_.pool_mutex_);
+    store_.idle_.push_back(std::move(db_));
+  }
+  store_.pool_cv_.notify_one();
+}
+
+Store::Reader Store::reader() {
+  std::unique_lock lock(pool_mutex_);
+  pool_cv_.wait(lock, [&] { return !idle_.empty() || readers_open_ < max_readers_; });
+  if (!idle_.empty()) {
+    std::unique_ptr<Db> db = std::move(idle_.back());
+    idle_.pop_back();
+    return Reader(*this, std::move(db));
+  }
+  ++readers_open_;
+  lock.unlock();
+  try {
+    return Reader(*this, std::make_unique<Db>(path_, /*read_only=*/true));
+  } catch (...) {
+    lock.lock();
+    --readers_open_;
+    pool_cv_.notify_one();
+    throw;
+  }
+}
+
 int Store::latest_schema_version() { return static_cast<int>(embedded_migrations().size()); }
 
 int Store::schema_version() {
-  std::lock_guard lock(mutex_);
-  Stmt s(db_, "PRAGMA user_version");
+  auto rd = reader();
+  Stmt s(rd.db(), "PRAGMA user_version");
   s.step();
   return static_cast<int>(s.i64(0));
 }
@@ -116,17 +145,17 @@ void Store::insert_run(RunRecord& rec) {
 }
 
 std::optional<RunRecord> Store::get_run(const std::string& id) {
-  std::lock_guard lock(mutex_);
-  Stmt s(db_, (std::string("SELECT ") + kRunColumns + " FROM runs WHERE id = ?").c_str());
+  auto rd = reader();
+  Stmt s(rd.db(), (std::string("SELECT ") + kRunColumns + " FROM runs WHERE id = ?").c_str());
   s.bind(1, id);
   if (!s.step()) return std::nullopt;
   return read_run(s);
 }
 
 std::vector<RunRecord> Store::list_runs(const ListQuery& q) {
-  std::lock_guard lock(mutex_);
+  auto rd = reader();
   // The filters are fixed SQL with NULL meaning "any": no SQL is built from input.
-  Stmt s(db_, (std::string("SELECT ") + kRunColumns +
+  Stmt s(rd.db(), (std::string("SELECT ") + kRunColumns +
                " FROM runs WHERE (?1 IS NULL OR owner = ?1) AND (?2 IS NULL OR state = ?2) "
                "AND (?3 IS NULL OR kind = ?3) AND (?4 IS NULL OR seq < ?4) ORDER BY seq DESC LIMIT ?5")
                   .c_str());
@@ -139,33 +168,33 @@ std::vector<RunRecord> Store::list_runs(const ListQuery& q) {
 }
 
 std::map<std::string, std::int64_t> Store::count_by_state() {
-  std::lock_guard lock(mutex_);
+  auto rd = reader();
   std::map<std::string, std::int64_t> m;
   for (const char* k : kStates) m[k] = 0;
-  Stmt s(db_, "SELECT state, COUNT(*) FROM runs GROUP BY state");
+  Stmt s(rd.db(), "SELECT state, COUNT(*) FROM runs GROUP BY state");
   while (s.step()) m[s.text(0)] = s.i64(1);
   return m;
 }
 
 std::int64_t Store::count_unfinished(const std::string& owner) {
-  std::lock_guard lock(mutex_);
-  Stmt s(db_, "SELECT COUNT(*) FROM runs WHERE owner = ? AND state IN ('queued', 'running')");
+  auto rd = reader();
+  Stmt s(rd.db(), "SELECT COUNT(*) FROM runs WHERE owner = ? AND state IN ('queued', 'running')");
   s.bind(1, owner);
   s.step();
   return s.i64(0);
 }
 
 bool Store::sample_in_use(const std::string& run_id) {
-  std::lock_guard lock(mutex_);
-  Stmt s(db_, "SELECT COUNT(*) FROM runs WHERE sample_run = ? AND state IN ('queued', 'running')");
+  auto rd = reader();
+  Stmt s(rd.db(), "SELECT COUNT(*) FROM runs WHERE sample_run = ? AND state IN ('queued', 'running')");
   s.bind(1, run_id);
   s.step();
   return s.i64(0) > 0;
 }
 
 std::vector<std::pair<std::string, std::string>> Store::dependants(const std::string& run_id) {
-  std::lock_guard lock(mutex_);
-  Stmt s(db_, "SELECT id, owner FROM runs WHERE sample_run = ? ORDER BY seq");
+  auto rd = reader();
+  Stmt s(rd.db(), "SELECT id, owner FROM runs WHERE sample_run = ? ORDER BY seq");
   s.bind(1, run_id);
   std::vector<std::pair<std::string, std::string>> out;
   while (s.step()) out.emplace_back(s.text(0), s.text(1));
@@ -173,8 +202,8 @@ std::vector<std::pair<std::string, std::string>> Store::dependants(const std::st
 }
 
 std::vector<std::string> Store::ids_in_state(const std::string& state) {
-  std::lock_guard lock(mutex_);
-  Stmt s(db_, "SELECT id FROM runs WHERE state = ? ORDER BY seq");
+  auto rd = reader();
+  Stmt s(rd.db(), "SELECT id FROM runs WHERE state = ? ORDER BY seq");
   s.bind(1, state);
   std::vector<std::string> out;
   while (s.step()) out.push_back(s.text(0));
@@ -182,8 +211,8 @@ std::vector<std::string> Store::ids_in_state(const std::string& state) {
 }
 
 std::vector<std::string> Store::ids_of_owner(const std::string& owner) {
-  std::lock_guard lock(mutex_);
-  Stmt s(db_, "SELECT id FROM runs WHERE owner = ? ORDER BY seq");
+  auto rd = reader();
+  Stmt s(rd.db(), "SELECT id FROM runs WHERE owner = ? ORDER BY seq");
   s.bind(1, owner);
   std::vector<std::string> out;
   while (s.step()) out.push_back(s.text(0));
@@ -326,23 +355,23 @@ bool Store::delete_run(const std::string& id) {
 }
 
 void Store::for_each_history_row(const std::string& id, const std::function<void(const std::string&)>& fn) {
-  std::lock_guard lock(mutex_);
-  Stmt s(db_, "SELECT data FROM history WHERE run_id = ? ORDER BY n");
+  auto rd = reader();
+  Stmt s(rd.db(), "SELECT data FROM history WHERE run_id = ? ORDER BY n");
   s.bind(1, id);
   while (s.step()) fn(s.text(0));
 }
 
 std::int64_t Store::history_count(const std::string& id) {
-  std::lock_guard lock(mutex_);
-  Stmt s(db_, "SELECT COUNT(*) FROM history WHERE run_id = ?");
+  auto rd = reader();
+  Stmt s(rd.db(), "SELECT COUNT(*) FROM history WHERE run_id = ?");
   s.bind(1, id);
   s.step();
   return s.i64(0);
 }
 
 std::vector<std::string> Store::event_rows(const std::string& id) {
-  std::lock_guard lock(mutex_);
-  Stmt s(db_, "SELECT data FROM events WHERE run_id = ? ORDER BY n");
+  auto rd = reader();
+  Stmt s(rd.db(), "SELECT data FROM events WHERE run_id = ? ORDER BY n");
   s.bind(1, id);
   std::vector<std::string> out;
   while (s.step()) out.push_back(s.text(0));
@@ -369,24 +398,24 @@ bool Store::remove_token(const std::string& name) {
 }
 
 std::optional<TokenInfo> Store::find_token(const std::string& hash) {
-  std::lock_guard lock(mutex_);
-  Stmt s(db_, "SELECT name, admin, created_at FROM tokens WHERE hash = ?");
+  auto rd = reader();
+  Stmt s(rd.db(), "SELECT name, admin, created_at FROM tokens WHERE hash = ?");
   s.bind(1, hash);
   if (!s.step()) return std::nullopt;
   return TokenInfo{s.text(0), s.i64(1) != 0, s.text(2)};
 }
 
 std::vector<TokenInfo> Store::list_tokens() {
-  std::lock_guard lock(mutex_);
-  Stmt s(db_, "SELECT name, admin, created_at FROM tokens ORDER BY name");
+  auto rd = reader();
+  Stmt s(rd.db(), "SELECT name, admin, created_at FROM tokens ORDER BY name");
   std::vector<TokenInfo> out;
   while (s.step()) out.push_back({s.text(0), s.i64(1) != 0, s.text(2)});
   return out;
 }
 
 std::int64_t Store::token_count() {
-  std::lock_guard lock(mutex_);
-  Stmt s(db_, "SELECT COUNT(*) FROM tokens");
+  auto rd = reader();
+  Stmt s(rd.db(), "SELECT COUNT(*) FROM tokens");
   s.step();
   return s.i64(0);
 }

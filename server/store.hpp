@@ -4,14 +4,20 @@
 // in PRAGMA user_version, so an old database is brought forward and a database newer
 // than this binary is refused.
 //
-// Thread safety: one connection, used under one mutex; every public method is one
-// short critical section (and one transaction when it writes), so a crash or kill -9
-// at any moment leaves either the whole change or none of it.
+// Thread safety: writes go through one connection under one mutex; every writing
+// method is one short critical section and one transaction, so a crash or kill -9 at
+// any moment leaves either the whole change or none of it. Reads go through a pool
+// of read-only connections (up to `readers`, opened as needed): in WAL mode each
+// reads the last committed state without waiting for the writer or for each other,
+// so a long history read (100k rows) holds up neither the executor's batches nor
+// the run lists. A read that follows a write (on any thread) sees it.
 #pragma once
 
+#include <condition_variable>
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -86,7 +92,7 @@ class Store {
  public:
   // Opens (creating) the database and applies the pending migrations. Throws
   // DbError, e.g. for a database written by a newer dem-server.
-  explicit Store(const std::string& path);
+  explicit Store(const std::string& path, std::size_t readers = 8);
 
   int schema_version();
   static int latest_schema_version();
@@ -141,10 +147,31 @@ class Store {
   std::int64_t token_count();
 
  private:
+  // A read-only connection of the pool while the lease lives.
+  class Reader {
+   public:
+    Reader(Store& store, std::unique_ptr<Db> db) : store_(store), db_(std::move(db)) {}
+    Reader(const Reader&) = delete;
+    Reader& operator=(const Reader&) = delete;
+    ~Reader();
+    Db& db() { return *db_; }
+
+   private:
+    Store& store_;
+    std::unique_ptr<Db> db_;
+  };
+  Reader reader();
+
   void migrate();
   RunRecord read_run(Stmt& s);
-  std::mutex mutex_;
+  std::string path_;
+  std::mutex mutex_;  // the writer connection
   Db db_;
+  std::size_t max_readers_;
+  std::mutex pool_mutex_;
+  std::condition_variable pool_cv_;
+  std::vector<std::unique_ptr<Db>> idle_;
+  std::size_t readers_open_ = 0;
 };
 
 }  // namespace tube::server
