@@ -173,6 +173,13 @@ Executor::Executor(Store& store, EventHub& hub, const ServerConfig& cfg, std::st
 
 Executor::~Executor() { stop(); }
 
+void Executor::terminate(Active& a) {
+  if (a.pid <= 0 || a.term_sent) return;
+  ::kill(-a.pid, SIGTERM);
+  a.term_sent = true;
+  a.term_time = Clock::now();
+}
+
 std::string Executor::run_dir(const std::string& id) const { return (fs::path(cfg_.data_dir) / "runs" / id).string(); }
 
 void Executor::publish_state(const std::string& id, const std::string& state, const std::string& extra) {
@@ -226,7 +233,7 @@ CancelResult Executor::cancel(const std::string& id) {
   auto it = active_.find(id);
   if (it != active_.end()) {
     it->second.cancel = true;
-    if (it->second.pid > 0) ::kill(-it->second.pid, SIGTERM);
+    terminate(it->second);
     return CancelResult::canceling;
   }
   if (store_.cancel_if_queued(id, now_rfc3339(), "canceled before it started")) {
@@ -244,7 +251,7 @@ void Executor::stop() {
     std::lock_guard lock(m_);
     stopping_ = true;
     for (auto& [id, a] : active_)
-      if (a.pid > 0) ::kill(-a.pid, SIGTERM);
+      terminate(a);
     workers.swap(workers_);
   }
   cv_.notify_all();
@@ -368,11 +375,12 @@ void Executor::execute(const RunRecord& rec) {
   bool cancel = false, stopping = false;
   {
     std::lock_guard lock(m_);
-    active_[rec.id].pid = pid;
-    cancel = active_[rec.id].cancel;
+    Active& a = active_[rec.id];
+    a.pid = pid;
+    cancel = a.cancel;
     stopping = stopping_;
+    if (cancel || stopping) terminate(a);
   }
-  if (cancel || stopping) ::kill(-pid, SIGTERM);
   publish_state(rec.id, "running");
 
   // --- reading the child's NDJSON ---
@@ -384,8 +392,6 @@ void Executor::execute(const RunRecord& rec) {
   bool first_record = true;
   auto last_flush = Clock::now();
   std::string buf;
-  bool term_sent = cancel || stopping;
-  auto term_time = Clock::now();
   bool kill_sent = false;
 
   auto flush = [&] {
@@ -451,15 +457,16 @@ void Executor::execute(const RunRecord& rec) {
   };
 
   auto check_signals = [&] {
+    bool term_sent = false;
+    Clock::time_point term_time;
     {
       std::lock_guard lock(m_);
-      cancel = active_[rec.id].cancel;
+      Active& a = active_[rec.id];
+      cancel = a.cancel;
       stopping = stopping_;
-    }
-    if ((cancel || stopping) && !term_sent) {
-      ::kill(-pid, SIGTERM);
-      term_sent = true;
-      term_time = Clock::now();
+      if (cancel || stopping) terminate(a);
+      term_sent = a.term_sent;
+      term_time = a.term_time;
     }
     if (term_sent && !kill_sent && Clock::now() - term_time > std::chrono::duration<double>(cfg_.cancel_grace)) {
       ::kill(-pid, SIGKILL);

@@ -12,6 +12,7 @@
 
 #include <sys/types.h>
 
+#include <chrono>
 #include <condition_variable>
 #include <map>
 #include <mutex>
@@ -53,7 +54,14 @@ class Executor {
   struct Active {
     pid_t pid = -1;
     bool cancel = false;
+    // One SIGTERM per child, whoever asks (cancel, stop, the worker): a second one
+    // could reach the engine after it has written its checkpoint and restored the
+    // default action, and kill it with its exit status lost.
+    bool term_sent = false;
+    std::chrono::steady_clock::time_point term_time;  // when it was sent (the grace period)
   };
+  // Sends the child its SIGTERM unless it had it; under m_.
+  static void terminate(Active& a);
   void worker_loop();
   void execute(const RunRecord& rec);
   void publish_state(const std::string& id, const std::string& state, const std::string& extra_json = "");
