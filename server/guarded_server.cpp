@@ -107,8 +107,14 @@ class Connection final : public httplib::Stream {
   }
 
   ssize_t write(const char* ptr, size_t size) override {
-    phase_ = Phase::response;  // no read deadline while the answer goes out (SSE streams last hours)
-    wrote_ = true;
+    // No read deadline while the answer goes out (SSE streams last hours); an interim
+    // "100 Continue" (curl sends Expect: 100-continue with bodies over 1 kB) is no
+    // answer: the body's deadline still holds.
+    static constexpr char kContinue[] = "HTTP/1.1 100 ";
+    if (!(phase_ == Phase::body && size >= sizeof kContinue - 1 && std::memcmp(ptr, kContinue, sizeof kContinue - 1) == 0)) {
+      phase_ = Phase::response;
+      wrote_ = true;
+    }
     const auto until = after(limits_.io_timeout);
     for (;;) {
       if (ssl_) {

@@ -141,6 +141,21 @@ TEST(server_guard, AStalledBodyIs408) {
   EXPECT_EQ(answer.rfind("HTTP/1.1 408", 0), 0u) << answer.substr(0, 300);
   EXPECT_NE(answer.find("--body-timeout"), std::string::npos) << answer;
   EXPECT_LT(took, 30);  // httplib's own read timeout (30 s) would have answered 400 then
+  // The same after an interim "100 Continue" (curl asks for one with bodies over 1 kB).
+  const int s2 = connect_to(srv.port());
+  send_all(s2, "POST /runs HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: 2000\r\n"
+               "Expect: 100-continue\r\n\r\n");
+  std::string interim;
+  char ch = 0;
+  while (interim.find("\r\n\r\n") == std::string::npos && ::recv(s2, &ch, 1, 0) == 1) interim += ch;
+  EXPECT_EQ(interim.rfind("HTTP/1.1 100 Continue", 0), 0u) << interim;
+  send_all(s2, "{\"kind\":");
+  const auto t1 = std::chrono::steady_clock::now();
+  const std::string answer2 = read_all(s2, 60s);
+  const double took2 = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+  ::close(s2);
+  EXPECT_EQ(answer2.rfind("HTTP/1.1 408", 0), 0u) << answer2.substr(0, 300);
+  EXPECT_LT(took2, 30);
 }
 
 TEST(server_guard, WrongTokensAreLimitedPerAddress) {
