@@ -815,7 +815,15 @@ void Service::submit(const std::string& body, const std::string& content_type, c
                     errors);
 
   const std::int64_t queued = store.count_unfinished(caller.owner);
-  if (!store.insert_campaign(c, members, cfg.max_queued_per_user))
+  bool stored = false;
+  try {
+    stored = store.insert_campaign(c, members, cfg.max_queued_per_user);
+  } catch (const SampleGone& e) {
+    // A base oedometer's sample run deleted since it was checked.
+    throw HttpError(422, "the campaign is not valid",
+                    json::array({{{"pointer", "/base/oedometer/sample/run"}, {"message", e.what()}}}));
+  }
+  if (!stored)
     throw HttpError(429, "'" + caller.owner + "' has " + std::to_string(queued) +
                              " runs queued or running; the campaign's " + std::to_string(members.size()) +
                              " members would pass the limit of " + std::to_string(cfg.max_queued_per_user) +
@@ -1049,6 +1057,7 @@ void add_campaign_routes(HttpApi& api) {
   const std::string id = "/campaigns/([^/]+)";
   api.route("POST", "/campaigns", [&api, svc](Ctx& c) {
     const std::string body = api.read_body(c);
+    api.check_disk_quota(c.caller.owner);
     svc->submit(body, c.req.get_header_value("Content-Type"), c.caller, c.res);
   });
   api.route("GET", "/campaigns", [svc](Ctx& c) { svc->list(c.req, c.caller, c.res); });

@@ -9,8 +9,10 @@
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <set>
+#include <sstream>
 
 #include <nlohmann/json.hpp>
 
@@ -20,6 +22,49 @@
 namespace tube::server {
 
 namespace fs = std::filesystem;
+
+namespace {
+
+// The checkpoint a resume may start from. The engine writes `checkpoint` before it
+// prints the line that says so, and the rows before that line may not be stored
+// yet: a server killed in between would resume past rows it never stored (a gap in
+// the history). So the executor keeps a second name, `checkpoint.committed`, linked
+// to the checkpoint once the rows before it are committed, and a resume starts from
+// that one. Run folders of servers before this scheme (no marker file) resume from
+// `checkpoint` as they always did. Returns whether a checkpoint to resume from is
+// there (as `checkpoint`).
+constexpr const char* kCommitMarker = "checkpoints-committed";
+bool resumable_checkpoint(const fs::path& dir) {
+  std::error_code ec;
+  const fs::path ckpt = dir / "checkpoint", committed = dir / "checkpoint.committed";
+  if (fs::exists(committed, ec)) {
+    // `checkpoint` becomes the committed file (both names, one file: asking again
+    // gives the same answer).
+    if (!fs::equivalent(committed, ckpt, ec)) {
+      const fs::path tmp = dir / "checkpoint.resume.tmp";
+      fs::remove(tmp, ec);
+      fs::create_hard_link(committed, tmp, ec);
+      if (!ec) fs::rename(tmp, ckpt, ec);
+    }
+    return !ec;
+  }
+  if (fs::exists(dir / kCommitMarker, ec)) {
+    fs::remove(dir / "checkpoint", ec);  // never committed: its rows may be missing
+    return false;
+  }
+  return fs::exists(dir / "checkpoint", ec);
+}
+
+// The engine's current checkpoint is the one to resume from (its rows are stored).
+void commit_checkpoint(const fs::path& dir) {
+  const fs::path tmp = dir / "checkpoint.committed.tmp";
+  std::error_code ec;
+  fs::remove(tmp, ec);
+  fs::create_hard_link(dir / "checkpoint", tmp, ec);  // the same file: the engine renames a new one over its name
+  if (!ec) fs::rename(tmp, dir / "checkpoint.committed", ec);
+}
+
+}  // namespace
 
 Executor::Executor(Store& store, EventHub& hub, const ServerConfig& cfg, std::string engine_path)
     : Executor(store, hub, cfg, std::move(engine_path), make_launcher(cfg)) {}
@@ -36,10 +81,11 @@ Executor::~Executor() {
   ::close(wake_fd_);
 }
 
-std::string Executor::run_dir(const std::string& id) const {
-  const fs::path root = cfg_.run_dir.empty() ? fs::path(cfg_.data_dir) / "runs" : fs::path(cfg_.run_dir);
-  return (root / id).string();
+std::string Executor::runs_root() const {
+  return cfg_.run_dir.empty() ? (fs::path(cfg_.data_dir) / "runs").string() : cfg_.run_dir;
 }
+
+std::string Executor::run_dir(const std::string& id) const { return (fs::path(runs_root()) / id).string(); }
 
 void Executor::publish_state(const std::string& id, const std::string& state, const std::string& extra) {
   nlohmann::json j = {{"id", id}, {"state", state}};
@@ -54,7 +100,11 @@ Attempt Executor::make_attempt(const RunRecord& rec, bool resume) const {
   a.threads = rec.threads;
   a.resume = resume;
   a.dir = run_dir(rec.id);
-  a.argv = {engine_, "run", (a.dir / "spec.json").string(), "--out", a.dir.string(),
+  // Paths relative to the run folder, the engine's working directory (local: set in
+  // the child; Slurm: sbatch --chdir): what the engine says about its files (the
+  // log, its errors) names no server path, and a sample given by run id is read
+  // from ../<id>/result.h5.
+  a.argv = {engine_, "run", "spec.json", "--out", ".", "--runs-dir", "..",
             "--run-id", rec.id, "--threads", std::to_string(rec.threads),
             "--checkpoint-every", std::to_string(cfg_.checkpoint_every)};
   if (resume) a.argv.push_back("--resume");
@@ -70,6 +120,7 @@ std::unique_ptr<NdjsonIngest> Executor::make_ingest(const std::string& id, std::
   o.track_offset = track;
   o.batch_rows = cfg_.batch_rows;
   o.batch_seconds = cfg_.batch_seconds;
+  o.on_checkpoint = [dir = fs::path(run_dir(id))] { commit_checkpoint(dir); };
   return std::make_unique<NdjsonIngest>(
       std::move(o), [this, id](const RunBatch& b) { store_.apply_batch(id, b); },
       [this, id](const std::string& event, const std::string& data) { hub_.publish(id, event, data); });
@@ -122,7 +173,7 @@ void Executor::recover() {
                     std::nullopt, now);
       continue;
     }
-    const bool resume = fs::exists(dir / "checkpoint");
+    const bool resume = resumable_checkpoint(dir);
     store_.requeue(id, resume,
                    resume ? "interrupted by a server crash; resumed from its checkpoint"
                           : "interrupted by a server crash before its first checkpoint; started again");
@@ -304,20 +355,22 @@ void Executor::launch(Active& a) {
   const fs::path dir = run_dir(rec.id);
   fs::create_directories(dir);
   write_file_atomic(dir / "spec.json", rec.engine_spec);
-  const bool resume = rec.resume && fs::exists(dir / "checkpoint");
+  const bool resume = rec.resume && resumable_checkpoint(dir);
   if (!resume) {
     // A fresh start: nothing of an earlier attempt may mix into this one.
     std::error_code ec;
     fs::remove(dir / "checkpoint", ec);
+    fs::remove(dir / "checkpoint.committed", ec);
     fs::remove(dir / "result.h5", ec);
     if (rec.resume) store_.reset_outputs(rec.id);
   }
   a.attempt = make_attempt(rec, resume);
   const bool slurm = launcher_->reattaches();
   const fs::path log_path = dir / "log";
+  std::ofstream(dir / kCommitMarker).flush();
   {
     const int log_fd = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
-    if (log_fd < 0) throw std::runtime_error("cannot open " + log_path.string() + ": " + std::strerror(errno));
+    if (log_fd < 0) throw std::runtime_error(std::string("cannot open the run's log: ") + std::strerror(errno));
     std::error_code ec;
     a.log_start = fs::file_size(log_path, ec);
     const std::string head = "--- dem-server " + now_rfc3339() + ": attempt " + std::to_string(rec.attempts) +
@@ -333,15 +386,25 @@ void Executor::launch(Active& a) {
                                 : std::vector<std::string>{},
                          resume, 0, slurm);
   const std::string handle = launcher_->start(a.attempt);
+  try {
+    if (slurm) store_.set_slurm_job(rec.id, handle);
+    else if (rec.launcher != launcher_->name()) store_.set_launcher(rec.id, launcher_->name());
+  } catch (...) {
+    // The run is failed by the caller: its attempt must not go on unattended (a
+    // child blocked on a pipe nobody reads, a job nobody follows).
+    launcher_->stop(handle, true);
+    for (int k = 0; !slurm && k < 500 && launcher_->poll({handle}).at(0).phase != AttemptState::Phase::ended; ++k)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    launcher_->forget(handle);
+    throw;
+  }
   if (slurm) {
-    store_.set_slurm_job(rec.id, handle);
     a.file = launcher_->output_file(a.attempt);
     a.reason = "submitted";
     std::lock_guard lock(m_);
     a.handle = handle;
     a.phase = AttemptState::Phase::queued;
   } else {
-    if (rec.launcher != launcher_->name()) store_.set_launcher(rec.id, launcher_->name());
     a.fd = launcher_->output_fd(handle);
     std::lock_guard lock(m_);
     a.handle = handle;
@@ -499,17 +562,31 @@ void Executor::finish_attempt(Active& a, const AttemptState& st) {
   const std::string how = st.how + (st.how.empty() || st.reason.empty() ? "" : "; ") + st.reason;
   const bool ok = st.exit_status && *st.exit_status == 0 && summary && fs::exists(dir / "result.h5");
   if (ok) {
+    // The engine removed its checkpoint; the second name goes too.
+    std::error_code ec;
+    fs::remove(dir / "checkpoint.committed", ec);
     store_.finish(rec.id, "succeeded", summary, std::nullopt, 0, now);
     publish_state(rec.id, "succeeded");
   } else if (cancel) {
-    store_.finish(rec.id, "canceled", std::nullopt,
-                  a.ran ? "canceled while running (" + how + ")" : "canceled before it started (" + how + ")",
-                  st.exit_status, now);
+    std::string why;
+    if (a.ran) {
+      why = "canceled while running: the engine " + (st.how.empty() ? std::string("ended") : st.how);
+      if (a.kill_sent) {
+        std::ostringstream grace;
+        grace << cfg_.cancel_grace;
+        why += ", after it did not stop within --cancel-grace " + grace.str() + " s of its SIGTERM";
+      }
+      if (!st.reason.empty()) why += "; " + st.reason;
+      if (fs::exists(dir / "checkpoint")) why += "; its checkpoint is kept";
+    } else {
+      why = "canceled before it started" + (how.empty() ? std::string() : " (" + how + ")");
+    }
+    store_.finish(rec.id, "canceled", std::nullopt, why, st.exit_status, now);
     publish_state(rec.id, "canceled");
   } else if (stopping && !launcher_->reattaches()) {
     // The server is stopping: the run is not the run's fault. Queued again, to resume
     // from its checkpoint when there is one; this start is not counted.
-    const bool has_ckpt = fs::exists(dir / "checkpoint");
+    const bool has_ckpt = fs::exists(dir / "checkpoint.committed");
     store_.requeue(rec.id, has_ckpt,
                    has_ckpt ? "the server stopped; it resumes from its checkpoint at the next start"
                             : "the server stopped before its first checkpoint; it starts again at the next start");
@@ -517,8 +594,9 @@ void Executor::finish_attempt(Active& a, const AttemptState& st) {
     publish_state(rec.id, "queued");
   } else if (st.interrupted && rec.attempts < cfg_.max_attempts) {
     // Ended by the system around the engine (a node failure, a preemption, the time
-    // limit, a kill): the run goes on from its checkpoint in a new attempt.
-    const bool has_ckpt = fs::exists(dir / "checkpoint");
+    // limit, a kill): the run goes on from its checkpoint in a new attempt (the last
+    // one whose rows are stored).
+    const bool has_ckpt = resumable_checkpoint(dir);
     const std::string note = how + "; " +
                              (has_ckpt ? std::string("resumed from its checkpoint")
                                        : std::string("started again (it had no checkpoint yet)"));
@@ -526,8 +604,8 @@ void Executor::finish_attempt(Active& a, const AttemptState& st) {
     std::cerr << "dem-server: run " << rec.id << ": " << note << "\n";
     publish_state(rec.id, "queued");
   } else {
-    std::string why = error_message ? *error_message : "the engine ended with " + (st.how.empty() ? "no exit status" : st.how);
-    if (error_message) why += " (" + st.how + ")";
+    const std::string ended = "the engine " + (st.how.empty() ? std::string("ended with no exit status") : st.how);
+    std::string why = error_message ? *error_message + " (" + ended + ")" : ended;
     if (st.exit_status && *st.exit_status == 0) why = "the engine exited 0 without a summary or result.h5";
     if (!st.reason.empty()) why += "; " + st.reason;
     if (st.interrupted)

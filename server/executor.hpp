@@ -13,12 +13,13 @@
 // preemption, time limit or kill, up to --max-attempts). Cancel is SIGTERM (the
 // engine checkpoints), then a hard stop after --cancel-grace.
 //
-// Local children die with the server (PR_SET_PDEATHSIG); a restarted server kills
+// Local children die with the server (PR_SET_PDEATHSIG, server/child_setup.hpp); a restarted server kills
 // any survivor and queues their runs again to resume (recover()). Slurm jobs go on
 // while the server is down: a restarted server re-attaches to them and reads their
 // NDJSON files on from the stored offset, so no row is lost or stored twice.
 #pragma once
 
+#include <chrono>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -63,6 +64,8 @@ class Executor {
   // Attempts executing now (engine processes, Slurm jobs that have started).
   int running();
 
+  // The folder of the run folders (--run-dir, or DATA/runs), and one run's folder.
+  std::string runs_root() const;
   std::string run_dir(const std::string& id) const;
   std::string launcher_name() const { return launcher_->name(); }
 
@@ -81,6 +84,10 @@ class Executor {
     std::string reason;  // queued: the launcher's reason
     bool ran = false;    // the engine has started
     bool cancel = false;
+    // One SIGTERM per child, whoever asks (cancel, stop): only the executor's loop
+    // signals (escalate()), once; a second one could reach the engine after it has
+    // written its checkpoint and restored the default action, and kill it with its
+    // exit status lost.
     bool term_sent = false, kill_sent = false;
     Clock::time_point term_time;
     std::uintmax_t log_start = 0;

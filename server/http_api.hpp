@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "auth.hpp"
+#include "auth_throttle.hpp"
 #include "config.hpp"
 #include "executor.hpp"
 #include "metrics.hpp"
@@ -75,6 +76,8 @@ class HttpApi {
   // run named `pending_sample` is taken as a run about to be stored with it (a
   // campaign's first stage): the new run then waits in the queue until it succeeds.
   RunRecord prepare_run(const nlohmann::json& doc, const Caller& caller, const std::string& pending_sample = "");
+  // 507 when the owner's run files are at or over --max-disk-per-user.
+  void check_disk_quota(const std::string& owner);
   // Answers with a Server-Sent Events stream: takes a listener slot (503 past
   // --max-sse), then writes first() once and next() again and again (next waits
   // on the hub, up to ~0.5 s, for something to say); either sets *end to close
@@ -106,6 +109,7 @@ class HttpApi {
   ServerConfig cfg_;
   EngineInfo engine_;
   Auth auth_;
+  AuthThrottle throttle_;
   std::vector<Route> routes_;
 };
 

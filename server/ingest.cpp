@@ -109,6 +109,7 @@ void NdjsonIngest::line(std::string_view text) {
     // kill -9 of the server can only lose records the resumed engine repeats (no
     // gap in the stored history).
     flush();
+    if (opt_.on_checkpoint) opt_.on_checkpoint();
   } else if (type == "summary") {
     summary_ = j.dump();
   } else if (type == "error") {

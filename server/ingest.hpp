@@ -40,6 +40,9 @@ class NdjsonIngest {
     bool track_offset = false;      // put the offset into every batch (a file that is followed)
     std::size_t batch_rows = 500;
     double batch_seconds = 0.5;
+    // Called after a checkpoint line's commit: the records before it are stored
+    // (the executor marks that checkpoint as one to resume from).
+    std::function<void()> on_checkpoint;
   };
   using Commit = std::function<void(const RunBatch&)>;
   // (event name, JSON text): "progress" and "engine_event", for the EventHub.

@@ -1,6 +1,7 @@
 #include "launcher.hpp"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -23,14 +24,16 @@ std::unique_ptr<Launcher> make_launcher(const ServerConfig& cfg) {
 void write_file_atomic(const fs::path& path, const std::string& text) {
   const fs::path tmp = path.string() + ".tmp";
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw std::runtime_error("cannot write " + tmp.string() + ": " + std::strerror(errno));
+  // Named by the file's name only: the message may become a run's error, which
+  // users read, and the server's folders are not theirs to see.
+  if (fd < 0) throw std::runtime_error("cannot write " + tmp.filename().string() + ": " + std::strerror(errno));
   std::size_t off = 0;
   while (off < text.size()) {
     const ssize_t n = ::write(fd, text.data() + off, text.size() - off);
     if (n < 0) {
       if (errno == EINTR) continue;
       ::close(fd);
-      throw std::runtime_error("cannot write " + tmp.string() + ": " + std::strerror(errno));
+      throw std::runtime_error("cannot write " + tmp.filename().string() + ": " + std::strerror(errno));
     }
     off += static_cast<std::size_t>(n);
   }
@@ -55,12 +58,27 @@ std::string log_tail(const fs::path& log, std::uintmax_t from, std::size_t max_b
   return text;
 }
 
+std::string describe_exit_code(std::int64_t code) {
+  if (code == 128 + SIGTERM || code == 128 + SIGINT)
+    return std::string("stopped on ") + (code == 128 + SIGTERM ? "SIGTERM" : "SIGINT") + " (exit code " +
+           std::to_string(code) + ")";
+  std::string what = "exited with code " + std::to_string(code);
+  if (code == 1) what += " (the run failed)";
+  if (code == 2) what += " (a usage error)";
+  if (code == 3) what += " (invalid spec)";
+  if (code == 127) what += " (the engine binary could not be started)";
+  return what;
+}
+
 std::string describe_wait_status(int status) {
-  if (WIFEXITED(status)) return "exit code " + std::to_string(WEXITSTATUS(status));
-  if (WIFSIGNALED(status))
-    return std::string("killed by signal ") + std::to_string(WTERMSIG(status)) + " (" + strsignal(WTERMSIG(status)) +
-           ")";
-  return "status " + std::to_string(status);
+  if (WIFEXITED(status)) return describe_exit_code(WEXITSTATUS(status));
+  if (WIFSIGNALED(status)) {
+    const int sig = WTERMSIG(status);
+    const char* abbrev = sigabbrev_np(sig);
+    return "was killed by signal " + std::to_string(sig) + " (" + (abbrev ? "SIG" + std::string(abbrev) + ", " : "") +
+           strsignal(sig) + ")";
+  }
+  return "ended with wait status " + std::to_string(status);
 }
 
 std::int64_t wait_status_code(int status) {

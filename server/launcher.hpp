@@ -43,7 +43,7 @@ struct AttemptState {
   // ended: the engine's exit code (128 + signal when a signal ended it); nullopt
   // when nobody saw it end (a killed job, a vanished node).
   std::optional<std::int64_t> exit_status;
-  std::string how;  // ended: "exit code 1", "killed by signal 9 (Killed)", ...
+  std::string how;  // ended: "exited with code 1 (the run failed)", "was killed by signal 9 (SIGKILL, Killed)", ...
   // ended: by the system around the engine (node failure, preemption, time limit,
   // a kill), not by the engine itself: the run is resumed from its checkpoint.
   bool interrupted = false;
@@ -97,7 +97,10 @@ void write_file_atomic(const std::filesystem::path& path, const std::string& tex
 // in the engine's own words.
 std::string log_tail(const std::filesystem::path& log, std::uintmax_t from, std::size_t max_bytes = 3000);
 
-// "exit code 1", "killed by signal 9 (Killed)" for a waitpid status.
+// How the engine ended, as the end of a sentence about it ("the engine ..."):
+// "exited with code 3 (invalid spec)", "stopped on SIGTERM (exit code 143)", "was
+// killed by signal 9 (SIGKILL, Killed)". The codes are the engine CLI's (README).
+std::string describe_exit_code(std::int64_t code);
 std::string describe_wait_status(int status);
 // The exit code, or 128 + the signal, of a waitpid status.
 std::int64_t wait_status_code(int status);

@@ -2,7 +2,6 @@
 
 #include <fcntl.h>
 #include <signal.h>
-#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -11,6 +10,8 @@
 #include <cstring>
 #include <fstream>
 #include <thread>
+
+#include "child_setup.hpp"
 
 extern char** environ;
 
@@ -22,9 +23,14 @@ void kill_local_survivor(const fs::path& dir) {
   std::ifstream pf(dir / "child.pid");
   pid_t pid = 0;
   if (!(pf >> pid) || pid <= 1) return;
-  std::ifstream cf("/proc/" + std::to_string(pid) + "/cmdline", std::ios::binary);
+  // Children run in their run folder (older ones named it on their command line).
+  const std::string proc = "/proc/" + std::to_string(pid);
+  std::error_code ec;
+  const fs::path cwd = fs::read_symlink(proc + "/cwd", ec);
+  const bool here = !ec && cwd == fs::weakly_canonical(dir, ec);
+  std::ifstream cf(proc + "/cmdline", std::ios::binary);
   std::string cmd((std::istreambuf_iterator<char>(cf)), std::istreambuf_iterator<char>());
-  if (cmd.find(dir.string()) == std::string::npos) return;
+  if (!here && cmd.find(dir.string()) == std::string::npos) return;
   ::kill(-pid, SIGKILL);
   ::kill(pid, SIGKILL);
   for (int k = 0; k < 200 && ::kill(pid, 0) == 0; ++k) {
@@ -44,7 +50,7 @@ LocalLauncher::~LocalLauncher() {
 std::string LocalLauncher::start(const Attempt& a) {
   const fs::path log_path = a.dir / "log";
   const int log_fd = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
-  if (log_fd < 0) throw LaunchError("cannot open " + log_path.string() + ": " + std::strerror(errno), false);
+  if (log_fd < 0) throw LaunchError(std::string("cannot open the run's log: ") + std::strerror(errno), false);
 
   // Everything the child needs is built before fork(): after it, only
   // async-signal-safe calls until exec.
@@ -67,20 +73,16 @@ std::string LocalLauncher::start(const Attempt& a) {
   }
   const int devnull = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
   const pid_t parent = ::getpid();
+  const std::string dir_text = a.dir.string();
   const pid_t pid = ::fork();
   if (pid < 0) {
     ::close(log_fd), ::close(out_pipe[0]), ::close(out_pipe[1]), ::close(devnull);
     throw LaunchError(std::string("fork failed: ") + std::strerror(errno), false);
   }
   if (pid == 0) {
-    ::setpgid(0, 0);  // its own group: cancel signals reach the whole run
-    // Dies with the server's executor thread (it outlives the child by design); the
-    // getppid check closes the race where the server died before prctl.
-    ::prctl(PR_SET_PDEATHSIG, SIGTERM);
-    if (::getppid() != parent) ::_exit(127);
-    ::dup2(devnull, 0);
-    ::dup2(out_pipe[1], 1);
-    ::dup2(log_fd, 2);
+    // Its own group, the run folder as working directory, signals unblocked and at
+    // their defaults, SIGKILL when the server dies, no descriptor of the server's.
+    if (!prepare_engine_child(parent, dir_text.c_str(), devnull, out_pipe[1], log_fd)) ::_exit(127);
     ::execve(argv[0], argv.data(), envp.data());
     const char msg[] = "dem-server: cannot execute the engine binary\n";
     if (::write(2, msg, sizeof msg - 1) < 0) {

@@ -94,8 +94,8 @@ AttemptState slurm_end(const std::string& job, const std::string& state, const s
   st.exit_status = exit_status;
   st.reason = "Slurm job " + job + " " + (state.empty() ? "has left the queue" : "ended " + state);
   if (!reason.empty() && reason != "None") st.reason += " (" + reason + ")";
-  st.how = exit_status ? "exit code " + std::to_string(*exit_status)
-                       : "no exit status: the batch script was ended before the engine";
+  st.how = exit_status ? describe_exit_code(*exit_status)
+                       : "ended with no exit status: the batch script was ended before the engine";
   const bool system_state = state == "NODE_FAIL" || state == "PREEMPTED" || state == "TIMEOUT" ||
                             state == "BOOT_FAIL" || state == "DEADLINE";
   const bool outside_signal =

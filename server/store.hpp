@@ -4,14 +4,20 @@
 // in PRAGMA user_version, so an old database is brought forward and a database newer
 // than this binary is refused.
 //
-// Thread safety: one connection, used under one mutex; every public method is one
-// short critical section (and one transaction when it writes), so a crash or kill -9
-// at any moment leaves either the whole change or none of it.
+// Thread safety: writes go through one connection under one mutex; every writing
+// method is one short critical section and one transaction, so a crash or kill -9 at
+// any moment leaves either the whole change or none of it. Reads go through a pool
+// of read-only connections (up to `readers`, opened as needed): in WAL mode each
+// reads the last committed state without waiting for the writer or for each other,
+// so a long history read (100k rows) holds up neither the executor's batches nor
+// the run lists. A read that follows a write (on any thread) sees it.
 #pragma once
 
+#include <condition_variable>
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -108,16 +114,23 @@ struct TokenInfo {
   std::string created_at;
 };
 
+struct SampleGone : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 class Store {
  public:
   // Opens (creating) the database and applies the pending migrations. Throws
   // DbError, e.g. for a database written by a newer dem-server.
-  explicit Store(const std::string& path);
+  explicit Store(const std::string& path, std::size_t readers = 8);
 
   int schema_version();
   static int latest_schema_version();
 
-  // Runs. insert_run assigns rec.seq.
+  // Runs. insert_run assigns rec.seq. A run with a sample_run is only inserted while
+  // that run exists and has succeeded (checked in the same transaction, so a delete
+  // cannot slip in between), or, for a campaign's member, is a member of the same
+  // campaign (insert_campaign); else it throws SampleGone.
   void insert_run(RunRecord& rec);
   std::optional<RunRecord> get_run(const std::string& id);
   // Newest first; at most q.limit + 1 rows (the extra one tells that a next page exists).
@@ -126,7 +139,10 @@ class Store {
   std::int64_t count_unfinished(const std::string& owner);
   // Any queued or running oedometer reading this deposition run's result?
   bool sample_in_use(const std::string& run_id);
+  // The runs (id, owner) whose sample is this deposition run, in any state.
+  std::vector<std::pair<std::string, std::string>> dependants(const std::string& run_id);
   std::vector<std::string> ids_in_state(const std::string& state);
+  std::vector<std::string> ids_of_owner(const std::string& owner);
 
   // Oldest queued run whose sample run (if any) has succeeded, switched to running
   // (started_at set on its first start, attempts counted), or nullopt.
@@ -145,7 +161,8 @@ class Store {
   void reset_outputs(const std::string& id);
   // A start that the server's own stop interrupted does not count (max_attempts).
   void uncount_attempt(const std::string& id);
-  // Deletes a finished run and its rows; false if it was not there.
+  // Deletes a run and its rows; false if it was not there or another run names it
+  // as its sample (dependants()).
   bool delete_run(const std::string& id);
 
   // --- launchers (server/launcher.hpp) ---
@@ -202,12 +219,33 @@ class Store {
   std::int64_t token_count();
 
  private:
+  // A read-only connection of the pool while the lease lives.
+  class Reader {
+   public:
+    Reader(Store& store, std::unique_ptr<Db> db) : store_(store), db_(std::move(db)) {}
+    Reader(const Reader&) = delete;
+    Reader& operator=(const Reader&) = delete;
+    ~Reader();
+    Db& db() { return *db_; }
+
+   private:
+    Store& store_;
+    std::unique_ptr<Db> db_;
+  };
+  Reader reader();
+
   void migrate();
   RunRecord read_run(Stmt& s);
   void insert_run_locked(RunRecord& rec);  // under mutex_, inside a transaction
   static const char* run_columns();        // the columns read_run reads, in order
-  std::mutex mutex_;
+  std::string path_;
+  std::mutex mutex_;  // the writer connection
   Db db_;
+  std::size_t max_readers_;
+  std::mutex pool_mutex_;
+  std::condition_variable pool_cv_;
+  std::vector<std::unique_ptr<Db>> idle_;
+  std::size_t readers_open_ = 0;
 };
 
 }  // namespace tube::server
