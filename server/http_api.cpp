@@ -14,8 +14,10 @@
 #include <sstream>
 
 #include "embedded.hpp"
+#include "estimate.hpp"
 #include "ids.hpp"
 #include "problem.hpp"
+#include "submit_checks.hpp"
 #include "web.hpp"
 
 namespace tube::server {
@@ -63,6 +65,20 @@ bool is_json_media_type(const std::string& ct) {
   std::transform(t.begin(), t.end(), t.begin(), [](unsigned char c) { return std::tolower(c); });
   return t == "application/json" || (t.rfind("application/", 0) == 0 && t.size() > 5 &&
                                       t.compare(t.size() - 5, 5, "+json") == 0);
+}
+
+// POST /runs?dry_run=1: check and estimate, queue nothing. Any other query
+// parameter, or another value, is a 400 (a typo must not queue a run).
+bool dry_run_param(const httplib::Request& req) {
+  bool dry = false;
+  for (const auto& [key, value] : req.params) {
+    if (key != "dry_run")
+      throw HttpError(400, "unknown query parameter '" + key + "' for POST /runs (known: dry_run)");
+    if (value == "1" || value == "true") dry = true;
+    else if (value != "0" && value != "false")
+      throw HttpError(400, "dry_run must be 1, true, 0 or false (got '" + value + "')");
+  }
+  return dry;
 }
 
 void send_json(httplib::Response& res, int status, const json& j) {
@@ -346,6 +362,7 @@ void HttpApi::schema(Ctx& c) {
 }
 
 void HttpApi::submit(Ctx& c) {
+  const bool dry_run = dry_run_param(c.req);  // before the body: a bad query is 400 whatever the body
   const std::string body = read_body(c);
   const std::string ct = c.req.get_header_value("Content-Type");
   if (!is_json_media_type(ct))
@@ -396,6 +413,7 @@ void HttpApi::submit(Ctx& c) {
   rec.name = spec.name;
   rec.spec = res.dump();
   json engine_spec = res;
+  json sample_summary;  // the sample run's, for the checks and the estimate
   if (spec.kind == "oedometer" && spec.oedometer.source == OedometerSpec::Source::run) {
     const std::string sid = spec.oedometer.sample_run;
     const std::string ptr = "/oedometer/sample/run";
@@ -411,8 +429,24 @@ void HttpApi::submit(Ctx& c) {
       throw HttpError(422, "the spec is not valid",
                       json::array({{{"pointer", ptr},
                                     {"message", "deposition run " + sid + " has not succeeded (state: " + s->state + ")"}}}));
+    sample_summary = parse_or_null(s->summary);
+    if (json issues = sample_run_issues(spec, sid, json::parse(s->spec), sample_summary); !issues.empty())
+      throw HttpError(422, "the spec is not valid: " + std::to_string(issues.size()) + " problem(s)", issues);
     engine_spec["oedometer"]["sample"] = {{"file", file.string()}};
+    if (spec.oedometer.accept_unsettled) engine_spec["oedometer"]["sample"]["accept_unsettled"] = true;
     rec.sample_run = sid;
+  }
+  if (dry_run) {
+    ListQuery done;
+    done.state = "succeeded";
+    done.limit = 200;
+    json out = {{"dry_run", true},
+                {"kind", spec.kind},
+                {"spec", res},
+                {"estimate", estimate_cost(spec, sample_summary, store_.list_runs(done))}};
+    out["bodies"] = out["estimate"]["bodies"];
+    send_json(c.res, 200, out);
+    return;
   }
   rec.engine_spec = engine_spec.dump();
   const int per_run = std::max(1, cfg_.max_threads / std::max(1, cfg_.workers));

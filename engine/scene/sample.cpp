@@ -495,6 +495,16 @@ LoadedSample load_sample(const RunSpec& spec, const std::string& path, World& w)
     throw SpecError(std::vector<SpecIssue>{
         {at, "'" + path + "' is the result of a '" + root.kind + "' run, not of a deposition"}});
   }
+  // An unsettled packing is no sample unless the spec says it takes one (the
+  // server checks the same at submit).
+  if (const auto sum = file->summary();
+      sum && sum->contains("at_rest") && sum->at("at_rest") == false && !spec.oedometer.accept_unsettled) {
+    throw SpecError(std::vector<SpecIssue>{
+        {at, "'" + path + "' is a deposition that stopped at its max_time without coming to rest "
+             "(at_rest: false): its packing is not settled; deposit again with a longer "
+             "deposition.max_time, or give \"accept_unsettled\": true in /oedometer/sample to "
+             "compress it anyway"}});
+  }
   RunSpec dep;
   try {
     dep = parse_spec(root.spec);

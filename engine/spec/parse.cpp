@@ -729,6 +729,7 @@ void fill_oedometer(const json& r, RunSpec& spec) {
     out.source = OedometerSpec::Source::deposition;
     out.deposition = to_deposition(sample.at("deposition"), vec3(r.at("gravity")));
   }
+  out.accept_unsettled = sample.value("accept_unsettled", false);
   out.plate_velocity = o.at("plate_velocity").get<double>();
   out.max_strain = o.at("max_strain").get<double>();
   out.friction = o.at("friction").get<double>();

@@ -205,6 +205,85 @@ std::string quoted_name(const std::string& description) {
 }
 
 // ---------------------------------------------------------------------------
+// Plausibility bounds (issue 17, item 7). A number node with "x-unit" (its SI
+// unit, "-" when dimensionless) and "x-quantity" (what it is, "a shell radius")
+// takes its non-zero `minimum` and `maximum` as the plausible range of that
+// quantity: generous enough for every research use, tight enough to catch a value
+// typed in another unit (8.5 for a shell radius of 8.5 mm). A bound of 0 is a
+// sign, not a plausibility bound, and keeps the plain "must be >= 0".
+
+struct UnitInfo {
+  const char* unit;
+  const char* name;  // "metres"
+  // Units a value is often typed in by mistake, with what they are in the SI unit.
+  std::vector<std::pair<double, const char*>> slips;
+};
+
+const UnitInfo* unit_info(const std::string& unit) {
+  static const std::vector<UnitInfo> units = {
+      {"m", "metres", {{1e-3, "millimetres"}, {1e-2, "centimetres"}}},
+      {"m/s", "metres per second", {{1e-3, "mm/s"}, {1e-2, "cm/s"}}},
+      {"kg/m^3", "kilograms per cubic metre", {{1e3, "g/cm^3"}}},
+      {"Pa", "pascals", {{1e3, "kPa"}, {1e6, "MPa"}}},
+      {"N/m", "newtons per metre", {{1e3, "N/mm"}, {1e6, "MN/m"}}},
+      {"N", "newtons", {{1e3, "kN"}}},
+      {"s", "seconds", {{1e-3, "milliseconds"}}},
+      {"-", "dimensionless", {{1e-2, "per cent"}}},
+  };
+  for (const UnitInfo& u : units)
+    if (unit == u.unit) return &u;
+  return nullptr;
+}
+
+std::string number_text(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", x);
+  return buf;
+}
+
+// "8.5 m is implausible for a shell radius: SI units, metres; plausible: 1e-06 to
+// 1 m (did you mean 0.0085, i.e. 8.5 millimetres?)", or nullopt when `node` has
+// no plausibility annotation or the failing bound is a sign bound.
+std::optional<std::string> implausible(const json& node, const char* keyword, const json* value) {
+  const auto unit = node.find("x-unit");
+  const auto quantity = node.find("x-quantity");
+  const auto bound = node.find(keyword);
+  if (unit == node.end() || !unit->is_string() || quantity == node.end() || !quantity->is_string() ||
+      bound == node.end() || !bound->is_number() || bound->get<double>() == 0 || !value ||
+      !value->is_number()) {
+    return std::nullopt;
+  }
+  const std::string u = unit->get<std::string>();
+  const UnitInfo* info = unit_info(u);
+  const double x = value->get<double>();
+  const auto lo = node.find("minimum"), hi = node.find("maximum");
+  const auto inside = [&](double v) {
+    return (lo == node.end() || v >= lo->get<double>()) && (hi == node.end() || v <= hi->get<double>()) &&
+           !(node.contains("exclusiveMinimum") && v <= node["exclusiveMinimum"].get<double>());
+  };
+  const std::string sym = u == "-" ? "" : " " + u;
+  std::string msg = number_text(x) + sym + " is implausible for " + quantity->get<std::string>() + ": ";
+  msg += u == "-" ? std::string("a dimensionless number") : "SI units, " + std::string(info ? info->name : u.c_str());
+  msg += "; plausible: ";
+  if (lo != node.end() && hi != node.end()) {
+    msg += number_text(lo->get<double>()) + " to " + number_text(hi->get<double>()) + sym;
+  } else if (hi != node.end()) {
+    msg += "at most " + number_text(hi->get<double>()) + sym;
+  } else {
+    msg += "at least " + number_text(lo->get<double>()) + sym;
+  }
+  if (info) {
+    for (const auto& [factor, name] : info->slips) {
+      const double v = x * factor;
+      if (!inside(v)) continue;
+      msg += " (did you mean " + number_text(v) + ", i.e. " + number_text(x) + " " + name + "?)";
+      break;
+    }
+  }
+  return msg;
+}
+
+// ---------------------------------------------------------------------------
 // Translation of one valijson error.
 
 class Translator {
@@ -358,6 +437,18 @@ class Translator {
     };
     for (const Bound& b : bounds) {
       if (starts_with(d, b.prefix)) {
+        if (const auto msg = implausible(*node, b.keyword, value_at(tokens))) {
+          // A value on the wrong side of a sign bound is reported by that bound
+          // alone ("must be > 0"): it is no unit slip.
+          const json* v = value_at(tokens);
+          const double x = v->get<double>();
+          const auto ex = node->find("exclusiveMinimum");
+          const auto mn = node->find("minimum");
+          const bool sign = (ex != node->end() && ex->is_number() && x <= ex->get<double>()) ||
+                            (mn != node->end() && mn->is_number() && mn->get<double>() == 0 && x < 0);
+          if (!sign) push(tokens, *msg);
+          return;
+        }
         const auto bound = node->find(b.keyword);
         const std::string limit =
             bound != node->end() ? bound->dump() : d.substr(std::string(b.prefix).size() + 1);

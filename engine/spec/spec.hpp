@@ -140,6 +140,9 @@ struct OedometerSpec {
   std::string sample_file;          // Source::file
   std::string sample_run;           // Source::run (the server resolves it to a file)
   DepositionSpec deposition;        // Source::deposition (inline)
+  // Source::file / run: a deposition that stopped at max_time without coming to
+  // rest (summary at_rest: false) is refused unless this is true.
+  bool accept_unsettled = false;
   double plate_velocity = 0.05;     // m/s
   double max_strain = 0.6;          // Hencky (-)
   double friction = 0.3;            // Coulomb coefficient between shells (-)

@@ -212,5 +212,39 @@ TEST(SampleSpecs, BadSamplesAreSpecErrorsWithThePointer) {
   EXPECT_NE(preset.out.find("/deposition/clusters"), std::string::npos) << preset.describe();
 }
 
+// A deposition stopped at its max_time before it came to rest (at_rest: false) is
+// no sample unless the oedometer says it accepts one (issue 17, item 4): `dem
+// validate` and `dem run` refuse it with exit 3 at /oedometer/sample/file.
+TEST(SampleSpecs, AnUnsettledDepositionIsRefusedUnlessAccepted) {
+  TempDir dir;
+  nlohmann::json dep = kDeposition;
+  dep["deposition"]["max_time"] = 0.02;  // the shells are still falling
+  dep["output"] = {{"history_every", 0.01}};
+  const fs::path dspec = write_spec(dir, "dep.json", dep);
+  const CliResult d = run_dem({"run", dspec.string(), "--out", (dir.path() / "dep").string(), "--threads", "1"}, dir);
+  ASSERT_EQ(d.exit_code, 0) << d.describe();
+  ASSERT_FALSE(summary_of(d)["at_rest"].get<bool>());
+  const std::string file = (dir.path() / "dep" / "result.h5").string();
+  const fs::path refused = write_spec(dir, "oed.json", {{"kind", "oedometer"}, {"oedometer", {{"sample", {{"file", file}}}}}});
+  const CliResult no = run_dem({"validate", refused.string()}, dir);
+  EXPECT_EQ(no.exit_code, 3) << no.describe();
+  EXPECT_NE(no.out.find("/oedometer/sample/file"), std::string::npos) << no.describe();
+  EXPECT_NE(no.out.find("at_rest: false"), std::string::npos) << no.describe();
+  EXPECT_NE(no.out.find("accept_unsettled"), std::string::npos) << no.describe();
+  const fs::path accepted = write_spec(
+      dir, "oed_ok.json",
+      {{"kind", "oedometer"}, {"oedometer", {{"sample", {{"file", file}, {"accept_unsettled", true}}}}}});
+  const CliResult yes = run_dem({"validate", accepted.string()}, dir);
+  EXPECT_EQ(yes.exit_code, 0) << yes.describe();
+  // Only with a sample to load: beside an inline deposition the key is allowed, and
+  // two sources are still an error.
+  const fs::path both = write_spec(
+      dir, "both.json",
+      {{"kind", "oedometer"}, {"oedometer", {{"sample", {{"file", file}, {"run", "x"}, {"accept_unsettled", true}}}}}});
+  const CliResult two = run_dem({"validate", both.string()}, dir);
+  EXPECT_EQ(two.exit_code, 3) << two.describe();
+  EXPECT_NE(two.out.find("exactly one of file, run, deposition"), std::string::npos) << two.describe();
+}
+
 }  // namespace
 }  // namespace tube::cli_test

@@ -1,0 +1,128 @@
+// What a real dem-server checks and tells before a run is queued (issue 17):
+// an oedometer's sample run is checked at submit (item 4), quantities typed in the
+// wrong unit are refused with the unit (item 7), and POST /runs?dry_run=1 estimates
+// the cost and queues nothing (item 7).
+#include <gtest/gtest.h>
+
+#include "server_util.hpp"
+
+namespace tube::server_test {
+namespace {
+
+// The errors of a 422 at `pointer`, joined, or "" when there is none.
+std::string messages_at(const json& problem, const std::string& pointer) {
+  std::string out;
+  if (!problem.is_object() || !problem.contains("errors")) return out;
+  for (const auto& e : problem["errors"])
+    if (e.value("pointer", "") == pointer) out += e.value("message", "") + "\n";
+  return out;
+}
+
+TEST(server_checks, AnOedometersSampleRunIsCheckedAtSubmit) {
+  TempDir tmp;
+  Server srv(tmp.path() / "data");
+  auto c = srv.client();
+  json settled_spec = deposition_spec();
+  settled_spec["deposition"]["max_time"] = 1.5;  // time to come to rest and be seated
+  const std::string settled = submit(c, settled_spec);
+  json unsettled_spec = deposition_spec();
+  unsettled_spec["deposition"]["max_time"] = 0.01;  // stopped while the shells fall
+  const std::string unsettled = submit(c, unsettled_spec);
+  const json st = wait_state(c, settled, {"succeeded", "failed"});
+  ASSERT_EQ(st["state"], "succeeded");
+  ASSERT_EQ(st["summary"]["at_rest"], true) << st["summary"].dump(2);
+  const json u = wait_state(c, unsettled, {"succeeded", "failed"});
+  ASSERT_EQ(u["state"], "succeeded");
+  ASSERT_EQ(u["summary"]["at_rest"], false);
+
+  // Another shell than the deposition's: 422 at the key, naming the run (it was
+  // 201 and then exit 3 when the run started).
+  json other_shell = oedometer_spec({{"run", settled}});
+  other_shell["shell"] = {{"outer_radius", 0.009}};
+  auto r = post_json(c, "/runs", other_shell);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 422) << r->body;
+  const std::string shell_msg = messages_at(body_json(r), "/shell/outer_radius");
+  EXPECT_NE(shell_msg.find(settled), std::string::npos) << r->body;
+  EXPECT_NE(shell_msg.find("0.0085"), std::string::npos) << r->body;
+
+  // An unsettled sample: 422 at /oedometer/sample/run ...
+  r = post_json(c, "/runs", oedometer_spec({{"run", unsettled}}));
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 422) << r->body;
+  const std::string rest_msg = messages_at(body_json(r), "/oedometer/sample/run");
+  EXPECT_NE(rest_msg.find(unsettled), std::string::npos) << r->body;
+  EXPECT_NE(rest_msg.find("at_rest false"), std::string::npos) << r->body;
+  EXPECT_NE(rest_msg.find("accept_unsettled"), std::string::npos) << r->body;
+  // ... unless the spec accepts one: then the engine (which checks the file too)
+  // compresses it.
+  const std::string accepted = submit(c, oedometer_spec({{"run", unsettled}, {"accept_unsettled", true}}));
+  const json a = wait_state(c, accepted, {"succeeded", "failed"});
+  EXPECT_EQ(a["state"], "succeeded") << a.dump(2);
+  EXPECT_EQ(a["spec"]["oedometer"]["sample"]["accept_unsettled"], true);
+  // The settled one with its own shell is fine.
+  const std::string fine = submit(c, oedometer_spec({{"run", settled}}));
+  EXPECT_EQ(wait_state(c, fine, {"succeeded", "failed"})["state"], "succeeded");
+  // Nothing else was queued.
+  EXPECT_EQ(body_json(c.Get("/runs?kind=oedometer"))["runs"].size(), 2u);
+}
+
+TEST(server_checks, UnitSlipsAreRefusedWithTheUnit) {
+  TempDir tmp;
+  Server srv(tmp.path() / "data");
+  auto c = srv.client();
+  for (const auto& [spec, pointer, words] : std::vector<std::tuple<json, std::string, std::string>>{
+           {{{"kind", "radial"}, {"shell", {{"outer_radius", 8.5}}}}, "/shell/outer_radius",
+            "8.5 m is implausible for a shell radius: SI units, metres; plausible: 1e-07 to 1 m (did you mean 0.0085"},
+           {{{"kind", "deposition"}, {"deposition", {{"mould_diameter", 50}}}}, "/deposition/mould_diameter",
+            "did you mean 0.05"},
+           {{{"kind", "radial"}, {"radial", {{"plate_velocity", 10}}}}, "/radial/plate_velocity",
+            "10 m/s is implausible for a plate speed: SI units, metres per second"},
+       }) {
+    auto r = post_json(c, "/runs", spec);
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 422) << r->body;
+    EXPECT_NE(messages_at(body_json(r), pointer).find(words), std::string::npos) << r->body;
+  }
+  EXPECT_EQ(body_json(c.Get("/runs"))["runs"].size(), 0u);
+}
+
+TEST(server_checks, DryRunEstimatesTheCostAndQueuesNothing) {
+  TempDir tmp;
+  Server srv(tmp.path() / "data");
+  auto c = srv.client();
+  // The empty form's oedometer: the paper's sample 6, 203 shells of 12 sectors,
+  // deposited and compressed: over an hour by the reference machine's speed.
+  auto r = post_json(c, "/runs?dry_run=1", {{"kind", "oedometer"}});
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 200) << r->body;
+  json d = body_json(r);
+  EXPECT_EQ(d["dry_run"], true);
+  EXPECT_EQ(d["bodies"], 2436);
+  EXPECT_EQ(d["spec"]["oedometer"]["max_strain"], 0.6);  // the resolved spec
+  EXPECT_GT(d["estimate"]["wall_time_s"].get<double>(), 1800.0) << d.dump(2);
+  EXPECT_LT(d["estimate"]["wall_time_s"].get<double>(), 6 * 3600.0) << d.dump(2);
+  ASSERT_EQ(d["estimate"]["phases"].size(), 2u);
+  EXPECT_NE(d["estimate"]["phases"][0]["basis"].get<std::string>().find("no succeeded deposition run"), std::string::npos);
+  EXPECT_EQ(body_json(c.Get("/runs"))["runs"].size(), 0u);
+  // The spec's checks apply: an invalid spec is a 422, a bad query a 400.
+  r = post_json(c, "/runs?dry_run=1", {{"kind", "radial"}, {"contact", {{"kn", -1}}}});
+  EXPECT_EQ(r->status, 422);
+  r = post_json(c, "/runs?dry_run=yes", {{"kind", "radial"}});
+  EXPECT_EQ(r->status, 400) << r->body;
+  r = post_json(c, "/runs?dryrun=1", {{"kind", "radial"}});
+  EXPECT_EQ(r->status, 400) << r->body;
+  EXPECT_EQ(body_json(c.Get("/runs"))["runs"].size(), 0u);
+  // Once a radial run has succeeded, its speed is the basis.
+  const std::string id = submit(c, radial_spec());
+  ASSERT_EQ(wait_state(c, id, {"succeeded", "failed"})["state"], "succeeded");
+  d = body_json(post_json(c, "/runs?dry_run=1", radial_spec()));
+  EXPECT_EQ(d["bodies"], 12);
+  EXPECT_NE(d["estimate"]["phases"][0]["basis"].get<std::string>().find("median of the last 1 succeeded radial run"),
+            std::string::npos)
+      << d.dump(2);
+  EXPECT_GT(d["estimate"]["wall_time_s"].get<double>(), 0.0);
+}
+
+}  // namespace
+}  // namespace tube::server_test
