@@ -16,6 +16,7 @@ add_library(tube_client STATIC
   problem.cpp
   progress.cpp
   sse.cpp
+  summary.cpp
   url.cpp)
 target_include_directories(tube_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tube_client PUBLIC nlohmann_json::nlohmann_json PRIVATE PkgConfig::HTTPLIB Threads::Threads)

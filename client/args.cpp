@@ -19,8 +19,11 @@ const char* const kHelp =
     "  show ID                   the run as JSON (state, progress, timestamps, spec, summary, error)\n"
     "  watch ID                  follow a run's events (progress and state lines) to its end\n"
     "  cancel ID                 cancel a queued or running run\n"
-    "  history ID [--csv] [--columns a,b,...]\n"
-    "                            the run's history rows (JSON, or CSV with --csv)\n"
+    "  history ID [--csv] [--columns a,b,...] [--no-units]\n"
+    "                            the run's history rows (JSON with the columns' units, or CSV with\n"
+    "                            --csv: headers as 'axial_stress [Pa]'; --no-units: bare names)\n"
+    "  summary ID [--all]        the run's summary with each field's unit and meaning (results,\n"
+    "                            then what was run; --all: the internals too)\n"
     "  download ID [-o FILE] [--xdmf]\n"
     "                            the run's result.h5 (default FILE: ID.h5; written atomically);\n"
     "                            --xdmf: also its result.xdmf beside it (FILE with .xdmf, for ParaView)\n"
@@ -58,14 +61,15 @@ struct CommandSpec {
   std::vector<std::string> without;      // flags
 };
 
-const std::array<CommandSpec, 13>& commands() {
-  static const std::array<CommandSpec, 13> table{{
+const std::array<CommandSpec, 14>& commands() {
+  static const std::array<CommandSpec, 14> table{{
       {"submit", 1, {}, {"--wait"}},
       {"list", 0, {"--state", "--kind", "--limit", "--page-token"}, {"--json"}},
       {"show", 1, {}, {}},
       {"watch", 1, {}, {}},
       {"cancel", 1, {}, {}},
-      {"history", 1, {"--columns"}, {"--csv"}},
+      {"history", 1, {"--columns"}, {"--csv", "--no-units"}},
+      {"summary", 1, {}, {"--all"}},
       {"download", 1, {"--output"}, {"--xdmf"}},
       {"log", 1, {}, {}},
       {"delete", 1, {}, {}},

@@ -1,4 +1,5 @@
 #include "commands.hpp"
+#include "summary.hpp"
 
 #include <unistd.h>
 
@@ -284,6 +285,7 @@ int cancel(const Args& a, Transport& t, Io& io) {
 int history(const Args& a, Transport& t, Io& io) {
   const std::string& id = a.positional[0];
   std::string query = a.flag("--csv") ? "?format=csv" : "?format=json";
+  if (a.flag("--no-units")) query += "&units=none";
   if (const auto cols = a.value("--columns")) {
     std::string joined;
     for (const auto& c : parse_columns(*cols)) joined += (joined.empty() ? "" : ",") + c;
@@ -415,6 +417,7 @@ int run_command(const Args& a, Transport& t, Io& io) {
   if (c == "watch") return Follower(arg, Display::kLines, t, io).run();
   if (c == "cancel") return cancel(a, t, io);
   if (c == "history") return history(a, t, io);
+  if (c == "summary") return summary_command(a, t, io);
   if (c == "download") return download(a, t, io);
   if (c == "log") return show_path(run_path(arg) + "/log", "log " + arg, true, t, io);
   if (c == "delete") return remove_run(a, t, io);

@@ -23,7 +23,7 @@ tube_library(tube_geometry DIRS geometry)
 tube_library(tube_collision DIRS collision)
 # Bodies, laws, neighbour lists, the World step, walls, observers.
 tube_library(tube_core DIRS body law world loading observe
-             DEPS tube_geometry tube_collision OpenMP::OpenMP_CXX)
+             DEPS tube_geometry tube_collision tube_quantities OpenMP::OpenMP_CXX)
 # Run specs parsed and validated against schemas/ (valijson).
 tube_library(tube_spec DIRS spec DEPS tube_geometry nlohmann_json::nlohmann_json tube_schemas)
 # NDJSON sink, HDF5 result files.

@@ -22,7 +22,7 @@ add_library(tube_server STATIC
   estimate.cpp submit_checks.cpp)
 target_include_directories(tube_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(tube_server PRIVATE TUBE_SERVER_VERSION="${PROJECT_VERSION}")
-target_link_libraries(tube_server PUBLIC tube_spec tube_io PkgConfig::HTTPLIB SQLite::SQLite3 Threads::Threads
+target_link_libraries(tube_server PUBLIC tube_spec tube_io tube_quantities PkgConfig::HTTPLIB SQLite::SQLite3 Threads::Threads
                       nlohmann_json::nlohmann_json)
 
 add_executable(dem-server main.cpp)

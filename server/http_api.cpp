@@ -17,6 +17,7 @@
 #include "estimate.hpp"
 #include "ids.hpp"
 #include "problem.hpp"
+#include "quantities.hpp"
 #include "submit_checks.hpp"
 #include "web.hpp"
 
@@ -127,6 +128,7 @@ HttpApi::HttpApi(Store& store, Executor& exec, EventHub& hub, Metrics& counters,
   route("GET", "/metrics", [this](Ctx& c) { metrics(c); });
   route("GET", "/openapi.json", [this](Ctx& c) { openapi(c); });
   route("GET", "/schemas/([^/]+)", [this](Ctx& c) { schema(c); });
+  route("GET", "/quantities", [](Ctx& c) { c.res.set_content(quantities_json(), "application/json"); });
   route("POST", "/runs", [this](Ctx& c) { submit(c); });
   route("GET", "/runs", [this](Ctx& c) { list(c); });
   route("GET", id, [this](Ctx& c) { get_run(c); });
@@ -546,6 +548,11 @@ void HttpApi::history(Ctx& c) {
   std::string format = c.req.has_param("format") ? c.req.get_param_value("format") : "json";
   if (format != "json" && format != "csv")
     throw HttpError(400, "format must be json or csv (got '" + format + "')");
+  // CSV headers carry each column's unit, "axial_stress [Pa]" (schemas/quantities.json);
+  // units=none gives the bare names of older servers, for scripts that match them.
+  const std::string units = c.req.has_param("units") ? c.req.get_param_value("units") : "header";
+  if (units != "header" && units != "none")
+    throw HttpError(400, "units must be header or none (got '" + units + "')");
   std::vector<std::size_t> pick;
   std::vector<std::string> names;
   if (c.req.has_param("columns") && !c.req.get_param_value("columns").empty()) {
@@ -569,7 +576,12 @@ void HttpApi::history(Ctx& c) {
   std::string out;
   const bool all = names == cols;
   if (format == "json") {
-    out = "{\"columns\":" + json(names).dump() + ",\"rows\":[";
+    json unit_list = json::array();
+    for (const std::string& n : names) {
+      const Quantity* q = history_quantity(n);
+      unit_list.push_back(q && q->unit ? json(q->unit) : json(nullptr));
+    }
+    out = "{\"columns\":" + json(names).dump() + ",\"units\":" + unit_list.dump() + ",\"rows\":[";
     bool first = true;
     store_.for_each_history_row(r.id, [&](const std::string& data) {
       if (!first) out += ',';
@@ -589,7 +601,11 @@ void HttpApi::history(Ctx& c) {
     out += "]}";
     c.res.set_content(out, "application/json");
   } else {
-    for (std::size_t k = 0; k < names.size(); ++k) out += (k ? "," : "") + names[k];
+    for (std::size_t k = 0; k < names.size(); ++k) {
+      out += (k ? "," : "") + names[k];
+      const Quantity* q = history_quantity(names[k]);
+      if (units == "header" && q && q->unit) out += std::string(" [") + q->unit + "]";
+    }
     out += "\n";
     store_.for_each_history_row(r.id, [&](const std::string& data) {
       const auto v = split_row(data);

@@ -28,7 +28,7 @@ void NdjsonSink::write(const char* type, const nlohmann::ordered_json& body) {
 }
 
 void NdjsonSink::progress(double fraction, long step, double time, double eta_seconds,
-                          double steps_per_second, double wall_time_s) {
+                          double steps_per_second, double wall_time_s, const nlohmann::json& constants) {
   nlohmann::ordered_json body;
   body["fraction"] = fraction;
   body["step"] = step;
@@ -36,6 +36,7 @@ void NdjsonSink::progress(double fraction, long step, double time, double eta_se
   body["eta_seconds"] = eta_seconds;
   body["steps_per_second"] = steps_per_second;
   body["wall_time_s"] = wall_time_s;
+  if (constants.is_object() && !constants.empty()) body["constants"] = constants;
   write("progress", body);
 }
 

@@ -3,7 +3,7 @@
 // reading the child's stdout sees every record as soon as it is made:
 //
 //   {"type":"progress","fraction":0.25,"step":1000,"time":0.01,"eta_seconds":30.0,
-//    "steps_per_second":3300.0}
+//    "steps_per_second":3300.0,"wall_time_s":12.5[,"constants":{"E0":1.168,...}]}
 //   {"type":"history","step":1000,"time":0.01,"kinetic_energy":...,...}
 //   {"type":"event",...}        {"type":"summary",...}
 //   {"type":"error","message":"...","where":{...}}
@@ -31,9 +31,12 @@ class NdjsonSink {
 
   // fraction in [0, 1]; eta_seconds NaN when not yet known (written as null);
   // wall_time_s: the run's wall time so far, earlier segments of a resumed run
-  // included (the same sum as the summary's wall_time_s).
+  // included (the same sum as the summary's wall_time_s). `constants`, when a
+  // non-empty object, is written as "constants": what the run fixed at its start
+  // and a reader needs while it runs (an oedometer's h0, e0, E0).
   void progress(double fraction, long step, double time, double eta_seconds,
-                double steps_per_second, double wall_time_s);
+                double steps_per_second, double wall_time_s,
+                const nlohmann::json& constants = nullptr);
   // One history row: names[i] -> row[i]. The column "step" is written as an integer
   // (it is a counter; 1000 rather than 1000.0); the others as numbers. Throws
   // std::invalid_argument if the lengths differ, a name repeats or is "type".

@@ -3,16 +3,10 @@
 namespace tube {
 
 void add_common_columns(std::vector<std::string>& names, std::vector<std::string>& units) {
-  for (const auto& [name, unit] : std::vector<std::pair<const char*, const char*>>{
-           {"step", ""},
-           {"time", "s"},
-           {"kinetic_energy", "J"},
-           {"contacts", ""},
-           {"bonds_broken_fraction", ""},
-           {"clusters_broken_fraction", ""},
-           {"fragments", ""}}) {
+  for (const char* name : {"step", "time", "kinetic_energy", "contacts", "bonds_broken_fraction",
+                           "clusters_broken_fraction", "fragments"}) {
     names.emplace_back(name);
-    units.emplace_back(unit);
+    units.push_back(history_unit(name));  // schemas/quantities.json
   }
 }
 
@@ -31,15 +25,15 @@ void add_common_values(const World& world, std::vector<double>& r) {
 SceneHistory::SceneHistory(const World& world, std::vector<int> driven_bodies)
     : driven_(std::move(driven_bodies)) {
   add_common_columns(names_, units_);
-  auto add = [&](std::string name, std::string unit) {
+  auto add = [&](std::string name) {
+    units_.push_back(history_unit(name));
     names_.push_back(std::move(name));
-    units_.push_back(std::move(unit));
   };
   for (const Wall& w : world.walls()) {
-    for (const char* c : {"fx", "fy", "fz"}) add("wall_" + w.name + "_" + c, "N");
+    for (const char* c : {"fx", "fy", "fz"}) add("wall_" + w.name + "_" + c);
   }
   for (int b : driven_) {
-    for (const char* c : {"fx", "fy", "fz"}) add("body_" + std::to_string(b) + "_" + c, "N");
+    for (const char* c : {"fx", "fy", "fz"}) add("body_" + std::to_string(b) + "_" + c);
   }
 }
 

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "quantities.hpp"  // history_unit(): every column's unit, schemas/quantities.json
 #include "world/world.hpp"
 
 namespace tube {

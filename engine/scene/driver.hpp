@@ -32,6 +32,9 @@ class RunDriver {
   virtual double fraction(const World& w) const = 0;
   // Adds the kind's results to the summary.
   virtual void summarize(const World& w, nlohmann::json& summary) const = 0;
+  // What the run fixed at its start and a reader needs while it runs (summary
+  // names and units, schemas/quantities.json): sent with every progress record.
+  virtual nlohmann::json constants() const { return nlohmann::json::object(); }
   // One line for the log: what is being run.
   virtual std::string describe(const World& w) const = 0;
   // Checkpoints: the driver's own mutable state, bit for bit (the World saves

@@ -22,10 +22,9 @@ class RadialDriver : public RunDriver {
   RadialDriver(const RunSpec& spec, const World& w, std::vector<int> shell)
       : spec_(spec), shell_(std::move(shell)), z0_(w.walls()[kUpper].point.z()) {
     add_common_columns(names_, units_);
-    for (const auto& [n, u] : std::vector<std::pair<const char*, const char*>>{
-             {"plate_displacement", "m"}, {"plate_force", "N"}, {"bottom_plate_force", "N"}}) {
+    for (const char* n : {"plate_displacement", "plate_force", "bottom_plate_force"}) {
       names_.emplace_back(n);
-      units_.emplace_back(u);
+      units_.push_back(history_unit(n));  // schemas/quantities.json
     }
     // Without max_displacement: the run ends once the shell has broken, the
     // upper plate has carried no force and no interface has broken over this

@@ -415,6 +415,7 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
   const std::int64_t start_step = w.step_count();
   const double start_fraction = driver->fraction(w);
   bool first_iteration = true;
+  bool first_progress = true;
   const StopSignals stop_signals;
   for (;;) {
     if (g_stop_signal != 0) {
@@ -465,7 +466,9 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
     if (hist_due.due(w) || done) record();
     if (snapshots_on && snap_due.due(w)) snapshots.push_back(take_snapshot(w));
     const auto now = Clock::now();
-    if (now - last_progress >= std::chrono::duration<double>(opt.progress_interval_s) || done) {
+    if (first_progress || now - last_progress >= std::chrono::duration<double>(opt.progress_interval_s) ||
+        done) {
+      first_progress = false;  // one at once: the run's constants reach the reader early
       last_progress = now;
       const double elapsed = std::chrono::duration<double>(now - t0).count();
       const double rate = elapsed > 0 ? static_cast<double>(s - start_step) / elapsed : 0;
@@ -473,7 +476,7 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
       const double eta = frac > start_fraction && elapsed > 0
                              ? elapsed * (1 - frac) / (frac - start_fraction)
                              : NAN;
-      sink.progress(frac, s, w.time(), eta, rate, earlier_wall_s + elapsed);
+      sink.progress(frac, s, w.time(), eta, rate, earlier_wall_s + elapsed, driver->constants());
     }
     if (done) break;
     driver->control(w);

@@ -76,6 +76,15 @@ struct SampleVolumes {
   }
 };
 
+// Paper Eq. 3.3: e* from e, the broken-cluster fraction d and the cluster void
+// ratio E0, e* = (e - (1 - d) E0) / (1 + (1 - d) E0). The one place it is
+// computed: the oedometer's history columns, deviation and summary, and the web
+// page's plots (which draw those columns).
+double eq33_void_ratio_star(double e, double d, double E0) {
+  const double k = (1 - std::clamp(d, 0.0, 1.0)) * E0;
+  return (e - k) / (1 + k);
+}
+
 // Top of the packing: the highest point of any body's skin (m).
 double packing_top(const World& w) {
   double top = -std::numeric_limits<double>::infinity();
@@ -130,11 +139,10 @@ class DepositionDriver : public RunDriver {
   DepositionDriver(const RunSpec& spec, const DepositionSpec& d, const World& w)
       : spec_(spec), d_(d), vol_(w, d.mould_diameter, spec.shell) {
     add_common_columns(names_, units_);
-    for (const auto& [n, u] : std::vector<std::pair<const char*, const char*>>{
-             {"packing_height", "m"}, {"number_density", "1/m^3"}, {"void_ratio", ""},
-             {"void_ratio_star", ""}, {"plate_height", "m"}, {"plate_stress", "Pa"}}) {
+    for (const char* n : {"packing_height", "number_density", "void_ratio", "void_ratio_star",
+                          "plate_height", "plate_stress"}) {
       names_.emplace_back(n);
-      units_.emplace_back(u);
+      units_.push_back(history_unit(n));  // schemas/quantities.json
     }
     double cluster_mass = 0;
     for (int b = 0; b < w.body_count(); ++b) cluster_mass += w.mass(b);
@@ -354,12 +362,11 @@ class OedometerDriver : public RunDriver {
                   nlohmann::json deposition)
       : spec_(spec), vol_(w, mould_diameter, spec.shell), deposition_(std::move(deposition)) {
     add_common_columns(names_, units_);
-    for (const auto& [n, u] : std::vector<std::pair<const char*, const char*>>{
-             {"axial_strain", ""}, {"axial_stress", "Pa"}, {"bottom_stress", "Pa"},
-             {"sample_height", "m"}, {"void_ratio", ""}, {"void_ratio_star", ""},
-             {"inertial_number", ""}}) {
+    for (const char* n : {"axial_strain", "axial_stress", "bottom_stress", "sample_height", "void_ratio",
+                          "void_ratio_star", "inertial_number", "void_ratio_star_eq33",
+                          "void_ratio_star_eq33_paper_d"}) {
       names_.emplace_back(n);
-      units_.emplace_back(u);
+      units_.push_back(history_unit(n));  // schemas/quantities.json
     }
     h0_ = height(w);
     e0_ = vol_.e(h0_);
@@ -389,6 +396,9 @@ class OedometerDriver : public RunDriver {
     const double rate = spec_.oedometer.plate_velocity / h;
     r.push_back(p > 0 ? rate * 0.02 * std::sqrt(spec_.shell_density / p)
                       : std::numeric_limits<double>::quiet_NaN());
+    const double d = w.cluster_count() > 0 ? static_cast<double>(w.broken_clusters()) / w.cluster_count() : 0.0;
+    r.push_back(eq33_void_ratio_star(vol_.e(h), d, E0_));
+    r.push_back(eq33_void_ratio_star(vol_.e(h), std::min(1.0, 2 * strain(w)), E0_));  // the paper's d
     return r;
   }
   void observe(const World& w) override {
@@ -401,7 +411,7 @@ class OedometerDriver : public RunDriver {
     // Eq. 3.3 of the paper from the measured d, against the simulated e*.
     const double h = height(w);
     const double e = (1 + e0_) / std::exp(eps) - 1;
-    const double estar = (e - (1 - d) * E0_) / (1 + (1 - d) * E0_);
+    const double estar = eq33_void_ratio_star(e, d, E0_);
     max_dev_eq33_ = std::max(max_dev_eq33_, std::abs(estar - vol_.e_star(w, h)));
     max_dev_e_ = std::max(max_dev_e_, std::abs(e - vol_.e(h)));
   }
@@ -435,11 +445,12 @@ class OedometerDriver : public RunDriver {
                          ? static_cast<double>(w.broken_clusters()) / w.cluster_count()
                          : 0.0;
     const double e = (1 + e0_) / std::exp(strain(w)) - 1;
-    s["void_ratio_star_eq33"] = (e - (1 - d) * E0_) / (1 + (1 - d) * E0_);
+    s["void_ratio_star_eq33"] = eq33_void_ratio_star(e, d, E0_);
     s["max_deviation_e_star_eq33"] = max_dev_eq33_;
     s["max_deviation_e_hencky"] = max_dev_e_;
     if (!deposition_.is_null()) s["deposition"] = deposition_;
   }
+  nlohmann::json constants() const override { return {{"initial_height", h0_}, {"e0", e0_}, {"E0", E0_}}; }
   void save(BlobWriter& o) const override {
     o.put(h0_);
     o.put(e0_);

@@ -8,6 +8,7 @@ import { ApiError, downloadLink, getJson, getText, getToken, onUnauthorised, req
 import { duration, fill, fmt, h, when } from './dom.js';
 import { schemaForm } from './form.js';
 import { RunPlots } from './plots.js';
+import { loadQuantities, summaryQuantity } from './quantities.js';
 
 const view = document.getElementById('view');
 const banner = document.getElementById('banner');
@@ -242,19 +243,60 @@ function newRunPage(kindArg) {
   const rawToggle = h('input', { type: 'checkbox', id: 'raw-toggle' });
   const problems = h('div', { class: 'problems', id: 'form-problems', role: 'alert' });
   const submit = h('button', { type: 'submit', id: 'submit-run', class: 'primary' }, 'Submit run');
+  // What the run will cost, before it is submitted: POST /runs?dry_run=1 on every
+  // change (debounced), from this server's measured speed.
+  const costBox = h('div', { class: 'cost', id: 'cost-estimate', 'aria-live': 'polite' }, h('span', { class: 'muted' }, 'Estimating the cost…'));
   const preview = h('code', { class: 'preview', id: 'spec-preview' });
   const formEl = h('form', { id: 'run-form', novalidate: true },
     h('div', { class: 'toolbar' }, h('h1', {}, 'New run'), h('label', { for: 'kind' }, 'kind '), kindSel,
       h('label', { class: 'raw-label' }, rawToggle, ' edit as JSON')),
     h('p', { class: 'muted' }, 'Empty fields take the default shown in grey (SI units). Only what you fill in is sent: ', preview),
-    problems, formBox, raw, h('div', { class: 'submit-row' }, submit));
+    problems, formBox, raw, h('div', { class: 'submit-row' }, costBox, submit));
   fill(view, formEl);
   let form = null;
+  let costTimer = null;
+  let costSeq = 0;
+  const currentBody = () => (raw.hidden ? form.value() : raw.value);
+  async function estimateCost() {
+    if (!form) return;
+    const seq = ++costSeq;
+    let body = currentBody();
+    if (typeof body === 'string') {
+      try { body = JSON.parse(body || '{}'); } catch { fill(costBox, h('span', { class: 'muted' }, 'No estimate: the spec is not JSON.')); return; }
+    }
+    try {
+      const res = await request('/runs?dry_run=1', { method: 'POST', body });
+      const out = await res.json();
+      if (seq !== costSeq) return;
+      const e = out.estimate;
+      const wall = e.wall_time_s;
+      costBox.dataset.wallSeconds = String(wall);
+      costBox.dataset.bodies = String(out.bodies);
+      const long = wall > 600;
+      fill(costBox,
+        h('span', { class: long ? 'cost-value long' : 'cost-value' }, `about ${duration(Math.max(1, wall))}`),
+        ` on this server · ${out.bodies} bodies · ${fmt(e.simulated_time_s, 3)} s simulated`,
+        h('div', { class: 'muted small', title: e.note }, e.phases.map((p) => `${p.phase}: ${p.basis}`).join('; ')));
+      submit.textContent = long ? `Submit run (about ${duration(wall)})` : 'Submit run';
+    } catch (err) {
+      if (seq !== costSeq) return;
+      delete costBox.dataset.wallSeconds;
+      submit.textContent = 'Submit run';
+      const n = err instanceof ApiError ? (err.problem.errors || []).length : 0;
+      fill(costBox, h('span', { class: 'muted' }, n ? `No estimate: the spec has ${n} problem(s) (Submit shows them).` : `No estimate: ${problemText(err)}`));
+    }
+  }
+  const scheduleCost = () => {
+    clearTimeout(costTimer);
+    costTimer = setTimeout(estimateCost, 500);
+  };
   const updatePreview = () => {
     if (form && raw.hidden) preview.textContent = JSON.stringify(form.value());
+    scheduleCost();
   };
   formBox.addEventListener('input', updatePreview);
   formBox.addEventListener('change', updatePreview);
+  raw.addEventListener('input', scheduleCost);
   (async () => {
     try {
       const schema = await getJson(`/schemas/${kind}`);
@@ -341,21 +383,43 @@ function newRunPage(kindArg) {
       submit.disabled = false;
     }
   });
-  return { dispose() {} };
+  return { dispose() { clearTimeout(costTimer); costSeq++; } };
 }
 
 // ---- one run ---------------------------------------------------------------------
 
-function summaryTable(summary) {
+// The summary with its units (schemas/quantities.json): what the run measured
+// first, then what was run, and the internals (time step, neighbour lists, speed)
+// folded away. A field the contract does not know is shown with the results.
+function summaryTable(summary, q) {
   if (!summary || typeof summary !== 'object') return h('p', { class: 'muted' }, 'No summary yet (written when the run ends).');
-  const value = (v) => {
-    if (Array.isArray(v)) return v.length <= 24 ? `[${v.map((x) => fmt(x, 6)).join(', ')}]` : `[${v.length} values]`;
-    if (v && typeof v === 'object') return kv(v, 'kv nested'); // e.g. the inline deposition of an oedometer
+  const value = (v, depth) => {
+    if (Array.isArray(v)) return v.length <= 24 ? `[${v.map((x) => (Array.isArray(x) ? `[${x.map((y) => fmt(y, 6)).join(', ')}]` : fmt(x, 6))).join(', ')}]` : `[${v.length} values]`;
+    if (v && typeof v === 'object') {
+      // wall_forces: {wall: [fx, fy, fz]}; an inline deposition's summary: a group of its own.
+      if (Object.values(v).every((x) => Array.isArray(x))) return h('span', {}, Object.entries(v).map(([k, x]) => `${k}: ${value(x)}`).join('; '));
+      return depth ? fmt(JSON.stringify(v)) : tables(v, 'nested');
+    }
+    if (typeof v === 'boolean') return v ? 'yes' : 'no';
     return fmt(v, 6);
   };
-  const kv = (o, cls, id) => h('table', { class: cls, id }, h('tbody', {},
-    ...Object.entries(o).map(([k, v]) => h('tr', {}, h('th', {}, k), h('td', {}, value(v))))));
-  return kv(summary, 'kv', 'summary');
+  const rows = (entries, depth) => entries.map(([k, v]) => {
+    const e = summaryQuantity(q, k);
+    return h('tr', { 'data-key': k, title: e?.description || '' },
+      h('th', {}, k), h('td', { class: 'value' }, value(v, depth)),
+      h('td', { class: 'unit' }, e?.unit || ''));
+  });
+  function tables(o, cls, id) {
+    const groups = { result: [], run: [], internal: [] };
+    for (const [k, v] of Object.entries(o)) groups[summaryQuantity(q, k)?.group || 'result'].push([k, v]);
+    const nested = cls === 'nested';
+    const table = (entries, gid) => h('table', { class: `kv ${cls}`, id: gid }, h('tbody', {}, ...rows(entries, nested ? 1 : 0)));
+    return h('div', { class: 'summary-groups' },
+      table(groups.result, id),
+      groups.run.length ? h('details', { class: 'summary-run', open: nested ? null : '' }, h('summary', {}, 'What was run'), table(groups.run, id ? `${id}-run` : null)) : null,
+      groups.internal.length ? h('details', { class: 'summary-internal' }, h('summary', {}, `Internals (${groups.internal.length}: time step, neighbour lists, speed)`), table(groups.internal, id ? `${id}-internal` : null)) : null);
+  }
+  return tables(summary, '', 'summary');
 }
 
 function runPage(id) {
@@ -369,13 +433,14 @@ function runPage(id) {
   const logBox = h('pre', { class: 'log', id: 'log-tail' });
   const specBox = h('pre', { class: 'spec', id: 'spec' });
   const snapBox = h('div', { class: 'snapshots' });
+  // Results first: the summary (with units) and the plots; the log and the spec after.
   fill(view, 
     h('section', { class: 'run', 'data-id': id }, head, links,
-      h('div', { class: 'columns' },
-        h('div', {}, h('h2', {}, 'Summary'), summaryBox, snapBox),
-        h('div', {}, h('h2', {}, 'Log ', h('span', { class: 'muted small' }, '(last 40 lines)')), logBox)),
+      h('h2', {}, 'Results'), summaryBox, snapBox,
       h('h2', {}, 'History'), plotBox,
+      h('details', { class: 'log-box', open: '' }, h('summary', {}, 'Log ', h('span', { class: 'muted small' }, '(last 40 lines)')), logBox),
       h('details', { class: 'spec-box' }, h('summary', {}, 'Spec (with every default applied)'), specBox)));
+  let quantities = null;
 
   function renderHead() {
     const actions = [];
@@ -417,7 +482,7 @@ function runPage(id) {
       run.state === 'succeeded' && run.links?.xdmf ? l('result.xdmf', run.links.xdmf, `${id}.xdmf`) : null,
       run.state === 'succeeded' ? h('a', { class: 'button primary', href: `#/runs/${id}/3d`, id: 'open-3d' }, '3-D view') : null,
       run.sample_run ? h('a', { href: `#/runs/${run.sample_run}` }, 'its sample') : null);
-    fill(summaryBox, summaryTable(run.summary));
+    fill(summaryBox, summaryTable(run.summary, quantities));
     specBox.textContent = JSON.stringify(run.spec, null, 2);
   }
 
@@ -436,7 +501,7 @@ function runPage(id) {
         const want = plots.columns().filter((c) => have.includes(c));
         const p = want.length ? `?columns=${want.join(',')}` : '';
         const hist = await getJson(`/runs/${id}/history${p}`, { signal: abort.signal });
-        plots.update(hist);
+        plots.update(hist, run);
         plotBox.dataset.rows = String(hist.rows.length);
       } while (historyAgain && !abort.signal.aborted);
     } catch (e) {
@@ -486,12 +551,13 @@ function runPage(id) {
   }
   (async () => {
     try {
+      quantities = await loadQuantities();
       await refreshRun();
     } catch (e) {
       fill(head, h('h1', {}, id), h('p', { class: 'error' }, problemText(e)));
       return;
     }
-    plots = new RunPlots(plotBox, run);
+    plots = new RunPlots(plotBox, run, quantities);
     await Promise.all([refreshHistory(), refreshLog(), refreshSnapshots()]);
     if (FINAL.has(run.state)) return;
     stream(`/runs/${id}/events`, (event, data) => {

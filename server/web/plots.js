@@ -4,10 +4,13 @@
 //   oedometer   axial stress vs axial strain (Fig. 7); broken-cluster fraction vs
 //               strain with the paper's rate of 2, d = 2 eps_a (Fig. 8, section
 //               3.3); e and e* vs strain with Eq. 3.3's e* beside (Figs. 9, 11)
-// Each plot's container carries data-points (rows plotted) for tests and tools.
+// Axes are in the CSV's units (schemas/quantities.json). Each plot exports as PNG
+// and SVG. Each plot's container carries data-points (rows plotted) for tests.
 
 import uPlot from 'uplot';
 import { h, fmt } from './dom.js';
+import { historyQuantity, unitSuffix } from './quantities.js';
+import { downloadBlob, plotPng, plotSvg, seriesColour } from './plot_export.js';
 
 // Tick labels: 0.001 and 1e-7 alike readable; a log axis labels its decades only.
 function ticks(log) {
@@ -21,27 +24,27 @@ function ticks(log) {
     });
 }
 
-const palette = ['#1f77b4', '#d62728', '#2ca02c', '#9467bd', '#ff7f0e', '#8c564b'];
 
-// Eq. 3.3: e*(d) = (e - (1 - d) E0) / (1 + (1 - d) E0), E0 = R_int^2 / (R_ext^2 - R_int^2).
-export function eStarEq33(e, d, E0) {
-  if (e === null || d === null || !Number.isFinite(e) || !Number.isFinite(d)) return null;
-  const k = (1 - Math.min(1, Math.max(0, d))) * E0;
-  return (e - k) / (1 + k);
+// The cluster void ratio E0 of Eq. 3.3, always the engine's: the summary's once the
+// run has ended, before that the "constants" of its progress records (the engine
+// sends them from the compression's start). null while neither exists.
+export function engineE0(run) {
+  if (Number.isFinite(run?.summary?.E0)) return run.summary.E0;
+  const c = run?.progress_detail?.constants?.E0;
+  return Number.isFinite(c) ? c : null;
 }
 
-// The cluster void ratio E0 of the run's shells (its summary's when there is one).
-export function clusterVoidRatio(run) {
-  if (Number.isFinite(run.summary?.E0)) return run.summary.E0;
-  const shell = run.spec?.shell || {};
-  const ro = shell.outer_radius ?? 0.0085;
-  const ri = shell.inner_radius ?? 0.0061;
-  return (ri * ri) / (ro * ro - ri * ri);
+// An axis or series label with the column's unit from the contract, as in the CSV
+// header: "axial stress σ_a [Pa]".
+function lab(q, column, text) {
+  return text + unitSuffix(historyQuantity(q, column)?.unit);
 }
 
 // What each kind plots: the history columns it needs, and its charts built from the
-// columns (col(name) -> array, index-aligned with the rows).
-export function plotSpecs(kind, run) {
+// columns (col(name) -> array, index-aligned with the rows). Values are plotted in
+// the CSV's SI units (schemas/quantities.json), never rescaled, so an axis says what
+// the CSV says. `q` is the contract (GET /quantities).
+export function plotSpecs(kind, run, q) {
   if (kind === 'radial')
     return {
       columns: ['plate_displacement', 'plate_force', 'bottom_plate_force'],
@@ -49,11 +52,11 @@ export function plotSpecs(kind, run) {
         {
           id: 'force-displacement',
           title: 'Plate force vs plate displacement (cf. paper Fig. 4)',
-          x: { label: 'plate displacement (mm)', data: (c) => c('plate_displacement').map((v) => (v === null ? null : v * 1e3)) },
-          y: [{ label: 'force (N)' }],
+          x: { label: lab(q, 'plate_displacement', 'plate displacement'), data: (c) => c('plate_displacement') },
+          y: [{ label: lab(q, 'plate_force', 'force') }],
           series: [
-            { label: 'upper plate force (N)', data: (c) => c('plate_force') },
-            { label: 'lower plate force (N)', data: (c) => c('bottom_plate_force'), dash: [6, 4], optional: 'bottom_plate_force' },
+            { label: lab(q, 'plate_force', 'upper plate force'), data: (c) => c('plate_force') },
+            { label: lab(q, 'bottom_plate_force', 'lower plate force'), data: (c) => c('bottom_plate_force'), dash: [6, 4], optional: 'bottom_plate_force' },
           ],
         },
       ],
@@ -65,42 +68,42 @@ export function plotSpecs(kind, run) {
         {
           id: 'kinetic-energy',
           title: 'Kinetic energy vs time',
-          x: { label: 'time (s)', data: (c) => c('time') },
-          y: [{ label: 'kinetic energy (J)', log: true }],
-          series: [{ label: 'kinetic energy (J)', data: (c) => c('kinetic_energy').map((v) => (v > 0 ? v : null)) }],
+          x: { label: lab(q, 'time', 'time'), data: (c) => c('time') },
+          y: [{ label: lab(q, 'kinetic_energy', 'kinetic energy'), log: true }],
+          series: [{ label: lab(q, 'kinetic_energy', 'kinetic energy'), data: (c) => c('kinetic_energy').map((v) => (v > 0 ? v : null)) }],
         },
         {
           id: 'packing-height',
           title: 'Packing height vs time',
-          x: { label: 'time (s)', data: (c) => c('time') },
-          y: [{ label: 'packing height (mm)' }],
-          series: [{ label: 'packing height (mm)', data: (c) => c('packing_height').map((v) => (v === null ? null : v * 1e3)) }],
+          x: { label: lab(q, 'time', 'time'), data: (c) => c('time') },
+          y: [{ label: lab(q, 'packing_height', 'packing height') }],
+          series: [{ label: lab(q, 'packing_height', 'packing height'), data: (c) => c('packing_height') }],
         },
       ],
     };
   if (kind === 'oedometer') {
-    const E0 = clusterVoidRatio(run);
     return {
-      columns: ['axial_strain', 'axial_stress', 'clusters_broken_fraction', 'void_ratio', 'void_ratio_star'],
+      columns: ['axial_strain', 'axial_stress', 'clusters_broken_fraction', 'void_ratio', 'void_ratio_star',
+        'void_ratio_star_eq33_paper_d', 'void_ratio_star_eq33'],
       charts: [
         {
           id: 'stress-strain',
           title: 'Axial stress vs axial strain (cf. paper Fig. 7)',
-          x: { label: 'axial strain ε_a = ln(h0/h) (-)', data: (c) => c('axial_strain') },
-          y: [{ label: 'axial stress σ_a (kPa)' }],
-          series: [{ label: 'σ_a (kPa)', data: (c) => c('axial_stress').map((v) => (v === null ? null : v / 1e3)) }],
+          x: { label: lab(q, 'axial_strain', 'axial strain ε_a = ln(h0/h)'), data: (c) => c('axial_strain') },
+          y: [{ label: lab(q, 'axial_stress', 'axial stress σ_a') }],
+          series: [{ label: lab(q, 'axial_stress', 'σ_a'), data: (c) => c('axial_stress') }],
         },
         {
           id: 'broken-fraction',
           title: 'Broken-cluster fraction vs axial strain (cf. paper Fig. 8)',
-          note:
+          note: (r) =>
             'Dashed: the paper\u2019s rate of 2 \u2014 2 % of the clusters newly broken per 1 % of axial strain, ' +
             'd = N_broken/N = 2 \u03b5_a (section 3.3; observed for \u03b5_a in [15 %, 40 %]).' +
-            (Number.isFinite(run.summary?.breakage_rate)
-              ? ` This run: slope ${fmt(run.summary.breakage_rate, 3)} on [0.15, 0.40].`
+            (Number.isFinite(r.summary?.breakage_rate)
+              ? ` This run: slope ${fmt(r.summary.breakage_rate, 3)} on [0.15, 0.40].`
               : ''),
-          x: { label: 'axial strain ε_a (-)', data: (c) => c('axial_strain') },
-          y: [{ label: 'broken clusters N_broken/N (-)', range: [0, 1] }],
+          x: { label: lab(q, 'axial_strain', 'axial strain ε_a'), data: (c) => c('axial_strain') },
+          y: [{ label: lab(q, 'clusters_broken_fraction', 'broken clusters N_broken/N'), range: [0, 1] }],
           series: [
             { label: 'd = N_broken/N (simulated)', data: (c) => c('clusters_broken_fraction') },
             {
@@ -114,39 +117,36 @@ export function plotSpecs(kind, run) {
         {
           id: 'void-ratios',
           title: 'Void ratios e and e* vs axial strain (cf. paper Figs. 9, 11)',
-          note:
-            `Eq. 3.3: e* = (e \u2212 (1 \u2212 d) E0) / (1 + (1 \u2212 d) E0), E0 = R_int\u00b2/(R_ext\u00b2 \u2212 R_int\u00b2) = ${fmt(E0, 4)}, ` +
-            'from the simulated e, with the paper\u2019s d = 2 \u03b5_a and with the simulated d.',
-          x: { label: 'axial strain ε_a (-)', data: (c) => c('axial_strain') },
-          y: [{ label: 'void ratio (-)' }],
+          // Eq. 3.3 is the engine's (history columns void_ratio_star_eq33*), with the
+          // engine's E0: the page has no formula of its own.
+          note: (r) => {
+            const E0 = engineE0(r);
+            return 'Eq. 3.3: e* = (e \u2212 (1 \u2212 d) E0) / (1 + (1 \u2212 d) E0), computed by the engine from the simulated e, ' +
+              'with the paper\u2019s d = 2 \u03b5_a and with the simulated d; E0 = (\u03c0 R_ext\u00b2 L \u2212 V_s)/V_s of the run\u2019s shells ' +
+              (E0 === null ? '(the engine reports it once the compression starts).' : `= ${fmt(E0, 4)} (the engine\u2019s).`);
+          },
+          x: { label: lab(q, 'axial_strain', 'axial strain ε_a'), data: (c) => c('axial_strain') },
+          y: [{ label: lab(q, 'void_ratio', 'void ratio') }],
           series: [
             { label: 'e (simulated, Eq. 3.1)', data: (c) => c('void_ratio') },
             { label: 'e* (simulated, Eq. 3.2)', data: (c) => c('void_ratio_star') },
-            {
-              label: 'e* Eq. 3.3, d = 2 ε_a',
-              data: (c) => c('void_ratio').map((e, i) => eStarEq33(e, c('axial_strain')[i] === null ? null : 2 * c('axial_strain')[i], E0)),
-              dash: [8, 5],
-            },
-            {
-              label: 'e* Eq. 3.3, simulated d',
-              data: (c) => c('void_ratio').map((e, i) => eStarEq33(e, c('clusters_broken_fraction')[i], E0)),
-              dash: [2, 4],
-            },
+            { label: 'e* Eq. 3.3, d = 2 ε_a', data: (c) => c('void_ratio_star_eq33_paper_d'), dash: [8, 5], optional: 'void_ratio_star_eq33_paper_d' },
+            { label: 'e* Eq. 3.3, simulated d', data: (c) => c('void_ratio_star_eq33'), dash: [2, 4], optional: 'void_ratio_star_eq33' },
           ],
         },
       ],
     };
   }
-  // scene: kinetic energy and contacts vs time.
+  // scene: kinetic energy vs time.
   return {
     columns: ['time', 'kinetic_energy', 'contacts'],
     charts: [
       {
         id: 'kinetic-energy',
         title: 'Kinetic energy vs time',
-        x: { label: 'time (s)', data: (c) => c('time') },
-        y: [{ label: 'kinetic energy (J)' }],
-        series: [{ label: 'kinetic energy (J)', data: (c) => c('kinetic_energy') }],
+        x: { label: lab(q, 'time', 'time'), data: (c) => c('time') },
+        y: [{ label: lab(q, 'kinetic_energy', 'kinetic energy') }],
+        series: [{ label: lab(q, 'kinetic_energy', 'kinetic energy'), data: (c) => c('kinetic_energy') }],
       },
     ],
   };
@@ -155,9 +155,10 @@ export function plotSpecs(kind, run) {
 // The plots of one run in `container`; update(history) redraws them with every row
 // ({columns, rows} of GET /runs/{id}/history).
 export class RunPlots {
-  constructor(container, run) {
+  constructor(container, run, quantities) {
     this.container = container;
-    this.spec = plotSpecs(run.kind, run);
+    this.run = run;
+    this.spec = plotSpecs(run.kind, run, quantities);
     this.charts = [];
     this.resize = new ResizeObserver(() => this.fit());
     this.resize.observe(container);
@@ -167,7 +168,8 @@ export class RunPlots {
     return this.spec.columns;
   }
 
-  update(history) {
+  update(history, run = this.run) {
+    this.run = run;
     const index = new Map(history.columns.map((n, i) => [n, i]));
     const cache = new Map();
     const col = (name) => {
@@ -192,12 +194,26 @@ export class RunPlots {
       }
       chart.box.dataset.points = String(rows);
       chart.box.querySelector('.plot-count').textContent = `${rows} point${rows === 1 ? '' : 's'}`;
+      const note = chart.box.querySelector('.plot-note');
+      if (note) note.textContent = typeof spec.note === 'function' ? spec.note(this.run) : spec.note;
     });
   }
 
   make(spec, series, data, k) {
     const box = h('figure', { class: 'plot', 'data-plot': spec.id });
-    const caption = h('figcaption', {}, h('span', { class: 'plot-title' }, spec.title), ' ', h('span', { class: 'plot-count muted' }));
+    const file = `${this.run.id}-${spec.id}`;
+    const exportButton = (format) =>
+      h('button', {
+        type: 'button', class: 'plot-export', 'data-format': format, title: `save this plot as ${format.toUpperCase()}`,
+        onclick: async () => {
+          const chart = this.charts.find((c) => c.box === box);
+          if (!chart) return;
+          const blob = format === 'svg' ? plotSvg(chart.plot, spec, chart.series) : await plotPng(chart.plot, spec, chart.series);
+          downloadBlob(blob, `${file}.${format}`);
+        },
+      }, format.toUpperCase());
+    const caption = h('figcaption', {}, h('span', { class: 'plot-title' }, spec.title), ' ', h('span', { class: 'plot-count muted' }),
+      h('span', { class: 'plot-exports' }, exportButton('png'), exportButton('svg')));
     box.append(caption);
     const at = this.container.children[k];
     this.container.insertBefore(box, at || null);
@@ -217,7 +233,7 @@ export class RunPlots {
         { label: spec.x.label, value: (u, v) => (v === null ? '' : fmt(v)) },
         ...series.map((s, i) => ({
           label: s.label,
-          stroke: s.color || palette[i % palette.length],
+          stroke: seriesColour(s, i),
           width: 1.5,
           dash: s.dash,
           points: { show: false },
@@ -229,7 +245,7 @@ export class RunPlots {
     };
     const plot = new uPlot(opts, data, box);
     box.uplot = plot; // for tests and the console: the chart's own data
-    if (spec.note) box.append(h('p', { class: 'plot-note' }, spec.note));
+    if (spec.note) box.append(h('p', { class: 'plot-note' }, typeof spec.note === 'function' ? spec.note(this.run) : spec.note));
     return { box, plot, series };
   }
 

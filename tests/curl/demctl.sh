@@ -32,7 +32,7 @@ demctl list --json | jq -e --arg id "$id" '.runs[0].id == $id' >/dev/null || fai
 demctl show "$id" | jq -e '.state == "succeeded" and .summary.peak_force > 0' >/dev/null || fail "demctl show"
 
 demctl history "$id" --csv --columns step,plate_displacement,plate_force >"$work/h.csv"
-[[ "$(head -1 "$work/h.csv")" == "step,plate_displacement,plate_force" ]] || fail "history CSV header: $(head -1 "$work/h.csv")"
+[[ "$(head -1 "$work/h.csv")" == "step [-],plate_displacement [m],plate_force [N]" ]] || fail "history CSV header: $(head -1 "$work/h.csv")"
 (($(wc -l <"$work/h.csv") > 10)) || fail "history CSV has too few rows"
 demctl history "$id" | jq -e '.rows | length > 10' >/dev/null || fail "demctl history (JSON)"
 

@@ -36,8 +36,11 @@ curl -sS --max-time 30 "$server/runs/$id/history" >"$work/history.json"
 jq -e '(.columns | index("plate_force")) and (.rows | length) > 10' "$work/history.json" >/dev/null ||
   fail "history JSON has no plate_force column or too few rows"
 curl -sS --max-time 30 "$server/runs/$id/history?format=csv&columns=step,plate_displacement,plate_force" >"$work/history.csv"
-[[ "$(head -1 "$work/history.csv")" == "step,plate_displacement,plate_force" ]] ||
+[[ "$(head -1 "$work/history.csv")" == "step [-],plate_displacement [m],plate_force [N]" ]] ||
   fail "CSV header is '$(head -1 "$work/history.csv")'"
+# units=none: the bare names, for scripts written before the units.
+[[ "$(curl -sS --max-time 30 "$server/runs/$id/history?format=csv&columns=step,plate_force&units=none" | head -1)" == "step,plate_force" ]] ||
+  fail "units=none did not give the bare column names"
 (($(wc -l <"$work/history.csv") > 10)) || fail "CSV has too few rows"
 awk -F, 'NR > 1 && NF != 3 { exit 1 }' "$work/history.csv" || fail "a CSV row has not 3 fields"
 

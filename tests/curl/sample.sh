@@ -32,7 +32,7 @@ curl -sS --max-time 10 "$server/runs/$dep" | jq -e '.summary.at_rest == true and
   fail "the deposition's summary has no at_rest / number_density"
 curl -sS --max-time 30 "$server/runs/$dep/history?format=csv&columns=time,packing_height,void_ratio,void_ratio_star" \
   >"$work/dep.csv"
-[[ "$(head -1 "$work/dep.csv")" == "time,packing_height,void_ratio,void_ratio_star" ]] ||
+[[ "$(head -1 "$work/dep.csv")" == "time [s],packing_height [m],void_ratio [-],void_ratio_star [-]" ]] ||
   fail "deposition history header: $(head -1 "$work/dep.csv")"
 
 oed=$(submit "$work/oedometer.json")
@@ -42,7 +42,7 @@ curl -sS --max-time 10 "$server/runs/$oed" | jq -e --arg dep "$dep" '.sample_run
   >/dev/null || fail "the oedometer run does not name its sample or did not reach 30 % strain"
 curl -sS --max-time 30 "$server/runs/$oed/history?format=csv&columns=axial_strain,axial_stress,void_ratio,void_ratio_star,inertial_number" \
   >"$work/oed.csv"
-[[ "$(head -1 "$work/oed.csv")" == "axial_strain,axial_stress,void_ratio,void_ratio_star,inertial_number" ]] ||
+[[ "$(head -1 "$work/oed.csv")" == "axial_strain [-],axial_stress [Pa],void_ratio [-],void_ratio_star [-],inertial_number [-]" ]] ||
   fail "oedometer history header: $(head -1 "$work/oed.csv")"
 (($(wc -l <"$work/oed.csv") > 10)) || fail "oedometer history has too few rows"
 

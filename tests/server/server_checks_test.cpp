@@ -1,7 +1,7 @@
 // What a real dem-server checks and tells before a run is queued (issue 17):
 // an oedometer's sample run is checked at submit (item 4), quantities typed in the
-// wrong unit are refused with the unit (item 7), and POST /runs?dry_run=1 estimates
-// the cost and queues nothing (item 7).
+// wrong unit are refused with the unit (item 7), POST /runs?dry_run=1 estimates the
+// cost and queues nothing (item 7), and the history carries its units (item 6).
 #include <gtest/gtest.h>
 
 #include "server_util.hpp"
@@ -122,6 +122,29 @@ TEST(server_checks, DryRunEstimatesTheCostAndQueuesNothing) {
             std::string::npos)
       << d.dump(2);
   EXPECT_GT(d["estimate"]["wall_time_s"].get<double>(), 0.0);
+}
+
+TEST(server_checks, HistoryCarriesItsUnits) {
+  TempDir tmp;
+  Server srv(tmp.path() / "data");
+  auto c = srv.client();
+  const std::string id = submit(c, radial_spec());
+  ASSERT_EQ(wait_state(c, id, {"succeeded", "failed"})["state"], "succeeded");
+  const std::string base = "/runs/" + id + "/history";
+  auto csv = c.Get((base + "?format=csv&columns=step,time,plate_displacement,plate_force").c_str());
+  ASSERT_TRUE(csv);
+  EXPECT_EQ(csv->body.substr(0, csv->body.find('\n')), "step [-],time [s],plate_displacement [m],plate_force [N]");
+  auto bare = c.Get((base + "?format=csv&columns=step,time&units=none").c_str());
+  EXPECT_EQ(bare->body.substr(0, bare->body.find('\n')), "step,time");
+  EXPECT_EQ(c.Get((base + "?format=csv&units=si").c_str())->status, 400);
+  const json h = body_json(c.Get((base + "?columns=time,plate_force").c_str()));
+  EXPECT_EQ(h["columns"], json({"time", "plate_force"}));
+  EXPECT_EQ(h["units"], json({"s", "N"}));
+  // The contract itself.
+  const json q = body_json(c.Get("/quantities"));
+  EXPECT_EQ(q["history"]["axial_stress"]["unit"], "Pa");
+  EXPECT_EQ(q["summary"]["peak_force"]["unit"], "N");
+  EXPECT_EQ(q["summary"]["dt"]["group"], "internal");
 }
 
 }  // namespace

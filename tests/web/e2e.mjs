@@ -424,7 +424,7 @@ test('with tokens the page asks for one, keeps it in the tab and lists only its 
     const download = page.waitForEvent('download');
     await page.locator('.links a', { hasText: 'history.csv' }).click();
     const file = await (await download).path();
-    assert.match(fs.readFileSync(file, 'utf8'), /^step,time,/);
+    assert.match(fs.readFileSync(file, 'utf8'), /^step \[-\],time \[s\],/);
     await shot(page, 'tokens-run');
   } finally {
     await close().finally(srv.stop);
