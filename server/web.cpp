@@ -289,6 +289,44 @@ std::string snapshot_json(const fs::path& file, const std::string& which, const 
     append_ints(out, b.broken);
     out += ",\"fragment\":";
     append_ints(out, b.fragment);
+    // The walls as the engine drew them at this state (result.h5 /walls): the
+    // page shows the same plates and mould as result.xdmf. null for older files.
+    const std::optional<WallTable> walls = reader.walls();
+    out += ",\"walls\":";
+    if (!walls || !s.walls || s.walls->mesh_points.size() != 3 * walls->point_wall.size()) {
+      out += "null";
+    } else {
+      auto vec3s = [&](const std::vector<Vec3>& v) {
+        out += '[';
+        for (std::size_t k = 0; k < v.size(); ++k)
+          for (int d = 0; d < 3; ++d) {
+            if (k || d) out += ',';
+            append_number(out, v[k][d]);
+          }
+        out += ']';
+      };
+      out += "{\"names\":" + json(walls->names).dump() + ",\"kind\":";
+      std::vector<std::string> kinds;
+      for (const std::int8_t k : walls->kind) kinds.push_back(k == 1 ? "cylinder" : "plane");
+      out += json(kinds).dump() + ",\"position\":";
+      vec3s(s.walls->position);
+      out += ",\"force\":";
+      vec3s(s.walls->force);
+      out += ",\"triangles\":[";
+      for (std::size_t t = 0; t < walls->triangles.size(); ++t)
+        for (int d = 0; d < 3; ++d) {
+          if (t || d) out += ',';
+          out += std::to_string(walls->triangles[t][d]);
+        }
+      out += "],\"point_wall\":";
+      append_ints(out, walls->point_wall);
+      out += ",\"points\":[";
+      for (std::size_t k = 0; k < s.walls->mesh_points.size(); ++k) {
+        if (k) out += ',';
+        append_number(out, s.walls->mesh_points[k]);
+      }
+      out += "]}";
+    }
     out += "}";
     return out;
   });

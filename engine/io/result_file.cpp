@@ -123,6 +123,13 @@ void write_state(const h5::Group& g, const Snapshot& s) {
     g.write("mesh_fragment", s.mesh->fragment);
     g.write("mesh_broken", s.mesh->broken);
   }
+  if (s.walls) {
+    write_vec3(g, "wall_position", s.walls->position);
+    write_vec3(g, "wall_velocity", s.walls->velocity);
+    write_vec3(g, "wall_force", s.walls->force);
+    const hsize_t dims[2] = {s.walls->mesh_points.size() / 3, 3};
+    g.write<float>("wall_mesh_points", s.walls->mesh_points, dims);
+  }
 }
 
 // ---- reading (shape and row counts are checked: a wrong file is an error, not UB)
@@ -199,6 +206,17 @@ Snapshot read_state(const h5::Group& g) {
     m.fragment = read_column<std::int32_t>(g, "mesh_fragment", p);
     m.broken = read_column<std::int8_t>(g, "mesh_broken", p);
     s.mesh = std::move(m);
+  }
+  if (g.contains("wall_position")) {
+    Snapshot::Walls w;
+    w.position = read_vec3(g, "wall_position");
+    const std::size_t nw = w.position.size();
+    w.velocity = read_vec3(g, "wall_velocity", nw);
+    w.force = read_vec3(g, "wall_force", nw);
+    std::vector<hsize_t> dims;
+    w.mesh_points = g.open_dataset("wall_mesh_points").read<float>(&dims, 2);
+    if (dims[1] != 3) bad_layout(g.child_path("wall_mesh_points"), "not Q x 3");
+    s.walls = std::move(w);
   }
   return s;
 }
@@ -347,6 +365,51 @@ void ResultWriter::check_mesh_state(const Snapshot& s, const std::string& where)
   require_rows(s.mesh->broken.size(), p, "mesh_broken", where);
 }
 
+void ResultWriter::check_walls_state(const Snapshot& s, const std::string& where) const {
+  if (!s.walls) return;
+  if (!walls_) {
+    throw std::invalid_argument("result file: " + where + " has wall states but /walls is not written");
+  }
+  const auto [nw, q] = *walls_;
+  require_rows(s.walls->position.size(), nw, "wall_position", where);
+  require_rows(s.walls->velocity.size(), nw, "wall_velocity", where);
+  require_rows(s.walls->force.size(), nw, "wall_force", where);
+  require_rows(s.walls->mesh_points.size(), 3 * q, "wall_mesh_points (3 x Q values)", where);
+}
+
+void ResultWriter::write_walls(const WallTable& w) {
+  const std::size_t nw = w.kind.size(), q = w.point_wall.size();
+  require_rows(w.names.size(), nw, "names", "/walls");
+  require_rows(w.normal.size(), nw, "normal", "/walls");
+  require_rows(w.axis.size(), nw, "axis", "/walls");
+  require_rows(w.radius.size(), nw, "radius", "/walls");
+  for (const std::int32_t k : w.point_wall) {
+    if (k < 0 || static_cast<std::size_t>(k) >= nw)
+      throw std::invalid_argument("result file: /walls: point_wall " + std::to_string(k) + " outside the " +
+                                  std::to_string(nw) + " walls");
+  }
+  for (std::size_t t = 0; t < w.triangles.size(); ++t) {
+    for (const std::int32_t i : w.triangles[t]) {
+      if (i < 0 || static_cast<std::size_t>(i) >= q)
+        throw std::invalid_argument("result file: /walls: triangle " + std::to_string(t) + " uses point " +
+                                    std::to_string(i) + " of " + std::to_string(q));
+    }
+  }
+  const h5::Group g = file().root().create_group("walls");
+  g.set_attribute("names", nlohmann::json(w.names).dump());
+  g.write("kind", w.kind);
+  write_vec3(g, "normal", w.normal);
+  write_vec3(g, "axis", w.axis);
+  g.write("radius", w.radius);
+  std::vector<std::int32_t> flat;
+  flat.reserve(3 * w.triangles.size());
+  for (const auto& t : w.triangles) flat.insert(flat.end(), t.begin(), t.end());
+  const hsize_t tdims[2] = {w.triangles.size(), 3};
+  g.write<std::int32_t>("triangles", flat, tdims);
+  g.write("point_wall", w.point_wall);
+  walls_ = std::make_pair(nw, q);
+}
+
 void ResultWriter::write_mesh(const MeshTable& m) {
   const std::size_t p = m.point_count();
   require_rows(m.point_vertex.size(), p, "point_vertex", "/mesh");
@@ -397,6 +460,7 @@ void ResultWriter::write_snapshot(int index, const Snapshot& snapshot) {
   const std::string name = snapshot_name(index);
   check_state(snapshot, "/snapshots/" + name);
   check_mesh_state(snapshot, "/snapshots/" + name);
+  check_walls_state(snapshot, "/snapshots/" + name);
   const h5::Group& root = file().root();
   const h5::Group snapshots =
       root.contains("snapshots") ? root.open_group("snapshots") : root.create_group("snapshots");
@@ -406,6 +470,7 @@ void ResultWriter::write_snapshot(int index, const Snapshot& snapshot) {
 void ResultWriter::write_final(const Snapshot& state) {
   check_state(state, "/final");
   check_mesh_state(state, "/final");
+  check_walls_state(state, "/final");
   write_state(file().root().create_group("final"), state);
 }
 
@@ -600,6 +665,37 @@ Snapshot ResultReader::snapshot(int index) const {
 bool ResultReader::has_final() const { return file_->root().contains("final"); }
 
 Snapshot ResultReader::final_state() const { return read_state(file_->root().open_group("final")); }
+
+std::optional<WallTable> ResultReader::walls() const {
+  const h5::Group& root = file_->root();
+  if (!root.contains("walls")) return std::nullopt;
+  const h5::Group g = root.open_group("walls");
+  WallTable w;
+  w.kind = read_column<std::int8_t>(g, "kind");
+  const std::size_t nw = w.kind.size();
+  const nlohmann::json names = parse_json_attribute(g, "names");
+  if (!names.is_array() || names.size() != nw) bad_layout(g.path(), "attribute 'names' is not an array of the walls");
+  for (const auto& n : names) w.names.push_back(n.is_string() ? n.get<std::string>() : n.dump());
+  w.normal = read_vec3(g, "normal", nw);
+  w.axis = read_vec3(g, "axis", nw);
+  w.radius = read_column<double>(g, "radius", nw);
+  w.point_wall = read_column<std::int32_t>(g, "point_wall");
+  const std::size_t q = w.point_wall.size();
+  std::vector<hsize_t> dims;
+  const std::vector<std::int32_t> flat = g.open_dataset("triangles").read<std::int32_t>(&dims, 2);
+  if (dims[1] != 3) bad_layout(g.child_path("triangles"), "not U x 3");
+  for (std::size_t t = 0; t < dims[0]; ++t) {
+    const std::array<std::int32_t, 3> tri = {flat[3 * t], flat[3 * t + 1], flat[3 * t + 2]};
+    for (const std::int32_t i : tri)
+      if (i < 0 || static_cast<std::size_t>(i) >= q)
+        bad_layout(g.child_path("triangles"), "point index " + std::to_string(i) + " outside the " +
+                                                  std::to_string(q) + " points");
+    w.triangles.push_back(tri);
+  }
+  for (const std::int32_t k : w.point_wall)
+    if (k < 0 || static_cast<std::size_t>(k) >= nw) bad_layout(g.child_path("point_wall"), "names no wall");
+  return w;
+}
 
 std::optional<MeshTable> ResultReader::mesh() const {
   const h5::Group& root = file_->root();

@@ -48,6 +48,13 @@
 //                          fragment .. mesh_broken, /mesh and /bodies/index came
 //                          with result.xdmf: older files lack them and readers
 //                          accept that, so format_version stays 1)
+//       wall_position      (W x 3) float64, each wall's point at that time (a
+//                          plane's point, a cylinder's axis point; walls only
+//                          translate), world frame, m
+//       wall_velocity      (W x 3) float64, its imposed velocity, m/s
+//       wall_force         (W x 3) float64, the force the bodies exert on it, N
+//       wall_mesh_points   (Q x 3) float32, the /walls surface at that time, m
+//                          (wall_* only with /walls: files before it lack them)
 //   /bonds/                (M) one row per bond, in World order (the order of
 //                          bond_state): interface (int32), body_a, body_b (int32),
 //                          vertex_a, vertex_b (int32, core vertex indices of each body's
@@ -68,6 +75,23 @@
 //                          are set up once and never change during a run)
 //       first_point        (N + 1) int32, body b owns points first_point[b] ..
 //                          first_point[b+1] - 1
+//   /walls/                the run's W walls, for viewers (result.xdmf, the web
+//                          page); attribute `names` (JSON array of the wall names)
+//       kind               (W) int8, 0 = plane, 1 = cylinder
+//       normal             (W x 3) float64, a plane's unit normal towards the side it
+//                          holds bodies on
+//       axis               (W x 3) float64, a cylinder's unit axis
+//       radius             (W) float64, a cylinder's radius, m (0 for a plane)
+//       triangles          (U x 3) int32, the walls drawn as triangles, indices into
+//                          each state's wall_mesh_points: a plane as a disc of 48
+//                          segments (centred on a cylinder's axis parallel to its
+//                          normal, radius 1.1 x that cylinder's; else on the bodies,
+//                          radius 0.6 x their bounding box diagonal), a cylinder as
+//                          an open tube of 48 segments from the plane walls closing
+//                          it (or the bodies' lowest point) to the bodies' highest
+//                          point plus half its radius (no higher than a plane
+//                          closing it above): the extent is recomputed per state
+//       point_wall         (Q) int32, the wall of each mesh point
 //   /events/bond_breaks/   one row per broken interface (its 4 bonds break together);
 //                          datasets of length B (zero-length when none broke):
 //       time (float64, s), step (int64), cluster (int64), sector_a, sector_b (int32,
@@ -146,6 +170,24 @@ struct Snapshot {
     std::vector<std::int8_t> broken;       // (P)
   };
   std::optional<Mesh> mesh;
+  // The walls at this time (in /walls order); absent in older files.
+  struct Walls {
+    std::vector<Vec3> position;  // (W) m
+    std::vector<Vec3> velocity;  // (W) m/s
+    std::vector<Vec3> force;     // (W) N
+    std::vector<float> mesh_points;  // (Q x 3) row-major, m; empty until derived
+  };
+  std::optional<Walls> walls;
+};
+
+// The static part of the walls (/walls above).
+struct WallTable {
+  std::vector<std::string> names;                      // (W)
+  std::vector<std::int8_t> kind;                       // (W) 0 plane, 1 cylinder
+  std::vector<Vec3> normal, axis;                      // (W)
+  std::vector<double> radius;                          // (W) m
+  std::vector<std::array<std::int32_t, 3>> triangles;  // (U)
+  std::vector<std::int32_t> point_wall;                // (Q)
 };
 
 // The static part of the surface mesh (/mesh above).
@@ -217,6 +259,8 @@ class ResultWriter {
   void write_snapshot(int index, const Snapshot& snapshot);
   void write_final(const Snapshot& state);
   void write_mesh(const MeshTable& mesh);
+  // A state with walls needs write_walls() first, with the same wall and point counts.
+  void write_walls(const WallTable& walls);
   void write_bond_breaks(const std::vector<BondBreak>& breaks);
   void write_bonds(const BondTable& bonds);
   void write_summary(const nlohmann::json& summary);
@@ -232,10 +276,12 @@ class ResultWriter {
   std::string path_;
   std::string tmp_path_;
   void check_mesh_state(const Snapshot& s, const std::string& where) const;
+  void check_walls_state(const Snapshot& s, const std::string& where) const;
 
   std::unique_ptr<h5::File> file_;  // null once commit() has started
   bool committed_ = false;          // renamed into place: nothing left to remove
   std::optional<std::size_t> mesh_points_;  // P, once write_mesh() has run
+  std::optional<std::pair<std::size_t, std::size_t>> walls_;  // (W, Q), once write_walls() has run
 };
 
 // Reads result.h5. Opening checks the file exists, is HDF5, opens, and carries
@@ -270,6 +316,8 @@ class ResultReader {
 
   // The /mesh group; nullopt for files written before it existed.
   std::optional<MeshTable> mesh() const;
+  // The /walls group; nullopt for files written before it existed.
+  std::optional<WallTable> walls() const;
 
   std::vector<BondBreak> bond_breaks() const;  // empty when the group is absent
   BondTable bonds() const;                      // empty when the group is absent

@@ -232,6 +232,32 @@ std::string result_xdmf(const std::string& h5_path, const std::string& heavy_nam
     x.line(3, "</Grid>");
   }
   x.line(2, "</Grid>");
+  // Grid 3: the walls (plates, mould) as drawn at each state (/walls; files
+  // before it have none, and a resumed run's earlier snapshots may lack them).
+  if (root.contains("walls")) {
+    const h5::Group walls = root.open_group("walls");
+    const Item wall_triangles = required(walls, "/walls", "triangles");
+    const Item point_wall = required(walls, "/walls", "point_wall");
+    const hsize_t q = point_wall.dims.at(0);
+    if (wall_triangles.dims.size() != 2 || wall_triangles.dims[1] != 3) {
+      throw std::runtime_error("XDMF: '/walls/triangles' of '" + h5_path + "' is not U x 3");
+    }
+    std::vector<Step> wall_steps;
+    for (const Step& s : steps)
+      if (root.open_group(s.path.substr(1)).contains("wall_mesh_points")) wall_steps.push_back(s);
+    if (!wall_steps.empty() && q > 0) {
+      x.line(2, "<Grid Name=\"walls\" GridType=\"Collection\" CollectionType=\"Temporal\">");
+      for (const Step& s : wall_steps) {
+        step_grid(s, "walls", "wall_mesh_points", q, "Q",
+                  "<Topology TopologyType=\"Triangle\" NumberOfElements=\"" +
+                      std::to_string(wall_triangles.dims[0]) + "\">",
+                  wall_triangles);
+        x.attribute(4, "wall", point_wall, q, "wall mesh point");
+        x.line(3, "</Grid>");
+      }
+      x.line(2, "</Grid>");
+    }
+  }
   x.line(1, "</Domain>");
   x.line(0, "</Xdmf>");
   return std::move(x.str());

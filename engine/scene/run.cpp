@@ -18,6 +18,7 @@
 #include "io/fragments.hpp"
 #include "observe/history.hpp"
 #include "observe/surface_mesh.hpp"
+#include "observe/wall_mesh.hpp"
 #include "scene/build.hpp"
 #include "scene/driver.hpp"
 #include "scene/radial.hpp"
@@ -80,8 +81,52 @@ Snapshot take_snapshot(const World& w) {
     for (const Bond& bd : w.bonds()) state.push_back(w.interfaces()[bd.iface].intact ? 1 : 0);
     s.bond_state = std::move(state);
   }
+  Snapshot::Walls walls;
+  for (const Wall& wl : w.walls()) {
+    walls.position.push_back(wl.point);
+    walls.velocity.push_back(wl.velocity);
+    walls.force.push_back(wl.force);
+  }
+  s.walls = std::move(walls);
   return s;
 }
+
+// The walls for viewers (result.h5 /walls; observe/wall_mesh.hpp draws them).
+std::vector<WallShape> wall_shapes(const World& w) {
+  std::vector<WallShape> out;
+  for (const Wall& wl : w.walls())
+    out.push_back({wl.kind == Wall::Kind::cylinder, wl.normal, wl.axis, wl.radius});
+  return out;
+}
+
+WallTable wall_table(const World& w, const WallMeshTopology& topo) {
+  WallTable t;
+  for (const Wall& wl : w.walls()) {
+    t.names.push_back(wl.name);
+    t.kind.push_back(wl.kind == Wall::Kind::cylinder ? 1 : 0);
+    t.normal.push_back(wl.normal);
+    t.axis.push_back(wl.axis);
+    t.radius.push_back(wl.kind == Wall::Kind::cylinder ? wl.radius : 0.0);
+  }
+  t.triangles = topo.triangles;
+  t.point_wall = topo.point_wall;
+  return t;
+}
+
+// Radius about each body's centre that holds its skin (m).
+std::vector<double> body_reach(const World& w) {
+  std::vector<double> reach(w.shape_count(), 0.0);
+  for (int k = 0; k < w.shape_count(); ++k) {
+    const Shape& sh = w.shape(k);
+    for (const Vec3& v : sh.vertices) reach[k] = std::max(reach[k], v.norm());
+    reach[k] += sh.radius;
+  }
+  std::vector<double> out;
+  out.reserve(w.body_count());
+  for (int b = 0; b < w.body_count(); ++b) out.push_back(reach[w.body_shape(b)]);
+  return out;
+}
+
 
 BondTable bond_table(const World& w) {
   BondTable t;
@@ -147,6 +192,32 @@ Snapshot get_snapshot(BlobReader& in) {
   s.cluster = in.get_vector<std::int64_t>();
   if (in.get<std::uint8_t>()) s.bond_state = in.get_vector<std::int8_t>();
   return s;
+}
+
+// The walls' states of the snapshots, for checkpoints (section "walls").
+std::string save_snapshot_walls(const std::vector<Snapshot>& snaps) {
+  BlobWriter o;
+  o.put<std::uint64_t>(snaps.size());
+  for (const Snapshot& sn : snaps) {
+    o.put<std::uint8_t>(sn.walls ? 1 : 0);
+    if (!sn.walls) continue;
+    put_vec3s(o, sn.walls->position);
+    put_vec3s(o, sn.walls->velocity);
+    put_vec3s(o, sn.walls->force);
+  }
+  return o.bytes();
+}
+void load_snapshot_walls(const std::string& bytes, const std::string& what, std::vector<Snapshot>& snaps) {
+  BlobReader in(bytes, what);
+  if (in.get<std::uint64_t>() != snaps.size()) throw RunFailed(what + ": wall states of another snapshot count");
+  for (Snapshot& sn : snaps) {
+    if (!in.get<std::uint8_t>()) continue;
+    Snapshot::Walls wl;
+    wl.position = get_vec3s(in);
+    wl.velocity = get_vec3s(in);
+    wl.force = get_vec3s(in);
+    sn.walls = std::move(wl);
+  }
 }
 
 // The plain scene: explicit bodies, walls, shells; runs for `duration`.
@@ -368,7 +439,8 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
                                       {"engine", engine_version()},
                                       {"world", w.save_state()},
                                       {"driver", drv.bytes()},
-                                      {"loop", loop.bytes()}});
+                                      {"loop", loop.bytes()},
+                                      {"walls", save_snapshot_walls(snapshots)}});
   };
   if (opt.resume) {
     if (!std::filesystem::exists(ckpt_path)) {
@@ -400,6 +472,8 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
     for (auto& c : columns) c = loop.get_vector<double>();
     const auto nsnap = loop.get<std::uint64_t>();
     for (std::uint64_t k = 0; k < nsnap; ++k) snapshots.push_back(get_snapshot(loop));
+    // The snapshots' wall states (a checkpoint of an engine before them has none).
+    if (sec.count("walls")) load_snapshot_walls(sec["walls"], "checkpoint " + ckpt_path + " (walls)", snapshots);
     breaks = loop.get_vector<BondBreak>();
     contact_steps = loop.get<double>();
     earlier_wall_s = loop.get<double>();
@@ -526,14 +600,19 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
   std::optional<SurfaceMesh> mesh;
   if (spec.output.mesh) mesh = surface_mesh(w);
   double derived_s = 0;  // fragments and mesh placement (s), apart from the HDF5 writes
+  const std::vector<WallShape> walls = wall_shapes(w);
+  const WallMeshTopology wall_topology = wall_mesh_topology(walls);
+  const std::vector<double> reach = body_reach(w);
   auto derive = [&](Snapshot& sn) {
     const auto t = Clock::now();
     add_derived_fields(sn, bonds, mesh);
+    if (sn.walls) sn.walls->mesh_points = wall_mesh_points(walls, sn.walls->position, sn.position, reach);
     derived_s += std::chrono::duration<double>(Clock::now() - t).count();
   };
   out.write_root(root);
   out.write_bodies(body_table(w));
   if (mesh) out.write_mesh(mesh_table(*mesh, w));
+  out.write_walls(wall_table(w, wall_topology));
   out.write_history(driver->names(), columns, driver->units());
   for (size_t k = 0; k < snapshots.size(); ++k) {
     derive(snapshots[k]);

@@ -2,7 +2,9 @@
 // body as its convex core polyhedron, optionally pushed out by the rounding radius
 // along the vertex normals (a close approximation of the spheropolyhedron), one
 // InstancedMesh per shape, coloured per instance by cluster, by intact/broken
-// cluster or by fragment. World z is up (gravity -z, the mould's axis).
+// cluster or by fragment. World z is up (gravity -z, the mould's axis). The walls
+// (plates, mould) are drawn as the engine recorded them at each state (result.h5
+// /walls, the same surfaces result.xdmf shows), translucent, and can be hidden.
 
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
@@ -16,6 +18,7 @@ function hashedColour(id, out) {
   const hue = ((k * 0.618033988749895) % 1 + (x % 1000) / 1e5) % 1;
   return out.setHSL(hue, 0.62, (x >> 10) & 1 ? 0.5 : 0.62);
 }
+const WALL_COLOURS = { plane: '#6d7f8f', cylinder: '#8aa0b4' };
 const INTACT = new THREE.Color('#9fb7c9');
 const BROKEN = new THREE.Color('#e0542c');
 
@@ -63,6 +66,8 @@ export class SnapshotView {
     this.inflate = true;
     this.snapshot = null;
     this.meshes = [];
+    this.wallMeshes = [];
+    this.showWalls = true;
     this.disposed = false;
   }
 
@@ -106,6 +111,12 @@ export class SnapshotView {
       this.buildMeshes();
       this.place();
     });
+    const wallsBox = h('input', { type: 'checkbox', id: 'show-walls', checked: true });
+    wallsBox.addEventListener('change', () => {
+      this.showWalls = wallsBox.checked;
+      this.placeWalls();
+      this.render();
+    });
     this.playBtn = h('button', { type: 'button' }, '▶ play');
     this.playBtn.addEventListener('click', () => this.togglePlay());
     let pending = null;
@@ -123,6 +134,7 @@ export class SnapshotView {
         this.playBtn,
         modeSel,
         h('label', {}, inflateBox, ' rounded (core + r)'),
+        h('label', {}, wallsBox, ' walls'),
         this.stats,
       ),
       this.canvasBox,
@@ -197,6 +209,7 @@ export class SnapshotView {
     if (this.disposed || this.k !== k) return;
     this.snapshot = snap;
     this.place();
+    this.placeWalls();
     if (first) this.frame();
     this.stats.textContent = `${snap.bodies} bodies · ${snap.clusters} clusters · ${snap.clusters_broken} broken`;
     this.render();
@@ -220,6 +233,43 @@ export class SnapshotView {
       mesh.computeBoundingSphere();
     }
     this.colour();
+  }
+
+  // The walls of this state: one translucent mesh per wall, from the points and
+  // triangles the engine recorded (null for results written before /walls).
+  placeWalls() {
+    for (const m of this.wallMeshes) {
+      this.scene.remove(m);
+      m.geometry.dispose();
+      m.material.dispose();
+    }
+    this.wallMeshes = [];
+    const w = this.snapshot?.walls;
+    const c = this.renderer.domElement;
+    if (!w || !this.showWalls) {
+      c.dataset.walls = '0';
+      return;
+    }
+    w.names.forEach((name, k) => {
+      const index = [];
+      for (let t = 0; t < w.triangles.length; t += 3)
+        if (w.point_wall[w.triangles[t]] === k) index.push(w.triangles[t], w.triangles[t + 1], w.triangles[t + 2]);
+      const g = new THREE.BufferGeometry();
+      g.setAttribute('position', new THREE.Float32BufferAttribute(w.points, 3));
+      g.setIndex(index);
+      g.computeVertexNormals();
+      const cyl = w.kind[k] === 'cylinder';
+      const mat = new THREE.MeshLambertMaterial({
+        color: WALL_COLOURS[w.kind[k]] || '#777777', transparent: true, opacity: cyl ? 0.16 : 0.4,
+        side: THREE.DoubleSide, depthWrite: false,
+      });
+      const mesh = new THREE.Mesh(g, mat);
+      mesh.name = `wall ${name}`;
+      mesh.renderOrder = 1; // after the bodies: they show through
+      this.scene.add(mesh);
+      this.wallMeshes.push(mesh);
+    });
+    c.dataset.walls = String(this.wallMeshes.length);
   }
 
   colour() {
@@ -297,6 +347,10 @@ export class SnapshotView {
     for (const m of this.meshes) {
       m.mesh.geometry.dispose();
       m.mesh.material.dispose();
+    }
+    for (const m of this.wallMeshes) {
+      m.geometry.dispose();
+      m.material.dispose();
     }
     this.renderer?.dispose();
   }

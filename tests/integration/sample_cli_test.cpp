@@ -47,12 +47,66 @@ const nlohmann::json kDeposition = {
 void expect_xdmf_opens(const fs::path& out, std::size_t snapshots, std::size_t bodies) {
   const xdmf_check::Report r = xdmf_check::check_file(out / "result.xdmf");
   EXPECT_TRUE(r.problems.empty()) << r.describe();
-  ASSERT_EQ(r.collections.size(), 2u);
+  ASSERT_EQ(r.collections.size(), 3u);  // surface, centres, walls
   for (const auto& c : r.collections) {
     ASSERT_EQ(c.grids.size(), snapshots + 1) << c.name;
     EXPECT_EQ(c.grids.back().group, "/final");
   }
   EXPECT_EQ(r.collections[1].grids[0].points, bodies);
+  EXPECT_EQ(r.collections[2].name, "walls");
+  // Bottom and top plates as discs of 48 segments (49 points), the mould as a tube
+  // of two rings of 48.
+  EXPECT_EQ(r.collections[2].grids[0].points, 49u + 96u + 49u);
+  EXPECT_EQ(r.collections[2].grids[0].cells, 48u + 96u + 48u);
+}
+
+// The walls of every recorded state (result.h5 /walls, issue 17): the bottom
+// plate, the mould and the top plate, each drawn where it was: the plates' discs
+// in their planes, centred on the mould's axis with 1.1 x its radius; the mould's
+// tube from the bottom plate up to the top plate when that closes it.
+void expect_walls_drawn(const fs::path& h5, double mould_diameter, bool plate_on_sample) {
+  const ResultReader file(h5.string());
+  const std::optional<WallTable> t = file.walls();
+  ASSERT_TRUE(t.has_value());
+  EXPECT_EQ(t->names, (std::vector<std::string>{"bottom", "mould", "top"}));
+  EXPECT_EQ(t->kind, (std::vector<std::int8_t>{0, 1, 0}));
+  EXPECT_DOUBLE_EQ(t->radius[1], 0.5 * mould_diameter);
+  std::vector<Snapshot> states;
+  for (int k : file.snapshot_indices()) states.push_back(file.snapshot(k));
+  states.push_back(file.final_state());
+  for (const Snapshot& s : states) {
+    ASSERT_TRUE(s.walls.has_value()) << "t = " << s.time;
+    ASSERT_EQ(s.walls->position.size(), 3u);
+    ASSERT_EQ(s.walls->mesh_points.size(), 3 * t->point_wall.size());
+    const double z_top = s.walls->position[2].z(), z_bottom = s.walls->position[0].z();
+    double ring_lo = 1e9, ring_hi = -1e9;
+    for (std::size_t p = 0; p < t->point_wall.size(); ++p) {
+      const Vec3 x(s.walls->mesh_points[3 * p], s.walls->mesh_points[3 * p + 1], s.walls->mesh_points[3 * p + 2]);
+      const double rho = std::hypot(x.x(), x.y());
+      if (t->point_wall[p] == 0) {
+        EXPECT_NEAR(x.z(), z_bottom, 1e-6);
+      } else if (t->point_wall[p] == 2) {
+        EXPECT_NEAR(x.z(), z_top, 1e-6 * std::max(1.0, z_top));
+      }
+      if (t->point_wall[p] != 1 && rho > 1e-9) {
+        EXPECT_NEAR(rho, 1.1 * 0.5 * mould_diameter, 1e-6);
+      }
+      if (t->point_wall[p] == 1) {
+        EXPECT_NEAR(rho, 0.5 * mould_diameter, 1e-6);
+        ring_lo = std::min(ring_lo, x.z());
+        ring_hi = std::max(ring_hi, x.z());
+      }
+    }
+    EXPECT_NEAR(ring_lo, z_bottom, 1e-6);
+    EXPECT_LE(ring_hi, z_top + 1e-6 * std::max(1.0, z_top));  // never above the lid
+    if (plate_on_sample) {
+      EXPECT_NEAR(ring_hi, z_top, 1e-6);  // an oedometer: closed by its top plate
+    }
+    EXPECT_GT(ring_hi, ring_lo);
+  }
+  // The upper plate of the last state is where the run left it.
+  const Snapshot fin = file.final_state();
+  EXPECT_GT(fin.walls->position[2].z(), 0.0);
 }
 
 class SampleRuns : public ::testing::Test {
@@ -129,6 +183,7 @@ TEST_F(SampleRuns, DepositionSettlesWithoutDeepOverlapsOrBreaks) {
   EXPECT_EQ(std::count(fin.broken->begin(), fin.broken->end(), 1), 0);
   EXPECT_GT(file.snapshot_indices().size(), 2u);
   expect_xdmf_opens(dir_->path() / "dep", file.snapshot_indices().size(), 60);
+  expect_walls_drawn(dir_->path() / "dep" / "result.h5", 0.05, false);
 }
 
 TEST_F(SampleRuns, OedometerFromTheDepositedSampleBreaksBondsAndFollowsThePlate) {
@@ -186,6 +241,7 @@ TEST_F(SampleRuns, OedometerFromTheDepositedSampleBreaksBondsAndFollowsThePlate)
   EXPECT_GT(std::count(fin.broken->begin(), fin.broken->end(), 1), 0);
   EXPECT_GT(file.snapshot_indices().size(), 2u);
   expect_xdmf_opens(dir_->path() / "oed", file.snapshot_indices().size(), 60);
+  expect_walls_drawn(dir_->path() / "oed" / "result.h5", 0.05, true);
 }
 
 TEST(SampleSpecs, BadSamplesAreSpecErrorsWithThePointer) {
