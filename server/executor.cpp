@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 
 #include "ids.hpp"
+#include "ingest.hpp"
 
 extern char** environ;
 
@@ -312,15 +313,14 @@ void Executor::execute(const RunRecord& rec) {
   if (cancel || stopping) ::kill(-pid, SIGTERM);
   publish_state(rec.id, "running");
 
-  // --- reading the child's NDJSON ---
-  nlohmann::ordered_json columns = nlohmann::ordered_json::parse(resume ? rec.history_columns : "[]");
+  // --- reading the child's NDJSON (ingest.hpp) ---
   std::vector<std::string> cols;
-  for (const auto& c : columns) cols.push_back(c.get<std::string>());
+  for (const auto& c : nlohmann::json::parse(resume ? rec.history_columns : "[]")) cols.push_back(c.get<std::string>());
+  NdjsonIngest ingest(std::move(cols), resume,
+                      [this, &rec](const std::string& event, const std::string& data) { hub_.publish(rec.id, event, data); });
+  ingest.batch_rows = cfg_.batch_rows;
   RunBatch batch;
-  std::optional<std::string> summary, error_message;
-  bool first_record = true;
   auto last_flush = Clock::now();
-  std::string buf;
   bool term_sent = cancel || stopping;
   auto term_time = Clock::now();
   bool kill_sent = false;
@@ -329,61 +329,6 @@ void Executor::execute(const RunRecord& rec) {
     if (!batch.empty()) store_.apply_batch(rec.id, batch);
     batch = RunBatch{};
     last_flush = Clock::now();
-  };
-  auto handle_line = [&](const std::string& line) {
-    if (line.empty()) return;
-    nlohmann::ordered_json j;
-    try {
-      j = nlohmann::ordered_json::parse(line);
-    } catch (const std::exception&) {
-      return;  // not a record (the engine writes only JSON lines; be lenient)
-    }
-    if (!j.is_object() || !j.contains("type")) return;
-    const std::string type = j["type"].is_string() ? j["type"].get<std::string>() : "";
-    j.erase("type");
-    const std::int64_t step = j.contains("step") && j["step"].is_number() ? j["step"].get<std::int64_t>() : 0;
-    if ((type == "history" || type == "event") && first_record) {
-      first_record = false;
-      // A resumed child repeats every record after its checkpoint, in the same order
-      // and bits: what is stored from its first record's step on is replaced.
-      if (resume) batch.truncate_from_step = step;
-    }
-    if (type == "progress") {
-      batch.progress = j.value("fraction", 0.0);
-      batch.progress_detail = j.dump();
-      hub_.publish(rec.id, "progress", j.dump());
-    } else if (type == "history") {
-      bool changed = false;
-      for (auto it = j.begin(); it != j.end(); ++it) {
-        if (std::find(cols.begin(), cols.end(), it.key()) == cols.end()) {
-          cols.push_back(it.key());
-          changed = true;
-        }
-      }
-      std::string data = "[";
-      for (std::size_t k = 0; k < cols.size(); ++k) {
-        if (k) data += ',';
-        auto it = j.find(cols[k]);
-        data += (it == j.end() || !it->is_number()) ? "null" : it->dump();
-      }
-      data += ']';
-      batch.history.emplace_back(step, std::move(data));
-      if (changed) batch.history_columns = nlohmann::json(cols).dump();
-    } else if (type == "event") {
-      batch.events.emplace_back(step, j.dump());
-      hub_.publish(rec.id, "engine_event", j.dump());
-    } else if (type == "checkpoint") {
-      // Everything before this line precedes the checkpoint: commit it now, so
-      // a kill -9 of the server can only lose records the resumed child repeats
-      // (no gap in the stored history).
-      flush();
-    } else if (type == "summary") {
-      summary = j.dump();
-    } else if (type == "error") {
-      error_message = j.value("message", std::string("the engine reported an error"));
-      if (j.contains("where") && !j["where"].is_null()) *error_message += " (at " + j["where"].dump() + ")";
-    }
-    if (batch.history.size() + batch.events.size() >= cfg_.batch_rows) flush();
   };
 
   auto check_signals = [&] {
@@ -414,13 +359,7 @@ void Executor::execute(const RunRecord& rec) {
         if (errno == EINTR || errno == EAGAIN) continue;
         break;
       }
-      buf.append(chunk, static_cast<std::size_t>(n));
-      std::size_t start = 0, nl;
-      while ((nl = buf.find('\n', start)) != std::string::npos) {
-        handle_line(buf.substr(start, nl - start));
-        start = nl + 1;
-      }
-      buf.erase(0, start);
+      ingest.feed(std::string_view(chunk, static_cast<std::size_t>(n)), batch, flush);
     } else if (r < 0 && errno != EINTR) {
       break;
     }
@@ -428,7 +367,9 @@ void Executor::execute(const RunRecord& rec) {
     check_signals();
   }
   ::close(out_pipe[0]);
-  if (!buf.empty()) handle_line(buf);
+  ingest.finish(batch, flush);
+  const std::optional<std::string>& summary = ingest.summary();
+  const std::optional<std::string>& error_message = ingest.error_message();
   int status = 0;
   for (;;) {
     const pid_t w = ::waitpid(pid, &status, WNOHANG);
