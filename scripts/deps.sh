@@ -9,6 +9,7 @@ packages=(
   libcpp-httplib-dev libsqlite3-dev libgtest-dev
   curl jq   # the curl walk-through tests (tests/curl/) and the README examples
   chromium  # the web page's end-to-end tests (tests/web/, driven by playwright-core)
+  clang libclang-rt-dev  # the libFuzzer harnesses (tests/fuzz/)
 )
 # npm: the build vendors the web page's libraries with it (server/web/web.cmake),
 # the server tests validate the OpenAPI document and the web tests drive Chromium

@@ -72,3 +72,18 @@ if(TARGET dem-server AND TARGET tube_web)
                          SKIP_RETURN_CODE 77 TIMEOUT 400 LABELS web)
   endforeach()
 endif()
+
+# ---- tests/fuzz (issue 17): libFuzzer harnesses of the spec parser, the NDJSON
+# ingest and the HTTP request handling, built with clang in a project of their own
+# (<build>/fuzz, the fuzz_build fixture) and run for a fixed budget each on their
+# corpora (tests/fuzz/corpus/). TUBE_FUZZ_SECONDS sets the budget; longer by hand:
+# tests/fuzz/run.sh . build/fuzz http 600.
+set(TUBE_FUZZ_SECONDS 15 CACHE STRING "seconds each fuzz harness runs in the test suite")
+add_test(NAME fuzz_build COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/build.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/fuzz)
+set_tests_properties(fuzz_build PROPERTIES FIXTURES_SETUP fuzz SKIP_RETURN_CODE 77 TIMEOUT 1500 LABELS fuzz)
+foreach(name spec ingest http)
+  add_test(NAME fuzz_${name}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/fuzz ${name} ${TUBE_FUZZ_SECONDS})
+  set_tests_properties(fuzz_${name} PROPERTIES FIXTURES_REQUIRED fuzz SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS fuzz
+                       RESOURCE_LOCK tube_fuzz)
+endforeach()
