@@ -66,6 +66,15 @@ std::string join_kinds(bool available_only) {
 
 constexpr const char* kOverflowMark = "\x01tube-overflow:";
 
+// Deepest nesting of objects and arrays a spec may have (a run spec needs 6:
+// /bodies/0/shape/polyhedron/faces/0). The checks below walk the document
+// recursively; without a bound, a body of a million '[' (1 MB, under the server's
+// --max-body) overflowed the stack and killed the process (found while writing
+// the fuzz harness of issue 17).
+constexpr int kMaxDepth = 64;
+const std::string kTooDeep = "the document nests objects and arrays deeper than " + std::to_string(kMaxDepth) +
+                             " levels (a run spec needs at most 6)";
+
 // nlohmann's own DOM builder, except that it remembers where a number overflowed
 // instead of throwing (the parser calls parse_error() of the handler type it is
 // given, so this hides the base's).
@@ -73,6 +82,22 @@ class OverflowAwareDom : public nlohmann::detail::json_sax_dom_parser<json> {
  public:
   using Base = nlohmann::detail::json_sax_dom_parser<json>;
   explicit OverflowAwareDom(json& root) : Base(root, /*allow_exceptions=*/true) {}
+
+  // Nesting is bounded (kMaxDepth): what follows walks the document recursively.
+  bool start_object(std::size_t n) { return ++depth_ <= kMaxDepth ? Base::start_object(n) : too_deep(); }
+  bool start_array(std::size_t n) { return ++depth_ <= kMaxDepth ? Base::start_array(n) : too_deep(); }
+  bool end_object() {
+    --depth_;
+    return Base::end_object();
+  }
+  bool end_array() {
+    --depth_;
+    return Base::end_array();
+  }
+  bool too_deep() {
+    nested_too_deep = true;
+    return false;
+  }
 
   template <class Exception>
   bool parse_error(std::size_t position, const std::string& token, const Exception& ex) {
@@ -86,6 +111,10 @@ class OverflowAwareDom : public nlohmann::detail::json_sax_dom_parser<json> {
 
   std::optional<std::size_t> overflow_end;
   std::string overflow_token;
+  bool nested_too_deep = false;
+
+ private:
+  int depth_ = 0;
 };
 
 void restore_overflows(json& value) {
@@ -110,6 +139,7 @@ json parse_json_text(std::string text) {
         restore_overflows(doc);
         return doc;
       }
+      if (sax.nested_too_deep) fail("", kTooDeep);
       const std::string token = sax.overflow_token;
       const std::size_t end = sax.overflow_end.value_or(0);
       if (token.empty() || end < token.size() ||
@@ -789,7 +819,23 @@ RunSpec parse_spec(const std::string& json_text) { return parse_spec(parse_json_
 
 RunSpec parse_spec(const char* json_text) { return parse_spec(std::string(json_text)); }
 
+namespace {
+// The same bound for a document built elsewhere (the server parses its request
+// body itself), checked without recursion.
+void check_depth(const json& doc) {
+  std::vector<std::pair<const json*, int>> stack{{&doc, 0}};
+  while (!stack.empty()) {
+    const auto [v, d] = stack.back();
+    stack.pop_back();
+    if (!v->is_structured()) continue;
+    if (d >= kMaxDepth) fail("", kTooDeep);
+    for (const json& child : *v) stack.emplace_back(&child, d + 1);
+  }
+}
+}  // namespace
+
 RunSpec parse_spec(const json& doc) {
+  check_depth(doc);
   const std::string kind = checked_kind(doc);
   const spec_detail::KindSchema& schema = *spec_detail::find_kind_schema(kind);
 

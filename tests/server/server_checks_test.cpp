@@ -87,6 +87,24 @@ TEST(server_checks, UnitSlipsAreRefusedWithTheUnit) {
   EXPECT_EQ(body_json(c.Get("/runs"))["runs"].size(), 0u);
 }
 
+// A body nested 400k levels deep killed the whole server (stack overflow in the
+// spec checks); now it is a 422 and the server goes on.
+TEST(server_checks, ADeeplyNestedBodyIsA422NotACrash) {
+  TempDir tmp;
+  Server srv(tmp.path() / "data");
+  auto c = srv.client();
+  const std::size_t depth = 400000;
+  const std::string body = R"({"kind": "scene", "duration": 0.1, "x": )" + std::string(depth, '[') +
+                           std::string(depth, ']') + "}";
+  auto r = c.Post("/runs", body, "application/json");
+  ASSERT_TRUE(r) << "no answer: the server died";
+  EXPECT_EQ(r->status, 422) << r->body.substr(0, 300);
+  EXPECT_NE(r->body.find("deeper than 64 levels"), std::string::npos) << r->body.substr(0, 300);
+  auto h = c.Get("/health");
+  ASSERT_TRUE(h);
+  EXPECT_EQ(h->status, 200);
+}
+
 TEST(server_checks, DryRunEstimatesTheCostAndQueuesNothing) {
   TempDir tmp;
   Server srv(tmp.path() / "data");

@@ -551,6 +551,31 @@ TEST(SpecExamples, ValidExamplesParse) {
   EXPECT_GE(count, 3);
 }
 
+// A document nested a million levels deep (1 MB: under the server's body limit)
+// overflowed the stack in the recursive checks and killed the process (issue 17,
+// found while writing the fuzz harness). Now it is one issue, as text and as a
+// document built elsewhere, and a spec's own depth (6) is far from the bound.
+TEST(SpecParse, DeepNestingIsAnIssueNotACrash) {
+  const std::size_t depth = 1000000;
+  const std::string text = R"({"kind": "scene", "duration": 0.1, "x": )" + std::string(depth, '[') +
+                           std::string(depth, ']') + "}";
+  const auto e = error_of(text);
+  EXPECT_ISSUE(e, "", "deeper than 64 levels");
+  ASSERT_TRUE(e);
+  EXPECT_FALSE(e->syntax());  // JSON all the same: 422, not 400
+  json doc = json::parse(text);  // nlohmann parses it without recursion
+  try {
+    parse_spec(doc);
+    ADD_FAILURE() << "no SpecError";
+  } catch (const SpecError& err) {
+    ASSERT_EQ(err.issues().size(), 1u);
+    EXPECT_NE(err.issues()[0].message.find("deeper than 64 levels"), std::string::npos);
+  }
+  // 60 levels are fine as far as depth goes (the unknown key is the problem).
+  const std::string ok = R"({"kind": "scene", "duration": 0.1, "x": )" + std::string(60, '[') + std::string(60, ']') + "}";
+  EXPECT_ISSUE(error_of(ok), "/x", "unknown key");
+}
+
 TEST(SpecExamples, InvalidExamplesReportTheirProblem) {
   std::set<std::string> listed;
   for (const Expected& x : kInvalidExamples) {
