@@ -298,6 +298,21 @@ void Executor::execute(const RunRecord& rec) {
   ::setpgid(pid, pid);  // also here: whichever runs first, the group exists before any kill
   ::close(out_pipe[1]);
   ::close(devnull);
+  // Whatever ends this function early (an exception: the store failing, ...), the
+  // child does not go on unattended, blocked on a pipe nobody reads: its group is
+  // killed and reaped and the pipe closed.
+  struct ChildGuard {
+    pid_t pid;
+    int fd;
+    bool reaped = false;
+    ~ChildGuard() {
+      if (fd >= 0) ::close(fd);
+      if (reaped) return;
+      ::kill(-pid, SIGKILL);
+      int st = 0;
+      ::waitpid(pid, &st, 0);
+    }
+  } guard{pid, out_pipe[0]};
   ::close(log_fd);
   try {
     write_file_atomic(dir / "child.pid", std::to_string(pid) + "\n");
@@ -367,6 +382,7 @@ void Executor::execute(const RunRecord& rec) {
     check_signals();
   }
   ::close(out_pipe[0]);
+  guard.fd = -1;
   ingest.finish(batch, flush);
   const std::optional<std::string>& summary = ingest.summary();
   const std::optional<std::string>& error_message = ingest.error_message();
@@ -378,6 +394,7 @@ void Executor::execute(const RunRecord& rec) {
     check_signals();
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
+  guard.reaped = true;
   flush();
   std::error_code rm;
   fs::remove(dir / "child.pid", rm);

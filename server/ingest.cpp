@@ -1,6 +1,7 @@
 #include "ingest.hpp"
 
 #include <algorithm>
+#include <stdexcept>
 
 #include <nlohmann/json.hpp>
 
@@ -13,14 +14,19 @@ bool NdjsonIngest::line(std::string_view text, RunBatch& batch) {
   if (text.empty()) return false;
   nlohmann::ordered_json j;
   try {
-    j = nlohmann::ordered_json::parse(text);
+    // Bounded nesting: the dumps below recurse (a record of ours nests 3 deep).
+    j = nlohmann::ordered_json::parse(text, [](int depth, nlohmann::ordered_json::parse_event_t, nlohmann::ordered_json&) {
+      if (depth > kMaxDepth) throw std::length_error("nested too deep");
+      return true;
+    });
   } catch (const std::exception&) {
     return false;  // not a record (the engine writes only JSON lines; be lenient)
   }
   if (!j.is_object() || !j.contains("type")) return false;
   const std::string type = j["type"].is_string() ? j["type"].get<std::string>() : "";
   j.erase("type");
-  const std::int64_t step = j.contains("step") && j["step"].is_number() ? j["step"].get<std::int64_t>() : 0;
+  const std::int64_t step =
+      j.contains("step") && j["step"].is_number_integer() ? j["step"].get<std::int64_t>() : 0;
   if ((type == "history" || type == "event") && first_record_) {
     first_record_ = false;
     // A resumed child repeats every record after its checkpoint, in the same order
@@ -28,16 +34,20 @@ bool NdjsonIngest::line(std::string_view text, RunBatch& batch) {
     if (resume_) batch.truncate_from_step = step;
   }
   if (type == "progress") {
-    batch.progress = j.value("fraction", 0.0);
-    batch.progress_detail = j.dump();
-    publish_("progress", j.dump());
+    const auto f = j.find("fraction");
+    batch.progress = f != j.end() && f->is_number() ? f->get<double>() : 0.0;
+    batch.progress_detail = j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+    publish_("progress", *batch.progress_detail);
   } else if (type == "history") {
     bool changed = false;
     for (auto it = j.begin(); it != j.end(); ++it) {
-      if (std::find(cols_.begin(), cols_.end(), it.key()) == cols_.end()) {
-        cols_.push_back(it.key());
-        changed = true;
+      if (std::find(cols_.begin(), cols_.end(), it.key()) != cols_.end()) continue;
+      if (cols_.size() >= kMaxColumns) {
+        ++dropped_columns_;
+        continue;
       }
+      cols_.push_back(it.key());
+      changed = true;
     }
     std::string data = "[";
     for (std::size_t k = 0; k < cols_.size(); ++k) {
@@ -49,18 +59,21 @@ bool NdjsonIngest::line(std::string_view text, RunBatch& batch) {
     batch.history.emplace_back(step, std::move(data));
     if (changed) batch.history_columns = nlohmann::json(cols_).dump();
   } else if (type == "event") {
-    batch.events.emplace_back(step, j.dump());
-    publish_("engine_event", j.dump());
+    const std::string data = j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+    batch.events.emplace_back(step, data);
+    publish_("engine_event", data);
   } else if (type == "checkpoint") {
-    // Everything before this line precedes the checkpoint: commit it now, so
-    // a kill -9 of the server can only lose records the resumed child repeats
-    // (no gap in the stored history).
+    // Everything before this line precedes the checkpoint: commit it now, so a
+    // kill -9 of the server can only lose records the resumed child repeats (no
+    // gap in the stored history).
     return true;
   } else if (type == "summary") {
-    summary_ = j.dump();
+    summary_ = j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
   } else if (type == "error") {
-    error_ = j.value("message", std::string("the engine reported an error"));
-    if (j.contains("where") && !j["where"].is_null()) *error_ += " (at " + j["where"].dump() + ")";
+    const auto m = j.find("message");
+    error_ = m != j.end() && m->is_string() ? m->get<std::string>() : std::string("the engine reported an error");
+    if (j.contains("where") && !j["where"].is_null())
+      *error_ += " (at " + j["where"].dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + ")";
   }
   return batch.history.size() + batch.events.size() >= batch_rows;
 }

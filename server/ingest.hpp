@@ -2,12 +2,17 @@
 // records): history rows as JSON arrays in the run's column order, events,
 // progress, the checkpoint marks that commit what precedes them, the summary and
 // the error message. Factored out of the executor so that it can be fuzzed
-// (tests/fuzz/fuzz_ingest.cpp): whatever the bytes, it never crashes and its
-// memory stays bounded:
+// (tests/fuzz/fuzz_ingest.cpp): whatever the bytes, it never throws, crashes or
+// lets its memory grow without bound:
 //   - a line longer than kMaxLine bytes is dropped whole (counted);
+//   - a record nesting deeper than kMaxDepth is dropped (its dumps recurse);
 //   - at most kMaxColumns history columns are kept (later new keys are dropped,
 //     counted): each stored row holds one value per column, so an unbounded
-//     column list would make every later row unboundedly long.
+//     column list would make every later row unboundedly long;
+//   - a member of the wrong type (a "message" that is an object, a "fraction"
+//     that is text, a "step" of 1e300) is read as absent. Before, it threw out of
+//     the executor's loop: the run was failed while its child went on unattended
+//     (found by fuzz_ingest: {"type":"error","message":{...}}).
 #pragma once
 
 #include <cstdint>
@@ -25,6 +30,7 @@ class NdjsonIngest {
  public:
   static constexpr std::size_t kMaxLine = 8u << 20;  // bytes
   static constexpr std::size_t kMaxColumns = 4096;
+  static constexpr int kMaxDepth = 32;
 
   // event ("progress", "engine_event") and its JSON data, for the live streams.
   using Publish = std::function<void(const std::string& event, const std::string& data)>;

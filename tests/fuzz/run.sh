@@ -12,7 +12,10 @@ if [[ ! -x $bin ]]; then
   echo "fuzz: SKIP: $bin is not built (the fuzz_build fixture needs clang)"
   exit 77
 fi
-work=$(mktemp -d "${TMPDIR:-/tmp}/tube-fuzz-$name.XXXXXX")
+# In memory when it can be: the harnesses write a SQLite store (an fsync per commit).
+shm=/dev/shm
+[[ -d $shm && -w $shm ]] || shm=${TMPDIR:-/tmp}
+work=$(mktemp -d "$shm/tube-fuzz-$name.XXXXXX")
 trap 'rm -rf "$work"' EXIT
 mkdir -p "$work/corpus" "$dir/artifacts"
 dict=()
