@@ -60,7 +60,7 @@ if(TARGET dem-server AND TARGET tube_web)
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/web/setup.cmake)
   set_tests_properties(web_e2e_setup PROPERTIES FIXTURES_SETUP web_e2e LABELS web TIMEOUT 300)
   foreach(pair "runlist:run list shows" "form:form submits" "plots:run pages draw" "view3d:3-D view renders"
-               "tokens:with tokens")
+               "tokens:with tokens" "units:run page shows units" "export:plots export" "cost:form shows the cost")
     string(REPLACE ":" ";" p "${pair}")
     list(GET p 0 name)
     list(GET p 1 pattern)
@@ -78,12 +78,15 @@ endif()
 # (<build>/fuzz, the fuzz_build fixture) and run for a fixed budget each on their
 # corpora (tests/fuzz/corpus/). TUBE_FUZZ_SECONDS sets the budget; longer by hand:
 # tests/fuzz/run.sh . build/fuzz http 600.
+option(TUBE_FUZZ "Build and run the libFuzzer harnesses in the test suite (needs clang)" ON)
 set(TUBE_FUZZ_SECONDS 15 CACHE STRING "seconds each fuzz harness runs in the test suite")
-add_test(NAME fuzz_build COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/build.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/fuzz)
-set_tests_properties(fuzz_build PROPERTIES FIXTURES_SETUP fuzz SKIP_RETURN_CODE 77 TIMEOUT 1500 LABELS fuzz)
-foreach(name spec ingest http)
-  add_test(NAME fuzz_${name}
-           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/fuzz ${name} ${TUBE_FUZZ_SECONDS})
-  set_tests_properties(fuzz_${name} PROPERTIES FIXTURES_REQUIRED fuzz SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS fuzz
-                       RESOURCE_LOCK tube_fuzz)
-endforeach()
+if(TUBE_FUZZ)
+  add_test(NAME fuzz_build COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/build.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/fuzz)
+  set_tests_properties(fuzz_build PROPERTIES FIXTURES_SETUP fuzz SKIP_RETURN_CODE 77 TIMEOUT 1500 LABELS fuzz)
+  foreach(name spec ingest http)
+    add_test(NAME fuzz_${name}
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/fuzz ${name} ${TUBE_FUZZ_SECONDS})
+    set_tests_properties(fuzz_${name} PROPERTIES FIXTURES_REQUIRED fuzz SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS fuzz
+                         RESOURCE_LOCK tube_fuzz)
+  endforeach()
+endif()

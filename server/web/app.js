@@ -390,36 +390,41 @@ function newRunPage(kindArg) {
 
 // The summary with its units (schemas/quantities.json): what the run measured
 // first, then what was run, and the internals (time step, neighbour lists, speed)
-// folded away. A field the contract does not know is shown with the results.
+// folded away; each group in the contract's order (a field the contract does not
+// know goes last among the results). A nested summary (an oedometer's inline
+// deposition) is one table of its own, results first.
 function summaryTable(summary, q) {
   if (!summary || typeof summary !== 'object') return h('p', { class: 'muted' }, 'No summary yet (written when the run ends).');
-  const value = (v, depth) => {
+  const order = new Map(Object.keys(q?.summary || {}).map((k, i) => [k, i]));
+  const rank = (k) => (order.has(k) ? order.get(k) : 1e9);
+  const sorted = (entries) => entries.sort(([a], [b]) => rank(a) - rank(b) || a.localeCompare(b));
+  const value = (v) => {
+    if (v === null) return h('span', { class: 'muted' }, 'n/a');
     if (Array.isArray(v)) return v.length <= 24 ? `[${v.map((x) => (Array.isArray(x) ? `[${x.map((y) => fmt(y, 6)).join(', ')}]` : fmt(x, 6))).join(', ')}]` : `[${v.length} values]`;
     if (v && typeof v === 'object') {
-      // wall_forces: {wall: [fx, fy, fz]}; an inline deposition's summary: a group of its own.
-      if (Object.values(v).every((x) => Array.isArray(x))) return h('span', {}, Object.entries(v).map(([k, x]) => `${k}: ${value(x)}`).join('; '));
-      return depth ? fmt(JSON.stringify(v)) : tables(v, 'nested');
+      // wall_forces: {wall: [fx, fy, fz]}; an inline deposition's summary: a table.
+      if (Object.values(v).every((x) => Array.isArray(x))) return Object.entries(v).map(([k, x]) => `${k}: ${value(x)}`).join('; ');
+      return table(sorted(Object.entries(v)).sort(([a], [b]) => groupRank(a) - groupRank(b)), 'kv nested');
     }
     if (typeof v === 'boolean') return v ? 'yes' : 'no';
     return fmt(v, 6);
   };
-  const rows = (entries, depth) => entries.map(([k, v]) => {
+  const groupOf = (k) => summaryQuantity(q, k)?.group || 'result';
+  const groupRank = (k) => ({ result: 0, run: 1, internal: 2 })[groupOf(k)];
+  const row = ([k, v]) => {
     const e = summaryQuantity(q, k);
     return h('tr', { 'data-key': k, title: e?.description || '' },
-      h('th', {}, k), h('td', { class: 'value' }, value(v, depth)),
-      h('td', { class: 'unit' }, e?.unit || ''));
-  });
-  function tables(o, cls, id) {
-    const groups = { result: [], run: [], internal: [] };
-    for (const [k, v] of Object.entries(o)) groups[summaryQuantity(q, k)?.group || 'result'].push([k, v]);
-    const nested = cls === 'nested';
-    const table = (entries, gid) => h('table', { class: `kv ${cls}`, id: gid }, h('tbody', {}, ...rows(entries, nested ? 1 : 0)));
-    return h('div', { class: 'summary-groups' },
-      table(groups.result, id),
-      groups.run.length ? h('details', { class: 'summary-run', open: nested ? null : '' }, h('summary', {}, 'What was run'), table(groups.run, id ? `${id}-run` : null)) : null,
-      groups.internal.length ? h('details', { class: 'summary-internal' }, h('summary', {}, `Internals (${groups.internal.length}: time step, neighbour lists, speed)`), table(groups.internal, id ? `${id}-internal` : null)) : null);
+      h('th', {}, k), h('td', { class: 'value' }, value(v)), h('td', { class: 'unit' }, e?.unit || ''));
+  };
+  function table(entries, cls, id) {
+    return h('table', { class: cls, id }, h('tbody', {}, ...entries.map(row)));
   }
-  return tables(summary, '', 'summary');
+  const groups = { result: [], run: [], internal: [] };
+  for (const entry of Object.entries(summary)) groups[groupOf(entry[0])].push(entry);
+  return h('div', { class: 'summary-groups' },
+    table(sorted(groups.result), 'kv', 'summary'),
+    groups.run.length ? h('details', { class: 'summary-run', open: '' }, h('summary', {}, 'What was run'), table(sorted(groups.run), 'kv', 'summary-run')) : null,
+    groups.internal.length ? h('details', { class: 'summary-internal' }, h('summary', {}, `Internals (${groups.internal.length}: time step, neighbour lists, speed)`), table(sorted(groups.internal), 'kv', 'summary-internal')) : null);
 }
 
 function runPage(id) {

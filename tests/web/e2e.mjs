@@ -382,6 +382,20 @@ test('3-D view renders a snapshot into a non-empty canvas', async () => {
     console.log(`3-D view, final: ${fin.fg} of ${fin.total} pixels drawn, ${fin.hues} hue bins`);
     assert.ok(fin.fg > 0.01 * fin.total, `non-background pixels: ${fin.fg} of ${fin.total}`);
     assert.ok(fin.hues >= 3, `clusters in several colours (hue bins: ${fin.hues})`);
+    // The walls (issue 17): bottom plate, mould and top plate, as the engine drew them.
+    const snapFinal = (await srv.api(`/runs/${dep.id}/snapshots/final`)).json;
+    assert.deepEqual(snapFinal.walls.names, ['bottom', 'mould', 'top']);
+    assert.deepEqual(snapFinal.walls.kind, ['plane', 'cylinder', 'plane']);
+    assert.equal(snapFinal.walls.points.length, 3 * snapFinal.walls.point_wall.length);
+    await page.waitForSelector('canvas#view3d[data-walls="3"]');
+    const withWalls = await pixels();
+    await page.uncheck('#show-walls');
+    await page.waitForSelector('canvas#view3d[data-walls="0"]');
+    const noWalls = await pixels();
+    console.log(`3-D view: ${withWalls.fg} pixels drawn with the walls, ${noWalls.fg} without`);
+    assert.ok(withWalls.fg > noWalls.fg, `the walls add pixels (${withWalls.fg} vs ${noWalls.fg})`);
+    await page.check('#show-walls');
+    await page.waitForSelector('canvas#view3d[data-walls="3"]');
     await shot(page, 'view3d');
     // Another snapshot from the slider, and the intact/broken colouring.
     await page.locator('#snapshot-slider').fill('0');
@@ -426,6 +440,131 @@ test('with tokens the page asks for one, keeps it in the tab and lists only its 
     const file = await (await download).path();
     assert.match(fs.readFileSync(file, 'utf8'), /^step \[-\],time \[s\],/);
     await shot(page, 'tokens-run');
+  } finally {
+    await close().finally(srv.stop);
+  }
+});
+
+// A download triggered on the page: its file's bytes.
+async function downloaded(page, click) {
+  const wait = page.waitForEvent('download');
+  await click();
+  const d = await wait;
+  return { name: d.suggestedFilename(), bytes: fs.readFileSync(await d.path()) };
+}
+
+test('run page shows units and the engine\u2019s E0 while an oedometer runs, results first', async () => {
+  const srv = await startServer();
+  const { page, close } = await openPage(srv.base);
+  try {
+    // Slower than tinyOedometer: the compression takes several seconds, to be watched.
+    const spec = { ...tinyOedometer, name: 'watched oedometer', oedometer: { ...tinyOedometer.oedometer, plate_velocity: 0.1, max_strain: 0.15 } };
+    const oed = (await srv.api('/runs', { method: 'POST', body: spec })).json;
+    await page.goto(`${srv.base}/#/runs/${oed.id}`);
+    const note = page.locator('figure[data-plot="void-ratios"] .plot-note');
+    await note.waitFor();
+    // Before the compression starts the page says E0 is not known yet; then the
+    // engine's value, from its progress records, while the run goes on.
+    let liveE0 = null;
+    let liveState = null;
+    const end = Date.now() + 240_000;
+    while (Date.now() < end) {
+      const text = (await note.textContent()) || '';
+      const m = /E0 = \(\u03c0 R_ext\u00b2 L \u2212 V_s\)\/V_s of the run\u2019s shells = ([0-9.]+)/.exec(text);
+      const run = (await srv.api(`/runs/${oed.id}`)).json;
+      if (m) {
+        liveE0 = Number(m[1]);
+        liveState = run.state;
+        assert.ok(Math.abs(liveE0 - run.progress_detail.constants.E0) < 1e-3, `${liveE0} vs ${JSON.stringify(run.progress_detail)}`);
+        break;
+      }
+      if (['succeeded', 'failed', 'canceled'].includes(run.state)) break;
+      await page.waitForTimeout(150);
+    }
+    console.log(`E0 shown while ${liveState}: ${liveE0}`);
+    assert.equal(liveState, 'running', 'E0 shown while the run runs');
+    assert.ok(Math.abs(liveE0 - 0.0061 ** 2 / (0.0085 ** 2 - 0.0061 ** 2)) > 0.05, `not 1.062: ${liveE0}`);
+    const done = await srv.waitState(oed.id, ['succeeded', 'failed'], undefined, 300_000);
+    assert.equal(done.state, 'succeeded', done.error);
+    assert.ok(Math.abs(liveE0 - done.summary.E0) < 1e-3, `one E0: live ${liveE0}, summary ${done.summary.E0}`);
+    await page.waitForSelector(`figure[data-plot="void-ratios"][data-points="${(await srv.api(`/runs/${oed.id}/history`)).json.rows.length}"]`);
+    assert.ok((await note.textContent()).includes(`= ${String(Number(done.summary.E0.toPrecision(4)))} (the engine`), await note.textContent());
+    // Results first with units; what was run below; internals folded.
+    await page.waitForSelector('#summary tr[data-key="final_stress"]');
+    assert.equal((await page.textContent('#summary tr[data-key="final_stress"] td.unit')).trim(), 'Pa');
+    assert.equal((await page.textContent('#summary tr[data-key="initial_height"] td.unit')).trim(), 'm');
+    assert.equal(await page.locator('#summary tr[data-key="dt"]').count(), 0, 'dt is not among the results');
+    assert.equal(await page.locator('details.summary-internal').first().getAttribute('open'), null, 'internals folded');
+    assert.equal(await page.locator('#summary-internal tr[data-key="dt"] td.unit').textContent(), 's');
+    const order = await page.evaluate(() => [...document.querySelectorAll('section.run h2')].map((e) => e.textContent));
+    assert.deepEqual(order.slice(0, 2), ['Results', 'History']);
+    // Axes say the CSV's units.
+    const labels = await page.locator('figure[data-plot="stress-strain"]').evaluate((el) => el.uplot.axes.map((a) => a.label));
+    assert.deepEqual(labels, ['axial strain ε_a = ln(h0/h) [-]', 'axial stress σ_a [Pa]']);
+    const csv = (await srv.api(`/runs/${oed.id}/history?format=csv&columns=axial_strain,axial_stress`)).text;
+    assert.equal(csv.split('\n')[0], 'axial_strain [-],axial_stress [Pa]');
+    await shot(page, 'run-units');
+  } finally {
+    await close().finally(srv.stop);
+  }
+});
+
+test('plots export as PNG and SVG', async () => {
+  const srv = await startServer();
+  const { page, close } = await openPage(srv.base);
+  try {
+    const run = (await srv.api('/runs', { method: 'POST', body: quickRadial })).json;
+    await srv.waitState(run.id, ['succeeded']);
+    const rows = (await srv.api(`/runs/${run.id}/history`)).json.rows.length;
+    await page.goto(`${srv.base}/#/runs/${run.id}`);
+    const fig = page.locator(`figure[data-plot="force-displacement"][data-points="${rows}"]`);
+    await fig.waitFor();
+    const png = await downloaded(page, () => fig.locator('button[data-format="png"]').click());
+    assert.equal(png.name, `${run.id}-force-displacement.png`);
+    assert.deepEqual([...png.bytes.subarray(0, 8)], [0x89, 0x50, 0x4e, 0x47, 0x0d, 0x0a, 0x1a, 0x0a], 'a PNG');
+    assert.ok(png.bytes.length > 5000, `PNG of ${png.bytes.length} bytes`);
+    const svg = await downloaded(page, () => fig.locator('button[data-format="svg"]').click());
+    assert.equal(svg.name, `${run.id}-force-displacement.svg`);
+    const text = svg.bytes.toString('utf8');
+    assert.match(text, /^<svg xmlns="http:\/\/www\.w3\.org\/2000\/svg"/);
+    assert.match(text, /plate displacement \[m\]/);
+    assert.match(text, /force \[N\]/);
+    const lines = [...text.matchAll(/<polyline class="series"[^>]* points="([^"]*)"/g)].map((m) => m[1].trim().split(/\s+/).length);
+    console.log(`SVG export: ${lines.length} series of ${lines.join(', ')} points (${rows} rows)`);
+    assert.ok(lines.length >= 1 && lines[0] > 0.9 * rows, `series points ${lines} vs ${rows} rows`);
+    // The SVG is well-formed: the browser parses it.
+    const ok = await page.evaluate((t) => !new DOMParser().parseFromString(t, 'image/svg+xml').querySelector('parsererror'), text);
+    assert.ok(ok, 'the SVG parses');
+  } finally {
+    await close().finally(srv.stop);
+  }
+});
+
+test('form shows the cost estimate before submitting', async () => {
+  const srv = await startServer();
+  const { page, close } = await openPage(srv.base);
+  try {
+    // The empty oedometer form is the paper's sample 6: 203 shells x 12 sectors,
+    // hours of wall time; the estimate says so before anything is sent.
+    await page.goto(srv.base + '/#/new/oedometer');
+    const cost = page.locator('#cost-estimate[data-bodies="2436"]');
+    await cost.waitFor();
+    const text = await cost.textContent();
+    console.log(`cost of the default oedometer: ${text}`);
+    assert.match(text, /about \d+ h \d+ min on this server · 2436 bodies/);
+    assert.ok(Number(await cost.getAttribute('data-wall-seconds')) > 1800);
+    assert.match(await page.textContent('#submit-run'), /Submit run \(about \d+ h/);
+    // A small sample: the estimate follows the form.
+    await page.locator('details[data-pointer="/oedometer/sample"] > summary').click();
+    await page.locator('details[data-pointer="/oedometer/sample/deposition"] > summary').click();
+    await page.locator('.field[data-pointer="/oedometer/sample/deposition/clusters"] input').fill('5');
+    await page.waitForSelector('#cost-estimate[data-bodies="60"]');
+    assert.equal(await page.textContent('#submit-run'), 'Submit run');
+    // A slip is refused there too, before submitting.
+    await page.locator('.field[data-pointer="/oedometer/sample/deposition/mould_diameter"] input').fill('50');
+    await page.locator('#cost-estimate').filter({ hasText: /No estimate: the spec has 1 problem/ }).waitFor();
+    await shot(page, 'form-cost');
+    assert.equal((await srv.api('/runs')).json.runs.length, 0, 'a dry run queues nothing');
   } finally {
     await close().finally(srv.stop);
   }
