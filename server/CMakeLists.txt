@@ -19,7 +19,7 @@ add_custom_command(
 add_library(tube_server STATIC
   app.cpp auth.cpp config.cpp executor.cpp http_api.cpp ids.cpp metrics.cpp problem.cpp
   sha256.cpp sqlite.cpp sse.cpp store.cpp web.cpp ${TUBE_EMBEDDED_CPP}
-  estimate.cpp ingest.cpp submit_checks.cpp)
+  engine_check.cpp estimate.cpp ingest.cpp submit_checks.cpp)
 target_include_directories(tube_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(tube_server PRIVATE TUBE_SERVER_VERSION="${PROJECT_VERSION}")
 target_link_libraries(tube_server PUBLIC tube_spec tube_io tube_quantities PkgConfig::HTTPLIB SQLite::SQLite3 Threads::Threads

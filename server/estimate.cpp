@@ -14,13 +14,13 @@ namespace {
 // of a phase: the project's 2-core machine, 2 threads, nothing else running
 // (bench/RESULTS.md, 2026-12-18): the sample-6 deposition (2,436 sectors, 596 s for
 // the ~1.1 s of the estimate below) and oedometer (4,676 s for 1.22 s), the
-// default radial run (12 sectors, ~4 s for its ~0.04 s).
+// default radial run (12 sectors, ~4 s for its 0.055 s; README).
 struct Fallback {
   const char* phase;
   double rate;
 };
 constexpr Fallback kFallback[] = {
-    {"deposition", 0.2}, {"compression", 1.6}, {"radial", 8.0}, {"scene", 1.6}};
+    {"deposition", 0.2}, {"compression", 1.6}, {"radial", 6.0}, {"scene", 1.6}};
 
 double fallback_rate(const std::string& phase) {
   for (const Fallback& f : kFallback)
@@ -92,8 +92,9 @@ long long estimated_bodies(const RunSpec& spec, const json& sample_summary) {
   return 0;
 }
 
-json estimate_cost(const RunSpec& spec, const json& sample_summary, const std::vector<RunRecord>& finished) {
-  const long long bodies = estimated_bodies(spec, sample_summary);
+json estimate_cost(const RunSpec& spec, const json& sample_summary, const std::vector<RunRecord>& finished,
+                   std::optional<long long> built) {
+  const long long bodies = built.value_or(estimated_bodies(spec, sample_summary));
   struct Phase {
     std::string name;
     double time;  // simulated s
@@ -103,9 +104,9 @@ json estimate_cost(const RunSpec& spec, const json& sample_summary, const std::v
     phases.push_back({"scene", spec.scene.duration});
   } else if (spec.kind == "radial") {
     // The plates touch the skin at the start. Without max_displacement the run ends
-    // once the shell is broken and unloaded: about 2 x the default shell's
-    // displacement at the peak (0.19 mm), scaled with the shell, 0.05 R_ext.
-    const double travel = spec.radial.max_displacement.value_or(0.05 * spec.shell.outer_radius);
+    // once the shell is broken and unloaded: the default run travels 0.55 mm
+    // (3 x its displacement at the peak), scaled with the shell, 0.065 R_ext.
+    const double travel = spec.radial.max_displacement.value_or(0.065 * spec.shell.outer_radius);
     phases.push_back({"radial", travel / spec.radial.plate_velocity});
   } else if (spec.kind == "deposition") {
     phases.push_back({"deposition", deposition_time(spec, spec.deposition)});

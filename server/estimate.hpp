@@ -36,7 +36,8 @@ long long estimated_bodies(const RunSpec& spec, const nlohmann::json& sample_sum
 //  "seconds_per_body_per_simulated_second", "basis", "wall_time_s"}], "note"}.
 // `finished`: succeeded runs of this server, newest first (their kind, summary and
 // sample_run are read).
+// `bodies`: the count the engine's own check built (engine_check.hpp), when known.
 nlohmann::json estimate_cost(const RunSpec& spec, const nlohmann::json& sample_summary,
-                             const std::vector<RunRecord>& finished);
+                             const std::vector<RunRecord>& finished, std::optional<long long> bodies = std::nullopt);
 
 }  // namespace tube::server

@@ -9,11 +9,13 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <memory>
 #include <set>
 #include <sstream>
 
 #include "embedded.hpp"
+#include "engine_check.hpp"
 #include "estimate.hpp"
 #include "ids.hpp"
 #include "problem.hpp"
@@ -416,6 +418,7 @@ void HttpApi::submit(Ctx& c) {
   rec.spec = res.dump();
   json engine_spec = res;
   json sample_summary;  // the sample run's, for the checks and the estimate
+  std::string sample_file, sample_name;  // its result.h5, and what to call it in messages
   if (spec.kind == "oedometer" && spec.oedometer.source == OedometerSpec::Source::run) {
     const std::string sid = spec.oedometer.sample_run;
     const std::string ptr = "/oedometer/sample/run";
@@ -435,9 +438,17 @@ void HttpApi::submit(Ctx& c) {
     if (json issues = sample_run_issues(spec, sid, json::parse(s->spec), sample_summary); !issues.empty())
       throw HttpError(422, "the spec is not valid: " + std::to_string(issues.size()) + " problem(s)", issues);
     engine_spec["oedometer"]["sample"] = {{"file", file.string()}};
+    sample_file = file.string();
+    sample_name = "deposition run " + sid;
     if (spec.oedometer.accept_unsettled) engine_spec["oedometer"]["sample"]["accept_unsettled"] = true;
     rec.sample_run = sid;
   }
+  // The engine's own checks: what only building the scene finds (engine_check.hpp).
+  const EngineCheck check = engine_validate(engine_.path, (fs::path(cfg_.data_dir) / "tmp").string(), engine_spec.dump(),
+                                            30, sample_file, sample_name);
+  if (check.ran && !check.valid)
+    throw HttpError(422, "the spec is not valid: " + std::to_string(check.errors.size()) + " problem(s)", check.errors);
+  if (!check.ran) std::cerr << "dem-server: a submitted " << spec.kind << " spec was not checked by the engine: " << check.note << "\n";
   if (dry_run) {
     ListQuery done;
     done.state = "succeeded";
@@ -445,7 +456,7 @@ void HttpApi::submit(Ctx& c) {
     json out = {{"dry_run", true},
                 {"kind", spec.kind},
                 {"spec", res},
-                {"estimate", estimate_cost(spec, sample_summary, store_.list_runs(done))}};
+                {"estimate", estimate_cost(spec, sample_summary, store_.list_runs(done), check.bodies)}};
     out["bodies"] = out["estimate"]["bodies"];
     send_json(c.res, 200, out);
     return;

@@ -95,9 +95,10 @@ void init() {
   g->store = std::make_unique<Store>((dir / "server.db").string());
   g->store->add_token("fuzz", sha256_hex("fuzz-token"), true, "2026-01-01T00:00:00Z");
   g->hub.shutdown();
-  g->exec = std::make_unique<Executor>(*g->store, g->hub, g->cfg, "/nonexistent/dem");
+  // The engine is never run; its check at submit is /bin/true (every spec passes it).
+  g->exec = std::make_unique<Executor>(*g->store, g->hub, g->cfg, "/bin/true");
   g->api = std::make_unique<HttpApi>(*g->store, *g->exec, g->hub, g->metrics, g->cfg,
-                                     EngineInfo{"/nonexistent/dem", "fuzz", ""});
+                                     EngineInfo{"/bin/true", "fuzz", ""});
   g->api->install(g->svr);
 }
 

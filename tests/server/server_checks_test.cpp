@@ -22,9 +22,7 @@ TEST(server_checks, AnOedometersSampleRunIsCheckedAtSubmit) {
   TempDir tmp;
   Server srv(tmp.path() / "data");
   auto c = srv.client();
-  json settled_spec = deposition_spec();
-  settled_spec["deposition"]["max_time"] = 1.5;  // time to come to rest and be seated
-  const std::string settled = submit(c, settled_spec);
+  const std::string settled = submit(c, deposition_spec());
   json unsettled_spec = deposition_spec();
   unsettled_spec["deposition"]["max_time"] = 0.01;  // stopped while the shells fall
   const std::string unsettled = submit(c, unsettled_spec);
@@ -65,6 +63,38 @@ TEST(server_checks, AnOedometersSampleRunIsCheckedAtSubmit) {
   EXPECT_EQ(wait_state(c, fine, {"succeeded", "failed"})["state"], "succeeded");
   // Nothing else was queued.
   EXPECT_EQ(body_json(c.Get("/runs?kind=oedometer"))["runs"].size(), 2u);
+}
+
+// What only building the scene finds (`dem validate` at submit, engine_check.hpp)
+// was a 201 and then a run failed with exit 3.
+TEST(server_checks, WhatTheEngineFindsWhenItBuildsIsA422AtSubmit) {
+  TempDir tmp;
+  Server srv(tmp.path() / "data");
+  auto c = srv.client();
+  const json sphere = {{"sphere", {{"radius", 0.01}}}};
+  for (const auto& [spec, pointer, words] : std::vector<std::tuple<json, std::string, std::string>>{
+           {{{"kind", "scene"},
+             {"duration", 0.01},
+             {"bodies", {{{"shape", sphere}, {"position", {0, 0, 0}}}, {{"shape", sphere}, {"position", {0.005, 0, 0}}}}}},
+            "/bodies/1/position", "overlaps body 0"},
+           {{{"kind", "deposition"}, {"deposition", {{"clusters", 2}, {"mould_diameter", 0.02}}}},
+            "/deposition/mould_diameter", "no shell fits in the mould"},
+           {{{"kind", "radial"}, {"time", {{"dt", 1e-3}, {"adaptive", false}}}}, "/time/dt", "above the stability estimate"},
+       }) {
+    auto r = post_json(c, "/runs", spec);
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 422) << spec.dump() << "\n" << r->body;
+    EXPECT_NE(messages_at(body_json(r), pointer).find(words), std::string::npos) << r->body;
+    // A dry run says the same.
+    auto d = post_json(c, "/runs?dry_run=1", spec);
+    EXPECT_EQ(d->status, 422) << d->body;
+  }
+  EXPECT_EQ(body_json(c.Get("/runs"))["runs"].size(), 0u);
+  // A scene the engine builds: its body count is the one the estimate uses.
+  const json ok = {{"kind", "scene"}, {"duration", 0.01}, {"bodies", {{{"shape", sphere}, {"position", {0, 0, 0}}}}},
+                   {"shells", {{{"position", {0.1, 0, 0}}}}}};
+  const json d = body_json(post_json(c, "/runs?dry_run=1", ok));
+  EXPECT_EQ(d["bodies"], 13) << d.dump();
 }
 
 TEST(server_checks, UnitSlipsAreRefusedWithTheUnit) {

@@ -74,7 +74,7 @@ void expect_results(httplib::Client& c, const std::string& id, const std::string
   EXPECT_EQ(sub["rows"][1][1], hist["rows"][1][0]);
   auto csv = c.Get(("/runs/" + id + "/history?columns=step,kinetic_energy&format=csv").c_str());
   EXPECT_EQ(csv->get_header_value("Content-Type").substr(0, 8), "text/csv");
-  EXPECT_EQ(csv->body.substr(0, 20), "step,kinetic_energy\n");
+  EXPECT_EQ(csv->body.substr(0, csv->body.find('\n')), "step [-],kinetic_energy [J]");  // units: schemas/quantities.json
   EXPECT_EQ(static_cast<std::size_t>(std::count(csv->body.begin(), csv->body.end(), '\n')), hist["rows"].size() + 1);
   auto log = c.Get(("/runs/" + id + "/log").c_str());
   EXPECT_EQ(log->status, 200);

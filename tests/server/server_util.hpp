@@ -219,11 +219,13 @@ inline json radial_spec() {
 inline json long_radial_spec() { return {{"kind", "radial"}, {"threads", 1}}; }
 // A plate 5 x slower: ~10 s, to be canceled or listened to for a while.
 inline json slow_radial_spec() { return {{"kind", "radial"}, {"threads", 1}, {"radial", {{"plate_velocity", 0.002}}}}; }
+// Comes to rest and is seated within max_time (an unsettled sample is refused as an
+// oedometer's sample run).
 inline json deposition_spec() {
   return {{"kind", "deposition"},
           {"threads", 1},
           {"deposition",
-           {{"clusters", 2}, {"mould_diameter", 0.04}, {"initial_speed", 0.0}, {"max_time", 0.3},
+           {{"clusters", 2}, {"mould_diameter", 0.04}, {"initial_speed", 0.0}, {"max_time", 1.5},
             {"orientations", "horizontal"}, {"rest_kinetic_energy", 1e-2}, {"rest_time", 0.01}}},
           {"output", {{"history_every", 0.001}}}};
 }
