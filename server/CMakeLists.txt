@@ -22,10 +22,11 @@ add_library(tube_server STATIC
   app.cpp auth.cpp auth_throttle.cpp backup.cpp campaigns.cpp child_setup.cpp config.cpp data_lock.cpp executor.cpp
   guarded_server.cpp http_api.cpp ids.cpp metrics.cpp problem.cpp retention.cpp
   sha256.cpp sqlite.cpp sse.cpp store.cpp store_campaigns.cpp web.cpp ${TUBE_EMBEDDED_CPP}
-  command.cpp ingest.cpp launcher.cpp local_launcher.cpp slurm_launcher.cpp)
+  command.cpp ingest.cpp launcher.cpp local_launcher.cpp slurm_launcher.cpp
+  engine_check.cpp estimate.cpp submit_checks.cpp)
 target_include_directories(tube_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(tube_server PRIVATE TUBE_SERVER_VERSION="${PROJECT_VERSION}")
-target_link_libraries(tube_server PUBLIC tube_spec tube_io PkgConfig::HTTPLIB SQLite::SQLite3 OpenSSL::SSL Threads::Threads
+target_link_libraries(tube_server PUBLIC tube_spec tube_io tube_quantities PkgConfig::HTTPLIB SQLite::SQLite3 OpenSSL::SSL Threads::Threads
                       nlohmann_json::nlohmann_json)
 
 add_executable(dem-server main.cpp)

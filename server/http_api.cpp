@@ -9,16 +9,21 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <memory>
 #include <set>
 #include <sstream>
 
 #include "campaigns.hpp"
 #include "embedded.hpp"
+#include "engine_check.hpp"
+#include "estimate.hpp"
 #include "guarded_server.hpp"
 #include "ids.hpp"
 #include "problem.hpp"
+#include "quantities.hpp"
 #include "retention.hpp"
+#include "submit_checks.hpp"
 #include "web.hpp"
 
 namespace tube::server {
@@ -81,6 +86,18 @@ void check_params(const httplib::Request& req, const std::vector<std::string>& k
   }
 }
 
+// POST /runs?dry_run=1: check and estimate, queue nothing. Any other query
+// parameter, or another value, is a 400 (a typo must not queue a run).
+bool dry_run_param(const httplib::Request& req) {
+  check_params(req, {"dry_run"});
+  if (!req.has_param("dry_run")) return false;
+  const std::string value = req.get_param_value("dry_run");
+  if (value == "1" || value == "true") return true;
+  if (value != "0" && value != "false")
+    throw HttpError(400, "dry_run must be 1, true, 0 or false (got '" + value + "')");
+  return false;
+}
+
 void send_json(httplib::Response& res, int status, const json& j) {
   res.status = status;
   res.set_content(j.dump(), "application/json");
@@ -128,6 +145,7 @@ HttpApi::HttpApi(Store& store, Executor& exec, EventHub& hub, Metrics& counters,
   route("GET", "/metrics", [this](Ctx& c) { metrics(c); });
   route("GET", "/openapi.json", [this](Ctx& c) { openapi(c); });
   route("GET", "/schemas/([^/]+)", [this](Ctx& c) { schema(c); });
+  route("GET", "/quantities", [](Ctx& c) { c.res.set_content(quantities_json(), "application/json"); });
   route("POST", "/runs", [this](Ctx& c) { submit(c); });
   route("GET", "/runs", [this](Ctx& c) { list(c); });
   route("GET", id, [this](Ctx& c) { get_run(c); });
@@ -397,6 +415,7 @@ void HttpApi::schema(Ctx& c) {
 }
 
 void HttpApi::submit(Ctx& c) {
+  const bool dry_run = dry_run_param(c.req);  // before the body: a bad query is 400 whatever the body
   const std::string body = read_body(c);
   const std::string ct = c.req.get_header_value("Content-Type");
   if (!is_json_media_type(ct))
@@ -407,6 +426,12 @@ void HttpApi::submit(Ctx& c) {
     doc = json::parse(body);
   } catch (const json::parse_error& e) {
     throw HttpError(400, std::string("the body is not JSON: ") + e.what());
+  }
+  if (dry_run) {
+    json answer;
+    prepare_run(doc, c.caller, "", &answer);
+    send_json(c.res, 200, answer);
+    return;
   }
   RunRecord rec = prepare_run(doc, c.caller);
   if (store_.count_unfinished(rec.owner) >= cfg_.max_queued_per_user)
@@ -426,7 +451,8 @@ void HttpApi::submit(Ctx& c) {
   send_json(c.res, 201, run_json(rec));
 }
 
-RunRecord HttpApi::prepare_run(const json& doc, const Caller& caller, const std::string& pending_sample) {
+RunRecord HttpApi::prepare_run(const json& doc, const Caller& caller, const std::string& pending_sample,
+                               json* dry_run) {
   // A path on the server's disk is not the user's to name: samples come from runs.
   if (at_pointer(doc, "/oedometer/sample/file"))
     throw HttpError(422, "the spec is not valid",
@@ -466,6 +492,9 @@ RunRecord HttpApi::prepare_run(const json& doc, const Caller& caller, const std:
   rec.name = spec.name;
   rec.spec = res.dump();
   json engine_spec = res;
+  json check_spec = res;  // what the engine's check at submit reads (a sample by its file)
+  json sample_summary;  // the sample run's, for the checks and the estimate
+  std::string sample_file, sample_name;  // its result.h5, and what to call it in messages
   if (spec.kind == "oedometer" && spec.oedometer.source == OedometerSpec::Source::run) {
     const std::string sid = spec.oedometer.sample_run;
     const std::string ptr = "/oedometer/sample/run";
@@ -479,15 +508,39 @@ RunRecord HttpApi::prepare_run(const json& doc, const Caller& caller, const std:
       if (s->kind != "deposition")
         throw HttpError(422, "the spec is not valid",
                         json::array({{{"pointer", ptr}, {"message", "run " + sid + " is a " + s->kind + " run, not a deposition"}}}));
-      const fs::path file = fs::path(exec_.run_dir(sid)) / "result.h5";
+      const fs::path file = fs::absolute(fs::path(exec_.run_dir(sid)) / "result.h5");
       if (s->state != "succeeded" || !fs::exists(file))
         throw HttpError(422, "the spec is not valid",
                         json::array({{{"pointer", ptr},
                                       {"message", "deposition run " + sid + " has not succeeded (state: " + s->state + ")"}}}));
+      sample_summary = parse_or_null(s->summary);
+      if (json issues = sample_run_issues(spec, sid, json::parse(s->spec), sample_summary); !issues.empty())
+        throw HttpError(422, "the spec is not valid: " + std::to_string(issues.size()) + " problem(s)", issues);
+      // The engine's check at submit reads the file; its messages name the run.
+      check_spec["oedometer"]["sample"] = {{"file", file.string()}};
+      if (spec.oedometer.accept_unsettled) check_spec["oedometer"]["sample"]["accept_unsettled"] = true;
+      sample_file = file.string();
+      sample_name = "deposition run " + sid;
     }
     // The engine reads it by id too (dem run --runs-dir): its result.h5 keeps the
     // spec as the user wrote it, with no server path in it.
     rec.sample_run = sid;
+  }
+  // The engine's own checks: what only building the scene finds (engine_check.hpp).
+  const EngineCheck check = engine_validate(engine_.path, (fs::path(cfg_.data_dir) / "tmp").string(), check_spec.dump(),
+                                            30, sample_file, sample_name);
+  if (check.ran && !check.valid)
+    throw HttpError(422, "the spec is not valid: " + std::to_string(check.errors.size()) + " problem(s)", check.errors);
+  if (!check.ran) std::cerr << "dem-server: a submitted " << spec.kind << " spec was not checked by the engine: " << check.note << "\n";
+  if (dry_run) {
+    ListQuery done;
+    done.state = "succeeded";
+    done.limit = 200;
+    *dry_run = {{"dry_run", true},
+                {"kind", spec.kind},
+                {"spec", res},
+                {"estimate", estimate_cost(spec, sample_summary, store_.list_runs(done), check.bodies)}};
+    (*dry_run)["bodies"] = (*dry_run)["estimate"]["bodies"];
   }
   rec.engine_spec = engine_spec.dump();
   const int per_run = std::max(1, cfg_.max_threads / std::max(1, cfg_.workers));
@@ -608,7 +661,7 @@ void HttpApi::cancel(Ctx& c) {
 }
 
 void HttpApi::history(Ctx& c) {
-  check_params(c.req, {"columns", "format"});
+  check_params(c.req, {"columns", "format", "units"});
   const RunRecord r = visible_run(c, c.match[1]);
   std::vector<std::string> cols = json::parse(r.history_columns).get<std::vector<std::string>>();
   const bool known = !cols.empty();
@@ -616,6 +669,11 @@ void HttpApi::history(Ctx& c) {
   std::string format = c.req.has_param("format") ? c.req.get_param_value("format") : "json";
   if (format != "json" && format != "csv")
     throw HttpError(400, "format must be json or csv (got '" + format + "')");
+  // CSV headers carry each column's unit, "axial_stress [Pa]" (schemas/quantities.json);
+  // units=none gives the bare names of older servers, for scripts that match them.
+  const std::string units = c.req.has_param("units") ? c.req.get_param_value("units") : "header";
+  if (units != "header" && units != "none")
+    throw HttpError(400, "units must be header or none (got '" + units + "')");
   std::vector<std::size_t> pick;
   std::vector<std::string> names;
   if (c.req.has_param("columns") && !c.req.get_param_value("columns").empty()) {
@@ -639,7 +697,12 @@ void HttpApi::history(Ctx& c) {
   std::string out;
   const bool all = names == cols;
   if (format == "json") {
-    out = "{\"columns\":" + json(names).dump() + ",\"rows\":[";
+    json unit_list = json::array();
+    for (const std::string& n : names) {
+      const Quantity* q = history_quantity(n);
+      unit_list.push_back(q && q->unit ? json(q->unit) : json(nullptr));
+    }
+    out = "{\"columns\":" + json(names).dump() + ",\"units\":" + unit_list.dump() + ",\"rows\":[";
     bool first = true;
     store_.for_each_history_row(r.id, [&](const std::string& data) {
       if (!first) out += ',';
@@ -659,7 +722,11 @@ void HttpApi::history(Ctx& c) {
     out += "]}";
     c.res.set_content(out, "application/json");
   } else {
-    for (std::size_t k = 0; k < names.size(); ++k) out += (k ? "," : "") + names[k];
+    for (std::size_t k = 0; k < names.size(); ++k) {
+      out += (k ? "," : "") + names[k];
+      const Quantity* q = history_quantity(names[k]);
+      if (units == "header" && q && q->unit) out += std::string(" [") + q->unit + "]";
+    }
     out += "\n";
     store_.for_each_history_row(r.id, [&](const std::string& data) {
       const auto v = split_row(data);

@@ -75,7 +75,10 @@ class HttpApi {
   // pointer), within this server's limits (422), its sample run resolved. A sample
   // run named `pending_sample` is taken as a run about to be stored with it (a
   // campaign's first stage): the new run then waits in the queue until it succeeds.
-  RunRecord prepare_run(const nlohmann::json& doc, const Caller& caller, const std::string& pending_sample = "");
+  // Checked by the engine too (`dem validate`, engine_check.hpp). `dry_run`: filled
+  // with POST /runs?dry_run=1's answer (the resolved spec, bodies, the estimate).
+  RunRecord prepare_run(const nlohmann::json& doc, const Caller& caller, const std::string& pending_sample = "",
+                        nlohmann::json* dry_run = nullptr);
   // 507 when the owner's run files are at or over --max-disk-per-user.
   void check_disk_quota(const std::string& owner);
   // Answers with a Server-Sent Events stream: takes a listener slot (503 past

@@ -14,6 +14,17 @@
 // - offset() counts the bytes of whole lines consumed; each batch carries it (with
 //   the records it holds), so that a restarted server goes on reading a file exactly
 //   where the stored rows end.
+//
+// Whatever the bytes, it never throws, crashes or lets its memory grow without
+// bound (tests/fuzz/fuzz_ingest.cpp):
+//   - a line longer than kMaxLine bytes is dropped whole (counted);
+//   - a record nesting deeper than kMaxDepth is dropped (its dumps recurse);
+//   - at most kMaxColumns history columns are kept (later new keys are dropped,
+//     counted): each stored row holds one value per column, so an unbounded
+//     column list would make every later row unboundedly long;
+//   - a member of the wrong type (a "message" that is an object, a "fraction"
+//     that is text, a "step" of 1e300) is read as absent. Before, it threw out of
+//     the executor's loop (found by fuzz_ingest: {"type":"error","message":{...}}).
 #pragma once
 
 #include <chrono>
@@ -30,6 +41,9 @@ namespace tube::server {
 
 class NdjsonIngest {
  public:
+  static constexpr std::size_t kMaxLine = 8u << 20;  // bytes
+  static constexpr std::size_t kMaxColumns = 4096;
+  static constexpr int kMaxDepth = 32;
   using Clock = std::chrono::steady_clock;
   struct Options {
     std::vector<std::string> columns;  // the history columns stored so far (a resumed run's)
@@ -64,6 +78,9 @@ class NdjsonIngest {
   std::int64_t offset() const { return offset_; }
   // History and event records taken since construction.
   std::int64_t records() const { return records_; }
+  const std::vector<std::string>& columns() const { return cols_; }
+  std::uint64_t dropped_lines() const { return dropped_lines_; }
+  std::uint64_t dropped_columns() const { return dropped_columns_; }
 
  private:
   void line(std::string_view text);
@@ -75,6 +92,8 @@ class NdjsonIngest {
   RunBatch batch_;
   std::int64_t batch_records_ = 0;  // in batch_ (for the store's count)
   std::string partial_;
+  bool skipping_ = false;  // inside a line longer than kMaxLine (its bytes are counted, not kept)
+  std::uint64_t dropped_lines_ = 0, dropped_columns_ = 0;
   std::int64_t offset_ = 0;
   std::int64_t records_ = 0;
   bool truncate_pending_;

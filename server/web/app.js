@@ -10,6 +10,7 @@ import { duration, fill, fmt, h, when } from './dom.js';
 import { campaignPage, campaignsPage } from './campaigns.js';
 import { schemaForm } from './form.js';
 import { RunPlots } from './plots.js';
+import { loadQuantities, summaryQuantity } from './quantities.js';
 
 const view = document.getElementById('view');
 const banner = document.getElementById('banner');
@@ -255,19 +256,60 @@ function newRunPage(kindArg) {
   const rawToggle = h('input', { type: 'checkbox', id: 'raw-toggle' });
   const problems = h('div', { class: 'problems', id: 'form-problems', role: 'alert' });
   const submit = h('button', { type: 'submit', id: 'submit-run', class: 'primary' }, 'Submit run');
+  // What the run will cost, before it is submitted: POST /runs?dry_run=1 on every
+  // change (debounced), from this server's measured speed.
+  const costBox = h('div', { class: 'cost', id: 'cost-estimate', 'aria-live': 'polite' }, h('span', { class: 'muted' }, 'Estimating the cost…'));
   const preview = h('code', { class: 'preview', id: 'spec-preview' });
   const formEl = h('form', { id: 'run-form', novalidate: true },
     h('div', { class: 'toolbar' }, h('h1', {}, 'New run'), h('label', { for: 'kind' }, 'kind '), kindSel,
       h('label', { class: 'raw-label' }, rawToggle, ' edit as JSON')),
     h('p', { class: 'muted' }, 'Empty fields take the default shown in grey (SI units). Only what you fill in is sent: ', preview),
-    problems, formBox, raw, h('div', { class: 'submit-row' }, submit));
+    problems, formBox, raw, h('div', { class: 'submit-row' }, costBox, submit));
   fill(view, formEl);
   let form = null;
+  let costTimer = null;
+  let costSeq = 0;
+  const currentBody = () => (raw.hidden ? form.value() : raw.value);
+  async function estimateCost() {
+    if (!form) return;
+    const seq = ++costSeq;
+    let body = currentBody();
+    if (typeof body === 'string') {
+      try { body = JSON.parse(body || '{}'); } catch { fill(costBox, h('span', { class: 'muted' }, 'No estimate: the spec is not JSON.')); return; }
+    }
+    try {
+      const res = await request('/runs?dry_run=1', { method: 'POST', body });
+      const out = await res.json();
+      if (seq !== costSeq) return;
+      const e = out.estimate;
+      const wall = e.wall_time_s;
+      costBox.dataset.wallSeconds = String(wall);
+      costBox.dataset.bodies = String(out.bodies);
+      const long = wall > 600;
+      fill(costBox,
+        h('span', { class: long ? 'cost-value long' : 'cost-value' }, `about ${duration(Math.max(1, wall))}`),
+        ` on this server · ${out.bodies} bodies · ${fmt(e.simulated_time_s, 3)} s simulated`,
+        h('div', { class: 'muted small', title: e.note }, e.phases.map((p) => `${p.phase}: ${p.basis}`).join('; ')));
+      submit.textContent = long ? `Submit run (about ${duration(wall)})` : 'Submit run';
+    } catch (err) {
+      if (seq !== costSeq) return;
+      delete costBox.dataset.wallSeconds;
+      submit.textContent = 'Submit run';
+      const n = err instanceof ApiError ? (err.problem.errors || []).length : 0;
+      fill(costBox, h('span', { class: 'muted' }, n ? `No estimate: the spec has ${n} problem(s) (Submit shows them).` : `No estimate: ${problemText(err)}`));
+    }
+  }
+  const scheduleCost = () => {
+    clearTimeout(costTimer);
+    costTimer = setTimeout(estimateCost, 500);
+  };
   const updatePreview = () => {
     if (form && raw.hidden) preview.textContent = JSON.stringify(form.value());
+    scheduleCost();
   };
   formBox.addEventListener('input', updatePreview);
   formBox.addEventListener('change', updatePreview);
+  raw.addEventListener('input', scheduleCost);
   (async () => {
     try {
       const schema = await getJson(`/schemas/${kind}`);
@@ -354,21 +396,48 @@ function newRunPage(kindArg) {
       submit.disabled = false;
     }
   });
-  return { dispose() {} };
+  return { dispose() { clearTimeout(costTimer); costSeq++; } };
 }
 
 // ---- one run ---------------------------------------------------------------------
 
-function summaryTable(summary) {
+// The summary with its units (schemas/quantities.json): what the run measured
+// first, then what was run, and the internals (time step, neighbour lists, speed)
+// folded away; each group in the contract's order (a field the contract does not
+// know goes last among the results). A nested summary (an oedometer's inline
+// deposition) is one table of its own, results first.
+function summaryTable(summary, q) {
   if (!summary || typeof summary !== 'object') return h('p', { class: 'muted' }, 'No summary yet (written when the run ends).');
+  const order = new Map(Object.keys(q?.summary || {}).map((k, i) => [k, i]));
+  const rank = (k) => (order.has(k) ? order.get(k) : 1e9);
+  const sorted = (entries) => entries.sort(([a], [b]) => rank(a) - rank(b) || a.localeCompare(b));
   const value = (v) => {
-    if (Array.isArray(v)) return v.length <= 24 ? `[${v.map((x) => fmt(x, 6)).join(', ')}]` : `[${v.length} values]`;
-    if (v && typeof v === 'object') return kv(v, 'kv nested'); // e.g. the inline deposition of an oedometer
+    if (v === null) return h('span', { class: 'muted' }, 'n/a');
+    if (Array.isArray(v)) return v.length <= 24 ? `[${v.map((x) => (Array.isArray(x) ? `[${x.map((y) => fmt(y, 6)).join(', ')}]` : fmt(x, 6))).join(', ')}]` : `[${v.length} values]`;
+    if (v && typeof v === 'object') {
+      // wall_forces: {wall: [fx, fy, fz]}; an inline deposition's summary: a table.
+      if (Object.values(v).every((x) => Array.isArray(x))) return Object.entries(v).map(([k, x]) => `${k}: ${value(x)}`).join('; ');
+      return table(sorted(Object.entries(v)).sort(([a], [b]) => groupRank(a) - groupRank(b)), 'kv nested');
+    }
+    if (typeof v === 'boolean') return v ? 'yes' : 'no';
     return fmt(v, 6);
   };
-  const kv = (o, cls, id) => h('table', { class: cls, id }, h('tbody', {},
-    ...Object.entries(o).map(([k, v]) => h('tr', {}, h('th', {}, k), h('td', {}, value(v))))));
-  return kv(summary, 'kv', 'summary');
+  const groupOf = (k) => summaryQuantity(q, k)?.group || 'result';
+  const groupRank = (k) => ({ result: 0, run: 1, internal: 2 })[groupOf(k)];
+  const row = ([k, v]) => {
+    const e = summaryQuantity(q, k);
+    return h('tr', { 'data-key': k, title: e?.description || '' },
+      h('th', {}, k), h('td', { class: 'value' }, value(v)), h('td', { class: 'unit' }, e?.unit || ''));
+  };
+  function table(entries, cls, id) {
+    return h('table', { class: cls, id }, h('tbody', {}, ...entries.map(row)));
+  }
+  const groups = { result: [], run: [], internal: [] };
+  for (const entry of Object.entries(summary)) groups[groupOf(entry[0])].push(entry);
+  return h('div', { class: 'summary-groups' },
+    table(sorted(groups.result), 'kv', 'summary'),
+    groups.run.length ? h('details', { class: 'summary-run', open: '' }, h('summary', {}, 'What was run'), table(sorted(groups.run), 'kv', 'summary-run')) : null,
+    groups.internal.length ? h('details', { class: 'summary-internal' }, h('summary', {}, `Internals (${groups.internal.length}: time step, neighbour lists, speed)`), table(sorted(groups.internal), 'kv', 'summary-internal')) : null);
 }
 
 function runPage(id) {
@@ -382,13 +451,14 @@ function runPage(id) {
   const logBox = h('pre', { class: 'log', id: 'log-tail' });
   const specBox = h('pre', { class: 'spec', id: 'spec' });
   const snapBox = h('div', { class: 'snapshots' });
+  // Results first: the summary (with units) and the plots; the log and the spec after.
   fill(view, 
     h('section', { class: 'run', 'data-id': id }, head, links,
-      h('div', { class: 'columns' },
-        h('div', {}, h('h2', {}, 'Summary'), summaryBox, snapBox),
-        h('div', {}, h('h2', {}, 'Log ', h('span', { class: 'muted small' }, '(last 40 lines)')), logBox)),
+      h('h2', {}, 'Results'), summaryBox, snapBox,
       h('h2', {}, 'History'), plotBox,
+      h('details', { class: 'log-box', open: '' }, h('summary', {}, 'Log ', h('span', { class: 'muted small' }, '(last 40 lines)')), logBox),
       h('details', { class: 'spec-box' }, h('summary', {}, 'Spec (with every default applied)'), specBox)));
+  let quantities = null;
 
   function renderHead() {
     const actions = [];
@@ -433,7 +503,7 @@ function runPage(id) {
       run.state === 'succeeded' ? h('a', { class: 'button primary', href: `#/runs/${id}/3d`, id: 'open-3d' }, '3-D view') : null,
       run.sample_run ? h('a', { href: `#/runs/${run.sample_run}` }, 'its sample') : null,
       run.campaign ? h('a', { href: `#/campaigns/${run.campaign.id}`, id: 'its-campaign' }, 'its campaign') : null);
-    fill(summaryBox, summaryTable(run.summary));
+    fill(summaryBox, summaryTable(run.summary, quantities));
     specBox.textContent = JSON.stringify(run.spec, null, 2);
   }
 
@@ -452,7 +522,7 @@ function runPage(id) {
         const want = plots.columns().filter((c) => have.includes(c));
         const p = want.length ? `?columns=${want.join(',')}` : '';
         const hist = await getJson(`/runs/${id}/history${p}`, { signal: abort.signal });
-        plots.update(hist);
+        plots.update(hist, run);
         plotBox.dataset.rows = String(hist.rows.length);
       } while (historyAgain && !abort.signal.aborted);
     } catch (e) {
@@ -502,12 +572,13 @@ function runPage(id) {
   }
   (async () => {
     try {
+      quantities = await loadQuantities();
       await refreshRun();
     } catch (e) {
       fill(head, h('h1', {}, id), h('p', { class: 'error' }, problemText(e)));
       return;
     }
-    plots = new RunPlots(plotBox, run);
+    plots = new RunPlots(plotBox, run, quantities);
     await Promise.all([refreshHistory(), refreshLog(), refreshSnapshots()]);
     if (FINAL.has(run.state)) return;
     stream(`/runs/${id}/events`, (event, data) => {

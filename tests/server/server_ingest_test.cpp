@@ -245,3 +245,76 @@ TEST(server_ingest, ErrorRecordsAndLinesThatAreNotRecords) {
   EXPECT_EQ(*in->error_message(), "overlap deeper than 1 x the rounding radius (at {\"step\":12})");
   EXPECT_FALSE(in->summary());
 }
+
+namespace {
+
+// What fuzz_ingest found (issue 17) and what the bounds are for: the ingest never
+// throws, crashes or grows without bound. Its batches, as committed, in memory.
+struct Batches {
+  std::vector<RunBatch> committed;
+  std::vector<std::pair<std::string, std::string>> published;
+  NdjsonIngest ingest{NdjsonIngest::Options{}, [this](const RunBatch& b) { committed.push_back(b); },
+                      [this](const std::string& e, const std::string& d) { published.emplace_back(e, d); }};
+};
+
+}  // namespace
+
+TEST(server_ingest, RecordsOfARunLandInTheBatch) {
+  Batches f;
+  f.ingest.feed("{\"type\":\"progress\",\"fraction\":0.5,\"step\":10,\"constants\":{\"E0\":1.168}}\n"
+                "{\"type\":\"history\",\"step\":10,\"time\":1e-6,\"kinetic_energy\":2}\n"
+                "{\"type\":\"history\",\"step\":20,\"ti");  // a line cut between two reads
+  f.ingest.feed("me\":2e-6,\"kinetic_energy\":1,\"plate_force\":3}\n{\"type\":\"checkpoint\",\"step\":20}\n");
+  ASSERT_EQ(f.committed.size(), 1u);  // the checkpoint commits what came before it
+  const RunBatch& b = f.committed[0];
+  ASSERT_EQ(b.history.size(), 2u);
+  EXPECT_EQ(b.history[0].second, "[10,1e-06,2]");
+  EXPECT_EQ(b.history[1].second, "[20,2e-06,1,3]");
+  EXPECT_EQ(*b.history_columns, R"(["step","time","kinetic_energy","plate_force"])");
+  EXPECT_EQ(*b.progress, 0.5);
+  ASSERT_EQ(f.published.size(), 1u);
+  EXPECT_NE(f.published[0].second.find("\"constants\":{\"E0\":1.168}"), std::string::npos);
+  f.ingest.feed("{\"type\":\"summary\",\"peak_force\":1}\n{\"type\":\"error\",\"message\":\"boom\",\"where\":{\"step\":3}}\n");
+  EXPECT_EQ(*f.ingest.summary(), "{\"peak_force\":1}");
+  EXPECT_EQ(*f.ingest.error_message(), "boom (at {\"step\":3})");
+}
+
+// fuzz_ingest's crash (tests/fuzz/corpus/ingest/regression-error-message-object) and
+// its kin: members of the wrong type are read as absent.
+TEST(server_ingest, MembersOfTheWrongTypeDoNotThrow) {
+  Batches f;
+  EXPECT_NO_THROW(f.ingest.feed("{\"type\":\"error\",\"message\":{\"step\":12,\"time\":1.2e-6}}\n"));
+  EXPECT_EQ(*f.ingest.error_message(), "the engine reported an error");
+  EXPECT_NO_THROW(f.ingest.feed("{\"type\":\"progress\",\"fraction\":\"half\"}\n"));
+  EXPECT_NO_THROW(f.ingest.feed("{\"type\":\"history\",\"step\":1e300,\"time\":\"x\"}\n"));
+  EXPECT_NO_THROW(f.ingest.feed("{\"type\":\"event\",\"step\":-1.5}\n{\"type\":7}\n[1,2]\nnot json\n\n"));
+  f.ingest.flush();
+  ASSERT_EQ(f.committed.size(), 1u);
+  EXPECT_EQ(*f.committed[0].progress, 0.0);
+  ASSERT_EQ(f.committed[0].history.size(), 1u);
+  EXPECT_EQ(f.committed[0].history[0].first, 0);
+  EXPECT_EQ(f.committed[0].history[0].second, "[1e+300,null]");
+}
+
+TEST(server_ingest, ItsMemoryIsBounded) {
+  Batches f;
+  // A line over kMaxLine is dropped whole; the next one is read; its bytes still
+  // count in the offset a followed file is read on from.
+  const std::string long_line = std::string(NdjsonIngest::kMaxLine + 10, 'x');
+  const std::string rest = "yz\n{\"type\":\"summary\",\"ok\":true}\n";
+  f.ingest.feed(long_line);
+  f.ingest.feed(rest);
+  EXPECT_EQ(f.ingest.dropped_lines(), 1u);
+  EXPECT_EQ(*f.ingest.summary(), "{\"ok\":true}");
+  EXPECT_EQ(f.ingest.offset(), static_cast<std::int64_t>(long_line.size() + rest.size()));
+  // Nesting past kMaxDepth: the record is dropped (its dumps would recurse).
+  const std::string deep = "{\"type\":\"summary\",\"x\":" + std::string(100000, '[') + std::string(100000, ']') + "}\n";
+  EXPECT_NO_THROW(f.ingest.feed(deep));
+  EXPECT_EQ(*f.ingest.summary(), "{\"ok\":true}");
+  // At most kMaxColumns columns: every later row would carry them all.
+  std::string wide = "{\"type\":\"history\",\"step\":1";
+  for (std::size_t k = 0; k < NdjsonIngest::kMaxColumns + 100; ++k) wide += ",\"c" + std::to_string(k) + "\":1";
+  f.ingest.feed(wide + "}\n");
+  EXPECT_EQ(f.ingest.columns().size(), NdjsonIngest::kMaxColumns);
+  EXPECT_EQ(f.ingest.dropped_columns(), 101u);  // c4095 .. c4195 (step is a column too)
+}

@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "config.hpp"
+#include "embedded.hpp"
 #include "executor.hpp"
 #include "ids.hpp"
 #include "server_util.hpp"
@@ -54,6 +55,35 @@ TEST(server_store, MigrationsRunOnceAndAreCounted) {
     s.step();
     EXPECT_EQ(s.text(0), "wal");
   }
+}
+
+// A data folder of a dem-server before launchers and campaigns (schema version 1):
+// its runs are kept and work on through 002_launchers and 003_campaigns.
+TEST(server_store, AVersionOneDatabaseIsBroughtForward) {
+  TempDir dir;
+  const std::string db = (dir.path() / "server.db").string();
+  {
+    Db raw(db);
+    raw.exec(embedded_migrations().at(0).second);
+    raw.exec("PRAGMA user_version = 1");
+    raw.exec("INSERT INTO runs (id, seq, owner, kind, state, spec, engine_spec, threads, created_at, attempts, summary) "
+             "VALUES ('" + std::string(32, 'a') + "', 1, 'ann', 'radial', 'succeeded', '{}', '{}', 1, 'T', 1, '{\"x\":1}'), "
+             "('" + std::string(32, 'b') + "', 2, 'ann', 'radial', 'queued', '{}', '{}', 1, 'T', 0, NULL)");
+  }
+  Store s(db);
+  EXPECT_EQ(s.schema_version(), Store::latest_schema_version());
+  EXPECT_GE(Store::latest_schema_version(), 3);
+  const auto done = s.get_run(std::string(32, 'a'));
+  ASSERT_TRUE(done);
+  EXPECT_EQ(done->state, "succeeded");
+  EXPECT_EQ(*done->summary, "{\"x\":1}");
+  EXPECT_EQ(done->launcher, "local");  // it ran as a child of the server
+  EXPECT_FALSE(done->slurm_job_id);
+  EXPECT_FALSE(done->campaign);
+  const auto next = s.claim_next_queued(now_rfc3339());
+  ASSERT_TRUE(next);
+  EXPECT_EQ(next->id, std::string(32, 'b'));
+  EXPECT_FALSE(next->launcher);
 }
 
 TEST(server_store, RefusesADatabaseFromANewerServer) {
