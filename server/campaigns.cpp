@@ -230,9 +230,17 @@ Plan parse_request(const json& doc, std::size_t max_members) {
       else if (!p.base_kind.empty() && p.base_kind != "deposition")
         errors.push_back(error("/base/kind", "must be \"deposition\" with then: each oedometer of the second stage "
                                              "compresses the sample its first-stage member deposited"));
-      if (p.then.contains("oedometer") && p.then["oedometer"].is_object() && p.then["oedometer"].contains("sample"))
-        errors.push_back(error("/then/oedometer/sample",
-                               "set by the campaign: each second-stage member's sample is its first-stage member"));
+      // The sample is set by the campaign; only whether an unsettled one is accepted
+      // (a deposition stopped at its max_time, at_rest: false) is the user's to say.
+      if (p.then.contains("oedometer") && p.then["oedometer"].is_object() && p.then["oedometer"].contains("sample")) {
+        const json& s = p.then["oedometer"]["sample"];
+        bool others = !s.is_object();
+        for (auto it = s.is_object() ? s.begin() : s.end(); it != s.end(); ++it) others = others || it.key() != "accept_unsettled";
+        if (others)
+          errors.push_back(error("/then/oedometer/sample",
+                                 "set by the campaign: each second-stage member's sample is its first-stage member "
+                                 "(only accept_unsettled may be given)"));
+      }
     }
   }
   // Seeds: N (1..N) or a list of distinct seeds.
@@ -802,7 +810,12 @@ void Service::submit(const std::string& body, const std::string& content_type, c
       json child = plan.then;
       // A placeholder id when the parent is invalid: the child's own errors still show.
       const std::string parent_id = parent ? parent->id : new_run_id();
-      child["oedometer"]["sample"] = {{"run", parent_id}};
+      json sample = {{"run", parent_id}};
+      if (plan.then.contains("oedometer") && plan.then["oedometer"].is_object() &&
+          plan.then["oedometer"].contains("sample") && plan.then["oedometer"]["sample"].is_object() &&
+          plan.then["oedometer"]["sample"].contains("accept_unsettled"))
+        sample["accept_unsettled"] = plan.then["oedometer"]["sample"]["accept_unsettled"];
+      child["oedometer"]["sample"] = sample;
       if (seed) child["seed"] = *seed;
       const std::string then_prefix = name_of(plan.then).empty() ? prefix : name_of(plan.then);
       child["name"] = then_prefix + (label.empty() ? "" : " [" + label + "]");

@@ -77,7 +77,7 @@ const char* server_usage() {
          "  dem-server token add NAME [--admin] --data DIR     prints a new API token\n"
          "  dem-server token list --data DIR\n"
          "  dem-server token remove NAME --data DIR\n"
-         "  dem-server prune --data DIR --older-than DAYS [--dry-run]\n"
+         "  dem-server prune --data DIR [--run-dir DIR] --older-than DAYS [--dry-run]\n"
          "                                   deletes finished runs older than DAYS (the server stopped)\n"
          "  dem-server backup --data DIR OUT  a consistent copy of DIR (database and run files) into\n"
          "                                   the new folder OUT, while the server runs\n"

@@ -507,6 +507,12 @@ void Executor::poll_states() {
     const AttemptState& st = states[k];
     try {
       if (st.phase == AttemptState::Phase::ended) {
+        if (!a.ran && st.exit_status) {
+          // It ran and ended between two polls (a short job): it did start.
+          store_.mark_running(a.rec.id, now_rfc3339());
+          std::lock_guard lock(m_);
+          a.ran = true;
+        }
         finish_attempt(a, st);
         erase(ids[k]);
       } else if (st.phase == AttemptState::Phase::running && a.phase != AttemptState::Phase::running) {

@@ -65,27 +65,32 @@ std::string cutoff_text(double days) {
 
 int usage(const std::string& why) {
   std::cerr << "dem-server prune: " << why
-            << "\nusage: dem-server prune --data DIR --older-than DAYS [--dry-run]\n"
+            << "\nusage: dem-server prune --data DIR [--run-dir DIR] --older-than DAYS [--dry-run]\n"
                "  deletes the finished runs (succeeded, failed, canceled) that finished more than DAYS\n"
                "  days ago (a decimal number), with their history and files; --dry-run lists them only.\n"
-               "  The server must be stopped (its runs resume from their checkpoints at the next start).\n";
+               "  The server must be stopped (its runs resume from their checkpoints at the next start).\n"
+               "  --run-dir: the server's --run-dir, when it has one (default DATA/runs).\n";
   return 2;
 }
 
 }  // namespace
 
 int prune_command(const std::vector<std::string>& args) {
-  std::string data;
+  std::string data, run_dir;
   double days = -1;
   bool dry = false;
   for (std::size_t k = 0; k < args.size(); ++k) {
     const std::string& a = args[k];
     if (a == "--dry-run") {
       dry = true;
-    } else if ((a == "--data" || a == "--older-than") && k + 1 < args.size()) {
+    } else if ((a == "--data" || a == "--run-dir" || a == "--older-than") && k + 1 < args.size()) {
       const std::string& v = args[++k];
       if (a == "--data") {
         data = v;
+        continue;
+      }
+      if (a == "--run-dir") {
+        run_dir = v;
         continue;
       }
       std::size_t used = 0;
@@ -109,7 +114,7 @@ int prune_command(const std::vector<std::string>& args) {
   try {
     const DataLock lock(data, dry ? "prune --dry-run" : "prune");
     Store store((fs::path(data) / "server.db").string());
-    const fs::path runs_dir = fs::path(data) / "runs";
+    const fs::path runs_dir = run_dir.empty() ? fs::path(data) / "runs" : fs::path(run_dir);
     const std::string cutoff = cutoff_text(days);
     ListQuery everything;
     everything.limit = INT_MAX - 1;

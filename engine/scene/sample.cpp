@@ -517,7 +517,7 @@ LoadedSample load_sample(const RunSpec& spec, const std::string& path, World& w)
   if (const auto sum = file->summary();
       sum && sum->contains("at_rest") && sum->at("at_rest") == false && !spec.oedometer.accept_unsettled) {
     throw SpecError(std::vector<SpecIssue>{
-        {at, "'" + path + "' is a deposition that stopped at its max_time without coming to rest "
+        {at, name + " is a deposition that stopped at its max_time without coming to rest "
              "(at_rest: false): its packing is not settled; deposit again with a longer "
              "deposition.max_time, or give \"accept_unsettled\": true in /oedometer/sample to "
              "compress it anyway"}});

@@ -38,7 +38,7 @@ while state=$(curl -sS --max-time 5 "${auth[@]}" "$server/runs/$id" | jq -r .sta
 done
 curl -sS --max-time 30 "${auth[@]}" "$server/runs/$id/history?format=csv&columns=step,plate_displacement,plate_force" \
   >"$work/radial.csv" || fail "history over https"
-[[ "$(head -1 "$work/radial.csv")" == "step,plate_displacement,plate_force" ]] || fail "CSV header: $(head -1 "$work/radial.csv")"
+[[ "$(head -1 "$work/radial.csv")" == "step [-],plate_displacement [m],plate_force [N]" ]] || fail "CSV header: $(head -1 "$work/radial.csv")"
 curl -sS --max-time 30 "${auth[@]}" -o "$work/radial.h5" "$server/runs/$id/result.h5" || fail "result.h5 over https"
 [[ "$(head -c 4 "$work/radial.h5" | od -An -c | tr -d ' ')" == "211HDF" ]] || fail "result.h5 is not HDF5"
 http GET "/runs/$id/log" "${auth[@]}"

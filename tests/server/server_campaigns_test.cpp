@@ -25,10 +25,12 @@ json tiny_deposition() {
   return d;
 }
 
+// The tiny depositions stop at their max_time before they come to rest: their
+// oedometers accept that (the campaign keeps accept_unsettled in each member's sample).
 json then_oedometer() {
   return {{"kind", "oedometer"},
           {"threads", 1},
-          {"oedometer", {{"plate_velocity", 0.5}, {"max_strain", 0.05}}},
+          {"oedometer", {{"plate_velocity", 0.5}, {"max_strain", 0.05}, {"sample", {{"accept_unsettled", true}}}}},
           {"output", {{"history_every", 2e-4}}}};
 }
 

@@ -208,14 +208,17 @@ std::size_t rows_stored(httplib::Client& c, const std::string& id) {
   return h.is_object() ? h["rows"].size() : 0;
 }
 
-// The pid of the `dem run` process working on this run folder (the node is this machine).
+// The pid of the `dem run` process working on this run folder (the node is this
+// machine): the engine runs in its run folder (sbatch --chdir), with relative paths.
 pid_t engine_pid(const fs::path& run_dir) {
+  std::error_code ec;
+  const fs::path want = fs::canonical(run_dir, ec);
   for (const auto& e : fs::directory_iterator("/proc")) {
     const std::string name = e.path().filename();
     if (name.find_first_not_of("0123456789") != std::string::npos) continue;
     const std::string cmd = read_text(e.path() / "cmdline");
-    if (cmd.find(bin("dem").string() + std::string("\0run\0", 5)) == 0 &&
-        cmd.find((run_dir / "spec.json").string()) != std::string::npos)
+    if (cmd.find(bin("dem").string() + std::string("\0run\0", 5)) == 0 && fs::read_symlink(e.path() / "cwd", ec) == want &&
+        !ec)
       return static_cast<pid_t>(std::stol(name));
   }
   return -1;
