@@ -284,7 +284,11 @@ void Executor::loop() {
     wait_for_output(active_.empty() ? 2000 : ending ? 20 : 200);
     for (auto& [id, a] : active_) {
       try {
+        const std::int64_t before = a->file_pos;
         read_output(*a, std::size_t(1) << 20);
+        // A job whose output grows has started, whatever the last poll said: its
+        // rows must not be stored while the run still says queued.
+        if (a->file_pos > before && a->phase != AttemptState::Phase::running) mark_started(*a);
         a->ingest->tick();
       } catch (const std::exception& e) {
         std::cerr << "dem-server: run " << id << ": cannot store its output: " << e.what() << "\n";
@@ -516,18 +520,22 @@ void Executor::poll_states() {
         finish_attempt(a, st);
         erase(ids[k]);
       } else if (st.phase == AttemptState::Phase::running && a.phase != AttemptState::Phase::running) {
-        store_.mark_running(a.rec.id, now_rfc3339());
-        {
-          std::lock_guard lock(m_);
-          a.phase = AttemptState::Phase::running;
-          a.ran = true;
-        }
-        publish_state(a.rec.id, "running");
+        mark_started(a);
       }
     } catch (const std::exception& e) {
       std::cerr << "dem-server: run " << ids[k] << ": " << e.what() << "\n";
     }
   }
+}
+
+void Executor::mark_started(Active& a) {
+  store_.mark_running(a.rec.id, now_rfc3339());
+  {
+    std::lock_guard lock(m_);
+    a.phase = AttemptState::Phase::running;
+    a.ran = true;
+  }
+  publish_state(a.rec.id, "running");
 }
 
 void Executor::escalate(Active& a, bool stopping) {

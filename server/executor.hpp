@@ -102,6 +102,7 @@ class Executor {
   void wait_for_output(int timeout_ms);
   void read_output(Active& a, std::size_t max_bytes);
   void poll_states();
+  void mark_started(Active& a);  // the attempt runs: the store, the phase, the event
   void escalate(Active& a, bool stopping);
   void finish_attempt(Active& a, const AttemptState& st);
   void erase(const std::string& id);
