@@ -407,8 +407,8 @@ struct WorldCheckpoint {
     ar.tag("features");
     ar.io(w.wv_);
     // World's private element types, written here field by field.
-    static_assert(sizeof(World::EdgeWorld) == 6 * sizeof(double) &&
-                  sizeof(World::FaceWorld) == 4 * sizeof(double));
+    static_assert(sizeof(EdgeWorld) == 6 * sizeof(double) &&
+                  sizeof(FaceWorld) == 4 * sizeof(double));
     ar.size(w.ew_);
     for (auto& e : w.ew_) ar.io(e.a0), ar.io(e.d);
     ar.size(w.fw_);

@@ -53,26 +53,6 @@ std::vector<T> collect_in_order(int n, int parallel_min, F body) {
   return out;
 }
 
-// Whether an edge pair must be listed: its segments are within `cut2` (squared)
-// and, for clearly non-parallel edges, the closest points of the two lines are
-// inside the segments or close enough to get there. Moving either line by up to
-// `margin` moves its closest-point parameter by about margin / (|d| sin angle);
-// the pair is kept unless a parameter is further outside [0, 1] than 4x that.
-// Nearly parallel pairs (sin angle < 0.1) are always kept.
-inline bool edge_pair_may_touch(const Vec3& a0, const Vec3& a1, const Vec3& b0, const Vec3& b1,
-                                double cut2, double margin) {
-  if (!(segment_segment_dist2(a0, a1, b0, b1) < cut2)) return false;
-  const Vec3 da = a1 - a0, db = b1 - b0, r = b0 - a0;
-  const Vec3 c = da.cross(db);
-  const double cc = c.squaredNorm(), aa = da.squaredNorm(), bb = db.squaredNorm();
-  if (cc < 0.01 * aa * bb) return true;
-  const double s = r.cross(db).dot(c) / cc, t = r.cross(da).dot(c) / cc;
-  const double sin_angle = std::sqrt(cc / (aa * bb));
-  const double ms = 4 * margin / (std::sqrt(aa) * sin_angle);
-  const double mt = 4 * margin / (std::sqrt(bb) * sin_angle);
-  return s > -ms && s < 1 + ms && t > -mt && t < 1 + mt;
-}
-
 // The largest and second largest of the values f(0), ..., f(n - 1) (0 when fewer).
 template <class F>
 std::pair<double, double> two_largest(int n, F f) {
@@ -630,168 +610,54 @@ void World::rebuild_neighbor_list() {
       static_cast<std::int64_t>(vcon_.size() + econ_.size() + wall_contacts_.size());
 }
 
-bool World::closest_point(const VertexContact& c, Vec3* pb, double* dist2, FeatureKind* kind,
-                          int* feature, double* gap) const {
-  const Vec3& a = wv_[c.vertex];
-  const std::int32_t* f = &cand_[c.cand];
-  const double rsum = radius_[c.i] + radius_[c.j];
-  // Heights above the candidate faces' planes. The core lies below each of its
-  // face planes, so a height >= r_i + r_j separates the vertex sphere from the
-  // whole body j: no contact, and nothing else to test (the usual case for a
-  // listed contact that is not touching).
-  double h[8];
-  const int nf = c.nface;
-  for (int k = 0; k < nf; ++k) {
-    const int g = f[k];
-    const double hk = fw_[g].n.dot(a) - fw_[g].d;
-    if (hk >= rsum) {
-      if (gap) *gap = hk - rsum;  // the distance to the core is at least hk
-      return false;
-    }
-    if (k < 8) h[k] = hk;
-  }
-  // A face whose prism holds the vertex (above its plane): for a convex core its
-  // projection is the closest point of the whole core. The face found last step
-  // is tried first (temporal coherence).
-  auto try_face = [&](int k) {
-    const int g = f[k];
-    const double hk = k < 8 ? h[k] : fw_[g].n.dot(a) - fw_[g].d;
-    if (!(hk > 0)) return false;
-    if (!vertex_face_indexed(a, wv_.data(), &fidx_[fstart_[g]], fcount_[g], fw_[g].n).valid)
-      return false;
-    *pb = a - hk * fw_[g].n;
-    *dist2 = hk * hk;
-    *kind = FeatureKind::face;
-    *feature = g;
-    return true;
-  };
-  const int last = c.last_face;
-  if (last < nf && try_face(last)) return true;
-  for (int k = 0; k < nf; ++k)
-    if (k != last && try_face(k)) {
-      c.last_face = static_cast<std::uint16_t>(k);
-      return true;
-    }
-  // Otherwise the closest point lies on an edge (inside it or at an end).
-  double best = std::numeric_limits<double>::infinity();
-  f += c.nface;
-  for (int k = 0; k < c.nedge; ++k) {
-    const Vec3& b0 = ew_[f[k]].a0;
-    const Vec3& d = ew_[f[k]].d;
-    const Vec3 w = a - b0;
-    const double tn = w.dot(d), len2 = ewl2_[f[k]];
-    const double t = tn <= 0 ? 0.0 : (tn >= len2 ? 1.0 : tn / len2);
-    const Vec3 p = b0 + t * d;
-    const double d2 = (p - a).squaredNorm();
-    if (d2 < best) {
-      best = d2;
-      *pb = p;
-      if (tn > 0 && tn < len2) {
-        *kind = FeatureKind::edge;
-        *feature = f[k];
-      } else {
-        *kind = FeatureKind::vertex;
-        *feature = edge_[f[k]][tn <= 0 ? 0 : 1];
-      }
-    }
-  }
-  f += c.nedge;
-  for (int k = 0; k < c.nvert; ++k) {
-    const double d2 = (wv_[f[k]] - a).squaredNorm();
-    if (d2 < best) {
-      best = d2;
-      *pb = wv_[f[k]];
-      *kind = FeatureKind::vertex;
-      *feature = f[k];
-    }
-  }
-  *dist2 = best;
-  return best < std::numeric_limits<double>::infinity();
+CoreFeatures World::core_features() const {
+  CoreFeatures c;
+  c.vertex = wv_.data();
+  c.edge = ew_.data();
+  c.edge_len2 = ewl2_.data();
+  c.edge_vertex = edge_.data();
+  c.face = fw_.data();
+  c.face_start = fstart_.data();
+  c.face_count = fcount_.data();
+  c.face_vertex = fidx_.data();
+  c.vertex_nbr_start = vnbr_start_.data();
+  c.vertex_nbr = vnbr_.data();
+  return c;
 }
 
-bool World::vertex_pair_counted(const VertexContact& c, int vb) const {
-  // Counted once: from the body of lower index, and only when the pair is
-  // mutual, i.e. vertex a is also the point of body i's core closest to vb:
-  // (vb - a) lies in a's normal cone, (vb - a) . (a_k - a) <= 0 for every
-  // neighbour a_k of a. Otherwise vb's own contact (with a closer point of
-  // body i) carries this overlap.
-  if (c.i > c.j) return false;
-  const int a = c.vertex;
-  const Vec3 d = wv_[vb] - wv_[a];
-  const double dn = d.norm();
-  for (int k = vnbr_start_[a]; k < vnbr_start_[a + 1]; ++k) {
-    const Vec3 e = wv_[vnbr_[k]] - wv_[a];
-    if (d.dot(e) > 1e-9 * dn * e.norm()) return false;
-  }
-  return true;
+bool World::core_point(const VertexContact& c, const CoreFeatures& core, CorePoint* out) const {
+  std::uint16_t hint = c.last_face;
+  return vertex_core_point(wv_[c.vertex], radius_[c.i] + radius_[c.j], &cand_[c.cand], c.nface, c.nedge,
+                           c.nvert, core, &hint, out, nullptr);
 }
 
-bool World::evaluate_vertex(const VertexContact& c, Vec3* pb, double* dist2, FeatureKind* kind,
-                            int* feature, double* gap) const {
+bool World::evaluate_vertex(const VertexContact& c, const CoreFeatures& core, std::uint16_t* hint,
+                            CorePoint* out, double* gap) const {
   if (gap) *gap = 0;
-  if (!closest_point(c, pb, dist2, kind, feature, gap)) return false;
-  if (*kind != FeatureKind::vertex || vertex_pair_counted(c, *feature)) return true;
-  if (gap) *gap = std::sqrt(*dist2) - (radius_[c.i] + radius_[c.j]);  // < 0 when touching
+  const double rsum = radius_[c.i] + radius_[c.j];
+  if (!vertex_core_point(wv_[c.vertex], rsum, &cand_[c.cand], c.nface, c.nedge, c.nvert, core, hint,
+                         out, gap))
+    return false;
+  // A vertex-vertex pair is counted from the body of lower index, when mutual.
+  if (out->kind != FeatureKind::vertex || (c.i < c.j && vertex_pair_mutual(c.vertex, out->feature, core)))
+    return true;
+  if (gap) *gap = std::sqrt(out->dist2) - rsum;  // < 0 when touching
   return false;
 }
 
 bool World::edge_closest(const EdgeContact& c, Vec3* pa, Vec3* pb, double* dist2,
                          double* gap) const {
-  const Vec3& a0 = ew_[c.ea].a0;
-  const Vec3& b0 = ew_[c.eb].a0;
-  const Vec3& da = ew_[c.ea].d;
-  const Vec3& db = ew_[c.eb].d;
-  const Vec3 r = b0 - a0;
-  const Vec3 cr = da.cross(db);
-  const double cc = cr.squaredNorm();
-  // The distance of the two lines, |r . c| / |c|, bounds the segments' from
-  // below: far lines cannot touch (the usual case: tested first).
-  const double rsum = radius_[c.i] + radius_[c.j];
-  const double rc = r.dot(cr);
-  if (gap) *gap = 0;  // unknown unless set below
-  // When gap is asked for and the edges do not touch: a lower bound on the
-  // distance of the two segments minus rsum (m), for the contact's wake.
-  const bool parallel = !(cc > kParallelTol * ewl2_[c.ea] * ewl2_[c.eb]);
-  if (rc * rc >= rsum * rsum * cc) {
-    if (gap && cc > 0) *gap = std::abs(rc) / std::sqrt(cc) - rsum;  // the lines' distance
+  if (!edge_edge_contact(ew_[c.ea], ewl2_[c.ea], ew_[c.eb], ewl2_[c.eb], radius_[c.i] + radius_[c.j],
+                         pa, pb, dist2, gap))
     return false;
-  }
-  // Parallel edges (carried by vertex contacts), or closest points of the two
-  // lines not strictly inside both segments (interior rule of distance.hpp, on
-  // the numerators): no edge contact; the segments' distance bounds the gap.
-  const double sn = parallel ? 0 : r.cross(db).dot(cr);
-  const double tn = parallel ? 0 : r.cross(da).dot(cr);
-  if (parallel || !(sn > 0 && sn < cc) || !(tn > 0 && tn < cc)) {
-    if (gap) *gap = std::sqrt(segment_segment_dist2(a0, a0 + da, b0, b0 + db)) - rsum;
-    return false;
-  }
-  *pa = a0 + (sn / cc) * da;
-  *pb = b0 + (tn / cc) * db;
+  // Normal cones: w must point out of body i through edge ea, and -w out of
+  // body j through eb.
   const Vec3 w = *pb - *pa;
-  *dist2 = w.squaredNorm();
-  if (!(*dist2 < rsum * rsum)) {  // not touching: no need for the cones
-    if (gap) *gap = std::sqrt(*dist2) - rsum;
-    return false;
-  }
-  // Normal cones: w must point out of body i through edge ea, i.e. lie between
-  // the normals of the two faces meeting at ea (seen along the edge), and -w out
-  // of body j through eb. A relative tolerance keeps the borderline case of an
-  // edge lying on a face of the other body.
-  // Tests compare squares, so no square root is taken: x >= -tol is
-  // x >= 0 || x^2 <= tol^2.
-  const double w2 = *dist2;
-  auto in_cone = [&](const std::array<int, 2>& faces, const Vec3& e, double e2, const Vec3& dir) {
-    if (faces[0] < 0 || faces[1] < 0) return false;
-    const Vec3& n1 = fw_[faces[0]].n;
-    const Vec3& n2 = fw_[faces[1]].n;
-    const double c12 = n1.cross(n2).dot(e);
-    if (c12 * c12 <= 1e-18 * e2) return false;  // coplanar faces: a face, not an edge
-    const double sgn = c12 > 0 ? 1.0 : -1.0;
-    const double tol2 = 1e-12 * e2 * w2;  // (1e-6 |e| |dir|)^2
-    const double x1 = sgn * n1.cross(dir).dot(e), x2 = sgn * dir.cross(n2).dot(e);
-    return (x1 >= 0 || x1 * x1 <= tol2) && (x2 >= 0 || x2 * x2 <= tol2) && dir.dot(n1 + n2) > 0;
+  auto cone = [&](int e, const Vec3& dir) {
+    const std::array<int, 2>& f = eface_[e];
+    return f[0] >= 0 && f[1] >= 0 && edge_in_cone(fw_[f[0]].n, fw_[f[1]].n, ew_[e].d, ewl2_[e], dir, *dist2);
   };
-  return in_cone(eface_[c.ea], da, ewl2_[c.ea], w) && in_cone(eface_[c.eb], db, ewl2_[c.eb], -w);
+  return cone(c.ea, w) && cone(c.eb, -w);
 }
 
 template <class C>
@@ -853,6 +719,7 @@ int World::find_separating_face(int a, int b, double rsum) const {
 
 void World::compute_contact_forces() {
   const int np = static_cast<int>(pairs_.size());
+  const CoreFeatures core = core_features();
   if (!sleep_consistent()) reset_sleep();
   const bool sleep = settings_.contact_sleep;
   std::int64_t active = 0, excessive = 0, evaluated = 0;
@@ -931,12 +798,13 @@ void World::compute_contact_forces() {
         continue;
       }
       ++evaluated;
-      Vec3 pb;
-      double d2;
-      FeatureKind kind;
-      int feature;
+      CorePoint cp;
       double gap = 0;
-      const bool near = evaluate_vertex(c, &pb, &d2, &kind, &feature, &gap);
+      const bool near = evaluate_vertex(c, core, &c.last_face, &cp, &gap);
+      const Vec3& pb = cp.p;
+      const double d2 = cp.dist2;
+      const FeatureKind kind = cp.kind;
+      const int feature = cp.feature;
       if (!near || !(d2 < rsum * rsum)) {
         if (near) gap = std::sqrt(d2) - rsum;  // apart
         wake = pab + gap - slack;
@@ -1028,15 +896,13 @@ void World::compute_contact_forces() {
       std::string what;
       static const char* kKind[] = {"vertex-vertex", "vertex-edge", "vertex-face"};
       for (int k = bp.v0; k < bp.v1; ++k) {
-        Vec3 pb;
-        double d2;
-        FeatureKind kind;
-        int feature;
-        if (!evaluate_vertex(vcon_[k], &pb, &d2, &kind, &feature)) continue;
-        const double ov = rsum - std::sqrt(d2);
+        CorePoint cp;
+        std::uint16_t hint = vcon_[k].last_face;
+        if (!evaluate_vertex(vcon_[k], core, &hint, &cp)) continue;
+        const double ov = rsum - std::sqrt(cp.dist2);
         if (ov > deepest) {
           deepest = ov;
-          what = std::string(kKind[static_cast<int>(kind)]) + " contact of vertex " +
+          what = std::string(kKind[static_cast<int>(cp.kind)]) + " contact of vertex " +
                  std::to_string(vcon_[k].vertex - voff_[vcon_[k].i]) + " of body " +
                  std::to_string(vcon_[k].i);
         }
@@ -1097,13 +963,11 @@ std::vector<World::Overlap> World::initial_overlaps(double rel_tol) {
     if (ov > rel_tol * std::min(radius_[i], radius_[j]))
       out.push_back({std::min(i, j), std::max(i, j), ov});
   };
+  const CoreFeatures core = core_features();
   for (const VertexContact& c : vcon_) {
-    Vec3 pb;
-    double d2;
-    FeatureKind kind;
-    int feature;
     // As in the force loop, a pair of vertex spheres counts once.
-    if (evaluate_vertex(c, &pb, &d2, &kind, &feature)) check(c.i, c.j, d2);
+    std::uint16_t hint = c.last_face;
+    if (CorePoint cp; evaluate_vertex(c, core, &hint, &cp)) check(c.i, c.j, cp.dist2);
   }
   for (const EdgeContact& c : econ_) {
     Vec3 pa, pb;

@@ -216,13 +216,10 @@ double World::elastic_energy() const {
     if (ov > 0) e += 0.5 * settings_.kn * ov * ov;
     e += 0.5 * ft.squaredNorm() / settings_.kt;
   };
+  const CoreFeatures core = core_features();
   for (const VertexContact& c : vcon_) {
     if (!c.active) continue;
-    Vec3 pb;
-    double d2;
-    FeatureKind kind;
-    int feature;
-    if (closest_point(c, &pb, &d2, &kind, &feature)) spring(radius_[c.i] + radius_[c.j], d2, c.ft);
+    if (CorePoint cp; core_point(c, core, &cp)) spring(radius_[c.i] + radius_[c.j], cp.dist2, c.ft);
   }
   for (const EdgeContact& c : econ_) {
     if (!c.active) continue;
@@ -248,14 +245,11 @@ double World::elastic_energy() const {
 
 double World::max_overlap() const {
   double worst = 0;
+  const CoreFeatures core = core_features();
   for (const VertexContact& c : vcon_) {
     if (!c.active) continue;
-    Vec3 pb;
-    double d2;
-    FeatureKind kind;
-    int feature;
-    if (closest_point(c, &pb, &d2, &kind, &feature))
-      worst = std::max(worst, radius_[c.i] + radius_[c.j] - std::sqrt(d2));
+    if (CorePoint cp; core_point(c, core, &cp))
+      worst = std::max(worst, radius_[c.i] + radius_[c.j] - std::sqrt(cp.dist2));
   }
   for (const EdgeContact& c : econ_) {
     if (!c.active) continue;

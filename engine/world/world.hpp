@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "collision/distance.hpp"
+#include "collision/contact_kernels.hpp"
 #include "core/types.hpp"
 #include "geometry/shape.hpp"
 #include "world/settings.hpp"
@@ -36,9 +36,6 @@ namespace tube {
 //    each other's closest features), and not parallel (parallel edges are
 //    carried by the vertex contacts at the ends of their overlap).
 //
-// Closest feature kinds of a vertex contact.
-enum class FeatureKind : std::uint8_t { vertex = 0, edge = 1, face = 2 };
-
 struct VertexContact {
   std::int32_t vertex;    // global vertex index (owned by body i)
   std::int32_t i, j;
@@ -46,9 +43,9 @@ struct VertexContact {
   std::uint16_t nface, nedge, nvert;  // candidate faces, then edges, then vertices
   std::uint8_t active;    // 1 when the vertex sphere overlaps j's rounded core
   FeatureKind kind;       // closest feature of j at the last evaluation
-  // Candidate face that held the vertex last (a search hint only: the result
-  // does not depend on it, so it may be written during const evaluations).
-  mutable std::uint16_t last_face;
+  // Candidate face that held the vertex last: a search hint of
+  // vertex_core_point (the result does not depend on it), kept by the force loop.
+  std::uint16_t last_face;
   Vec3 ft;                // tangential spring force on body j, world frame (N)
 };
 
@@ -403,22 +400,25 @@ class World {
   }
   void note_problem(std::int64_t* counter, std::int64_t n, const std::string& what);
   void refresh_omega(int b);
-  // Closest point of body j's core to a vertex contact's vertex, among its
-  // candidates; returns false when there is none (the vertex is inside j).
-  // feature: the global index of the closest face, edge or vertex of j.
-  // gap (optional): set when it returns false to a lower bound on the vertex's
-  // distance from the core minus r_i + r_j (m), 0 when none is known.
-  bool closest_point(const VertexContact& c, Vec3* pb, double* dist2, FeatureKind* kind,
-                     int* feature, double* gap = nullptr) const;
-  // Whether the vertex-vertex pair (c.vertex, vb) is counted from contact c.
-  bool vertex_pair_counted(const VertexContact& c, int vb) const;
-  // closest_point, then the vertex-vertex rule: false when c carries no contact.
-  // gap (optional): as closest_point's, when it returns false.
-  bool evaluate_vertex(const VertexContact& c, Vec3* pb, double* dist2, FeatureKind* kind,
-                       int* feature, double* gap = nullptr) const;
-  // Closest points of an edge contact when the pair is valid (see EdgeContact).
-  // gap (optional): set when it returns false to a lower bound on the distance of
-  // the two segments minus r_i + r_j (m), 0 or less when they may touch.
+  // The features of every core in the world frame, for the contact kernels
+  // (collision/contact_kernels.hpp).
+  CoreFeatures core_features() const;
+  // The closest point of body j's core to a vertex contact's vertex
+  // (vertex_core_point over its candidates, without the vertex-vertex rule):
+  // false when apart.
+  bool core_point(const VertexContact& c, const CoreFeatures& core, CorePoint* out) const;
+  // A vertex contact through the kernels: vertex_core_point over its candidates
+  // (false: apart), then the vertex-vertex rule (vertex_pair_mutual, counted from
+  // the body of lower index): false when c carries no contact. hint: the
+  // contact's face hint (the force loop passes &c.last_face; others a copy).
+  // gap (optional): when false, a lower bound on the vertex's distance from the
+  // core minus r_i + r_j (m), 0 when none is known.
+  bool evaluate_vertex(const VertexContact& c, const CoreFeatures& core, std::uint16_t* hint,
+                       CorePoint* out, double* gap = nullptr) const;
+  // Closest points of an edge contact when the pair touches and is valid
+  // (edge_edge_contact, then edge_in_cone at both edges: see EdgeContact).
+  // gap (optional): when false, a lower bound on the distance of the two
+  // segments minus rsum (m), 0 or less when they may touch.
   bool edge_closest(const EdgeContact& c, Vec3* pa, Vec3* pb, double* dist2,
                     double* gap = nullptr) const;
   // Whether face g separates the rounded cores: every vertex of `body` is at
@@ -481,20 +481,11 @@ class World {
   std::vector<int> vbody_;                // owning body per vertex
   std::vector<int> vnbr_start_{0}, vnbr_; // vertex -> neighbour vertices (CSR)
   std::vector<std::array<int, 2>> edge_;  // global vertex indices per edge
-  // Edge start and vector v1 - v0 (world, m), side by side: the edge kernels read
-  // one place per edge instead of two vertices through an index.
-  struct EdgeWorld {
-    Vec3 a0, d;
-  };
-  std::vector<EdgeWorld> ew_;
+  std::vector<EdgeWorld> ew_;             // start and vector v1 - v0 (collision/contact_kernels.hpp)
   std::vector<double> ewl2_;              // squared edge lengths (m^2)
   std::vector<int> fstart_, fcount_;      // face -> range of fidx_
   std::vector<int> fidx_;                 // global vertex indices of faces
-  struct FaceWorld {
-    Vec3 n;    // outward unit normal (world)
-    double d;  // plane offset n . x (m)
-  };
-  std::vector<FaceWorld> fw_;
+  std::vector<FaceWorld> fw_;             // outward unit normal, plane offset (m)
 
   std::vector<Wall> walls_;
 
