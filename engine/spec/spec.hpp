@@ -121,8 +121,8 @@ struct DepositionSpec {
   std::optional<int> preset;        // Table 1 sample number (1..6), when one was named
   int clusters = 203;               // shells
   double mould_diameter = 0.11;     // m
-  double friction = 0.08;           // Coulomb coefficient between shells (-)
-  double wall_friction = 0.08;      // Coulomb coefficient against the mould and plates (-)
+  double friction = 0.02;           // Coulomb coefficient between shells (-), calibrated on preset 6 (schema)
+  double wall_friction = 0.02;      // Coulomb coefficient against the mould and plates (-); default: friction
   double initial_speed = 1;         // m/s, random direction per shell
   double rest_kinetic_energy = 1e-5;  // rest threshold, fraction of N m_shell g R_ext (-)
   double rest_time = 0.01;          // s the kinetic energy must stay below it
