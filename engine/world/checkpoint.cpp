@@ -50,6 +50,7 @@
 //                       the pairs in reach gives the same list
 //   path_, vwake_, ewake_, pwake_   contact sleep: cleared by load_state, so a
 //                       resumed run starts with every contact awake
+//   drift_R_            each body's rotation matrix within one step() (scratch)
 //   the thread_local edge-geometry scratch of compute_contact_forces.
 //
 // Blob layout (version kWorldStateVersion; integers little-endian, doubles as
@@ -83,7 +84,7 @@ namespace tube {
 // before this file compiles again: update the field list, then the size. The
 // sizes are those of GCC/libstdc++ on x86-64, the platform CI builds on.
 #if defined(__GLIBCXX__) && defined(__x86_64__)
-static_assert(sizeof(World) == 2560, "World changed: classify its new member in checkpoint.cpp");
+static_assert(sizeof(World) == 2584, "World changed: classify its new member in checkpoint.cpp");
 static_assert(sizeof(WorldSettings) == 160, "WorldSettings changed: update checkpoint.cpp");
 static_assert(sizeof(Wall) == 168, "Wall changed: update checkpoint.cpp");
 static_assert(sizeof(VertexContact) == 56, "VertexContact changed: update checkpoint.cpp");

@@ -189,7 +189,11 @@ Quat World::orientation(int b) const { return q_[b] * shapes_[shape_[b]].local_t
 
 void World::refresh_omega(int b) {
   if (driven_[b]) return;  // imposed
-  const Mat3 R = q_[b].toRotationMatrix();
+  refresh_omega(b, q_[b].toRotationMatrix());
+}
+
+void World::refresh_omega(int b, const Mat3& R) {
+  if (driven_[b]) return;  // imposed
   omega_[b] = R * inv_inertia_[b].asDiagonal() * (R.transpose() * L_[b]);
 }
 
@@ -328,6 +332,7 @@ void World::step() {
   const int n = body_count();
   const bool listed = !x_ref_.empty();
   if (motion_.size() != static_cast<size_t>(n)) motion_.assign(n, 0.0);
+  if (drift_R_.size() != static_cast<size_t>(n)) drift_R_.resize(n);
   // Stages 1-2 fused into one pass over the bodies (one parallel region):
   // half kick, drift, world features, motion since the last list rebuild.
   const bool grouped = !gmass_.empty();
@@ -346,10 +351,12 @@ void World::step() {
       q_[b] = rotate_world(q_[b], omega_[b], dt);
     } else {
       q_[b] = free_rotation(q_[b], L_[b], inertia_[b], dt);
-      refresh_omega(b);
     }
+    // One rotation matrix per body for omega, the features and the second kick.
+    const Mat3& R = drift_R_[b] = q_[b].toRotationMatrix();
+    refresh_omega(b, R);  // driven: imposed, left as it is
     path_[b] += step_motion(b, x0, q0);
-    update_body_features(b);
+    update_body_features(b, R);
     if (listed) motion_[b] = motion_bound(b);
   }
   if (grouped) drift_groups(dt, listed);
@@ -377,7 +384,7 @@ void World::step() {
     if (!driven_[b] && !(grouped && group_of_[b] >= 0)) {
       v_[b] += (0.5 * dt * inv_mass_[b]) * force_[b];
       L_[b] += (0.5 * dt) * torque_[b];
-      refresh_omega(b);
+      refresh_omega(b, drift_R_[b]);
     }
     const bool ok = x_[b].allFinite() && v_[b].allFinite() && L_[b].allFinite() &&
                     q_[b].coeffs().allFinite();
@@ -403,9 +410,10 @@ void World::step() {
   }
 }
 
-void World::update_body_features(int b) {
+void World::update_body_features(int b) { update_body_features(b, q_[b].toRotationMatrix()); }
+
+void World::update_body_features(int b, const Mat3& R) {
   const Shape& sh = shapes_[shape_[b]];
-  const Mat3 R = q_[b].toRotationMatrix();
   const int v0 = voff_[b];
   for (size_t k = 0; k < sh.vertices.size(); ++k) wv_[v0 + k] = x_[b] + R * sh.vertices[k];
   const int e0 = eoff_[b];

@@ -383,7 +383,10 @@ class World {
   std::vector<int> bonded_roots(bool rigid_too) const;
   // Whether bodies i and j (i < j) share an intact interface.
   bool bonded(int i, int j) const;
+  // The world features of body b from its pose; R = q_[b].toRotationMatrix()
+  // when the caller has it (the drift pass shares one per body with omega).
   void update_body_features(int b);
+  void update_body_features(int b, const Mat3& R);
   void reset_sleep();  // every contact awake, every path 0
   // Whether the sleep state belongs to the current list and bodies.
   bool sleep_consistent() const {
@@ -400,6 +403,7 @@ class World {
   }
   void note_problem(std::int64_t* counter, std::int64_t n, const std::string& what);
   void refresh_omega(int b);
+  void refresh_omega(int b, const Mat3& R);  // R = q_[b].toRotationMatrix()
   // The features of every core in the world frame, for the contact kernels
   // (collision/contact_kernels.hpp).
   CoreFeatures core_features() const;
@@ -510,6 +514,10 @@ class World {
   std::vector<Quat> q_ref_;
   std::vector<Vec3> wall_ref_;
   std::vector<double> motion_;  // per body: motion_bound at this step (m)
+  // Per free body: q_[b].toRotationMatrix() after this step's drift, computed
+  // once there and read again by the second half kick (q does not change in
+  // between). Scratch of step(): not valid outside it, not saved.
+  std::vector<Mat3> drift_R_;
   // Contact sleep (compute_contact_forces). path_[b]: the sum of body b's
   // per-step motion bounds (any point of it, translation plus rotation chord)
   // since the sleep state was last reset (m, never decreasing). A listed contact
