@@ -32,6 +32,9 @@ const char* kUsage =
     "  dem run SPEC.json --out DIR [--threads N] [--run-id ID] [--parallel-min N]\n"
     "          [--checkpoint-every SECONDS (default 600, 0 = none)] [--resume [--resume-any-engine]]\n"
     "          [--runs-dir DIR (an oedometer's sample {\"run\": ID} is DIR/ID/result.h5)]\n"
+    "  dem inspect SPEC.json --out DIR   (what carries the load of DIR/checkpoint: one NDJSON\n"
+    "          record of its active contacts, overlaps, sub-element contacts per pair, walls and\n"
+    "          bonds; reads the checkpoint, writes nothing)\n"
     "  dem validate SPEC.json\n"
     "  dem version\n"
     "SPEC.json may be '-' for standard input.\n";
@@ -83,7 +86,7 @@ int dem_main(int argc, char** argv) {
     std::cout << kUsage;
     return 0;
   }
-  if (cmd != "run" && cmd != "validate") return usage("unknown command '" + cmd + "'");
+  if (cmd != "run" && cmd != "validate" && cmd != "inspect") return usage("unknown command '" + cmd + "'");
 
   std::string spec_path, out_dir, run_id = "local", runs_dir;
   int threads = 0, parallel_min = 0;
@@ -96,7 +99,7 @@ int dem_main(int argc, char** argv) {
       (void)name;
       return &args[++k];
     };
-    if (a == "--out" && cmd == "run") {
+    if (a == "--out" && (cmd == "run" || cmd == "inspect")) {
       const std::string* v = value("--out");
       if (!v) return usage("--out needs a directory");
       out_dir = *v;
@@ -128,7 +131,7 @@ int dem_main(int argc, char** argv) {
       if (v->empty() || *end != '\0' || !(t >= 0) || !std::isfinite(t))
         return usage("--checkpoint-every must be a number of seconds >= 0 (0 = no checkpoints)");
       checkpoint_every = t;
-    } else if (a == "--runs-dir" && cmd == "run") {
+    } else if (a == "--runs-dir" && (cmd == "run" || cmd == "inspect")) {
       const std::string* v = value("--runs-dir");
       if (!v) return usage("--runs-dir needs a directory");
       runs_dir = *v;
@@ -146,7 +149,7 @@ int dem_main(int argc, char** argv) {
   }
   if (spec_path.empty()) return usage("missing SPEC.json");
   if (resume_any_engine && !resume) return usage("--resume-any-engine goes with --resume");
-  if (cmd == "run" && out_dir.empty()) return usage("missing --out DIR");
+  if ((cmd == "run" || cmd == "inspect") && out_dir.empty()) return usage("missing --out DIR");
 
   std::string text;
   if (!read_text(spec_path, &text)) {
@@ -204,8 +207,9 @@ int dem_main(int argc, char** argv) {
   opt.out_dir = out_dir;
   opt.run_id = run_id;
   opt.parallel_min = parallel_min;
-  opt.resume = resume;
+  opt.resume = resume || cmd == "inspect";
   opt.resume_any_engine = resume_any_engine;
+  opt.inspect = cmd == "inspect";
   opt.checkpoint_every_s = checkpoint_every;
   try {
     run_spec(spec, opt);

@@ -20,6 +20,7 @@
 #include "observe/surface_mesh.hpp"
 #include "observe/wall_mesh.hpp"
 #include "scene/build.hpp"
+#include "scene/contact_load.hpp"
 #include "scene/driver.hpp"
 #include "scene/radial.hpp"
 #include "scene/sample.hpp"
@@ -411,7 +412,10 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
 
   std::filesystem::create_directories(opt.out_dir);
   const std::string path = (std::filesystem::path(opt.out_dir) / "result.h5").string();
-  ResultWriter out(path);
+  // Created at the start, so an unwritable folder fails before hours of run;
+  // not by `dem inspect`, which reads the checkpoint and writes nothing there.
+  std::optional<ResultWriter> out;
+  if (!opt.inspect) out.emplace(path);
   std::vector<Snapshot> snapshots;
   std::vector<BondBreak> breaks;
 
@@ -452,9 +456,12 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
       if (!sec.count(name)) throw RunFailed("checkpoint " + ckpt_path + ": no '" + name + "' section");
     }
     if (sec["spec"] != spec_text) {
-      throw RunFailed("checkpoint " + ckpt_path + " belongs to another spec: resume with the spec the run was started with");
+      if (!opt.inspect)
+        throw RunFailed("checkpoint " + ckpt_path + " belongs to another spec: resume with the spec the run was started with");
+      log << "inspect: the checkpoint's resolved spec differs from this one (another engine's defaults?); "
+             "the world's counts and structure hash still have to match\n";
     }
-    if (sec["engine"] != engine_version()) {
+    if (sec["engine"] != engine_version() && !opt.inspect) {
       if (!opt.resume_any_engine) {
         throw RunFailed("checkpoint " + ckpt_path + " was written by engine " + sec["engine"] +
                         ", this is " + engine_version() +
@@ -466,6 +473,17 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
     w.load_state(sec["world"]);
     BlobReader drv(sec["driver"], "checkpoint " + ckpt_path + " (driver)");
     driver->load(drv);
+    if (opt.inspect) {  // what carries the load of the saved state, then stop (the
+      // loop's section, history and snapshots, is not needed and may be another engine's)
+      nlohmann::json rec = {{"type", "contact_load"}, {"step", w.step_count()}, {"time", w.time()}};
+      nlohmann::json state = nlohmann::json::object();
+      const std::vector<double> row = driver->row(w);
+      for (size_t k = 0; k < row.size(); ++k) state[driver->names()[k]] = row[k];
+      rec["state"] = state;
+      rec.update(contact_load_report(w));
+      *opt.ndjson << rec.dump() << "\n";
+      return rec;
+    }
     BlobReader loop(sec["loop"], "checkpoint " + ckpt_path + " (loop)");
     const auto ncol = loop.get<std::uint64_t>();
     if (ncol != columns.size()) throw RunFailed("checkpoint " + ckpt_path + ": history columns differ");
@@ -609,23 +627,23 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
     if (sn.walls) sn.walls->mesh_points = wall_mesh_points(walls, sn.walls->position, sn.position, reach);
     derived_s += std::chrono::duration<double>(Clock::now() - t).count();
   };
-  out.write_root(root);
-  out.write_bodies(body_table(w));
-  if (mesh) out.write_mesh(mesh_table(*mesh, w));
-  out.write_walls(wall_table(w, wall_topology));
-  out.write_history(driver->names(), columns, driver->units());
+  out->write_root(root);
+  out->write_bodies(body_table(w));
+  if (mesh) out->write_mesh(mesh_table(*mesh, w));
+  out->write_walls(wall_table(w, wall_topology));
+  out->write_history(driver->names(), columns, driver->units());
   for (size_t k = 0; k < snapshots.size(); ++k) {
     derive(snapshots[k]);
-    out.write_snapshot(static_cast<int>(k), snapshots[k]);
+    out->write_snapshot(static_cast<int>(k), snapshots[k]);
     snapshots[k].mesh.reset();  // one snapshot's mesh in memory at a time
   }
   Snapshot fin = take_snapshot(w);
   derive(fin);
-  out.write_final(fin);
-  if (!w.bonds().empty()) out.write_bonds(bonds);
-  out.write_bond_breaks(breaks);
-  out.write_summary(summary);
-  out.commit();
+  out->write_final(fin);
+  if (!w.bonds().empty()) out->write_bonds(bonds);
+  out->write_bond_breaks(breaks);
+  out->write_summary(summary);
+  out->commit();
   // After the commit: the XDMF refers to result.h5 datasets that now exist.
   const auto xdmf_t0 = Clock::now();
   write_result_xdmf(path, xdmf_path);

@@ -31,6 +31,11 @@ struct RunOptions {
   // either build (round-off differs between builds, and a granular sample
   // amplifies it), which the log says.
   bool resume_any_engine = false;
+  // inspect (`dem inspect`): load out_dir/checkpoint (as resume, accepting another
+  // engine's checkpoint and resolved spec), print one "contact_load" record of
+  // what carries the saved state's load (scene/contact_load.hpp), and return it:
+  // no step is taken and nothing in out_dir is written.
+  bool inspect = false;
 };
 
 // A run that could not finish: the physics went wrong (non-finite values,

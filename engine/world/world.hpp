@@ -86,6 +86,18 @@ struct ContactCounts {
 };
 
 // One listed vertex-wall pair.
+// One active contact at the current state, for observers of what carries a
+// load (ContactSample::Kind: the closest features; wall contacts apart).
+struct ContactSample {
+  enum class Kind : std::uint8_t { vertex_vertex, vertex_edge, vertex_face, edge_edge, wall };
+  Kind kind;
+  std::int32_t a, b;       // bodies; b = -1 - wall index for a wall contact
+  double overlap;          // of the rounded features (m)
+  double rounding;         // the smaller rounding radius of the two (m); r of the body against a wall
+  double normal_force;     // elastic normal force k_n overlap (N; the dashpot left out)
+  double tangential_force; // |tangential spring| (N)
+};
+
 struct WallContact {
   std::int32_t body;
   std::int32_t vertex;   // global vertex index
@@ -293,6 +305,9 @@ class World {
   const std::vector<VertexContact>& vertex_contacts() const { return vcon_; }
   const std::vector<EdgeContact>& edge_contacts() const { return econ_; }
   ContactCounts contact_counts() const;
+  // Every active contact's kind, overlap and elastic force, from the contact
+  // state of the last force evaluation (world/contact_samples.cpp).
+  std::vector<ContactSample> contact_samples() const;
   const std::vector<BodyPair>& body_pairs() const { return pairs_; }
   const std::vector<WallContact>& wall_contacts() const { return wall_contacts_; }
   const WorldSettings& settings() const { return settings_; }

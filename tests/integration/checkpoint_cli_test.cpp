@@ -225,5 +225,58 @@ TEST(Checkpoint, AnotherEngineBuildResumesOnlyWhenAskedTo) {
   expect_same_results(dir / "through" / "result.h5", out / "result.h5");
 }
 
+// `dem inspect` on a stopped run's checkpoint: one "contact_load" record of the
+// saved state (its history row, its active contacts by kind, the plates), exit
+// 0, and nothing in the run's folder changed or added; without a checkpoint,
+// exit 1 and a message.
+TEST(Checkpoint, InspectReportsTheSavedStateAndWritesNothing) {
+  TempDir dir;
+  const fs::path spec = write_spec(dir, "radial.json", {{"kind", "radial"}});
+  const fs::path out = dir / "stopped";
+  const fs::path ndjson = dir / "stopped.ndjson";
+  const pid_t pid = start_dem({"run", spec.string(), "--out", out.string(), "--threads", "1",
+                               "--checkpoint-every", "3600"},
+                              ndjson.string());
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (read_text(ndjson).find("\"type\":\"progress\"") == std::string::npos &&
+         std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  kill(pid, SIGTERM);  // checkpoints at once
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(fs::exists(out / "checkpoint")) << "the run ended before it could be stopped";
+  const std::string before = read_text(out / "checkpoint");
+  std::vector<fs::path> files_before;
+  for (const auto& e : fs::directory_iterator(out)) files_before.push_back(e.path());
+
+  const CliResult r = run_dem({"inspect", spec.string(), "--out", out.string()}, dir);
+  ASSERT_EQ(r.exit_code, 0) << r.describe();
+  const auto records = of_type(ndjson_records(r.out), "contact_load");
+  ASSERT_EQ(records.size(), 1u) << r.out;
+  const nlohmann::json& c = records[0];
+  EXPECT_GT(c["step"].get<long long>(), 0);
+  // The state is the run's own history row at the saved step.
+  ASSERT_TRUE(c["state"].contains("step") && c["state"].contains("time")) << c["state"].dump();
+  EXPECT_EQ(c["state"]["step"].get<double>(), c["step"].get<double>());
+  EXPECT_EQ(c["state"]["time"].get<double>(), c["time"].get<double>());
+  for (const char* kind : {"vertex_vertex", "vertex_edge", "vertex_face", "edge_edge", "wall"})
+    EXPECT_TRUE(c["by_kind"].contains(kind)) << kind;
+  // The shell sits between two plates: both carry it.
+  EXPECT_GT(c["by_kind"]["wall"]["count"].get<int>(), 0) << c.dump();
+  EXPECT_EQ(c["active_contacts"].get<int>(),
+            c["by_kind"]["vertex_vertex"]["count"].get<int>() + c["by_kind"]["vertex_edge"]["count"].get<int>() +
+                c["by_kind"]["vertex_face"]["count"].get<int>() + c["by_kind"]["edge_edge"]["count"].get<int>() +
+                c["by_kind"]["wall"]["count"].get<int>());
+  EXPECT_EQ(read_text(out / "checkpoint"), before);
+  std::vector<fs::path> files_after;
+  for (const auto& e : fs::directory_iterator(out)) files_after.push_back(e.path());
+  EXPECT_EQ(files_after.size(), files_before.size());
+  EXPECT_FALSE(fs::exists(out / "result.h5.tmp"));
+
+  const CliResult none = run_dem({"inspect", spec.string(), "--out", (dir / "nothing").string()}, dir);
+  EXPECT_EQ(none.exit_code, 1) << none.describe();
+  EXPECT_NE(none.err.find("no checkpoint"), std::string::npos) << none.describe();
+}
+
 }  // namespace
 }  // namespace tube::cli_test
