@@ -12,6 +12,8 @@ OUT_DIR/report.md and the SVG figures:
   fig8_breakage.svg          broken-cluster fraction d, with the paper's rate-2 line
   fig9_void_ratios.svg       e and e* against eps_a, beside Eq. 3.3
   fig_inertial_number.svg    I against eps_a, with the paper's 1e-4 and the 1e-3 limit
+and, where RUN_DIR/inspect/ holds `dem inspect` records of an oedometer's
+checkpoints (bench/ensemble/inspect.sh), a table of what carries the load.
 
 Means are over members (depositions of different seeds); "sd" is the sample
 standard deviation (n - 1). The paper's curves are not digitised: what is
@@ -435,9 +437,61 @@ def main(argv):
         w.append("![Fig. 8](fig8_breakage.svg)\n")
         w.append("![Fig. 9](fig9_void_ratios.svg)\n")
         w.append("![I](fig_inertial_number.svg)\n")
+    loads = inspect_rows(run_dirs)
+    if loads:
+        load_section(w, loads)
     with open(os.path.join(out, "report.md"), "w", encoding="utf-8") as f:
         f.write("\n".join(w) + "\n")
     print("wrote %s" % os.path.join(out, "report.md"))
+
+
+def inspect_rows(run_dirs):
+    """The contact_load records of RUN_DIR/inspect/NAME-STEP.json, by member and step."""
+    rows = []
+    for d in run_dirs:
+        folder = os.path.join(d, "inspect")
+        if not os.path.isdir(folder):
+            continue
+        for f in sorted(os.listdir(folder)):
+            m = re.match(r"(.+)-([0-9]+)\.json$", f)
+            rec = s6.read_json(os.path.join(folder, f)) if m else None
+            if rec and rec.get("type") == "contact_load":
+                rec["member"] = m.group(1)
+                rows.append(rec)
+    rows.sort(key=lambda r: (r["member"], r["step"]))
+    return rows
+
+
+def load_section(w, rows):
+    w.append("## 3. What carries the load (`dem inspect` on checkpoints)\n")
+    w.append("Each row is one checkpoint of a member (bench/ensemble/inspect.sh). Forces are the elastic "
+             "normal forces k_n delta of the active contacts; overlaps are over the smaller rounding "
+             "radius of the two bodies (the paper's sectors: r = 0.5 mm). \"1-contact pairs\": the share of the "
+             "body-body normal force carried by pairs touching through a single sub-element contact; "
+             "\"inside shells\": by pairs of sectors of one shell (fragments of a broken cluster). "
+             "Bonds: the compression carried by intact bonds (mode I, Eq. 2.1) beside the contacts' "
+             "total.\n")
+    w.append("| member | eps_a | e | stress (MPa) | d | intact bonds | active contacts | contacts per touching pair | 1-contact pairs | inside shells | overlap/r p50 / p99 / max | top / mould / bottom force (kN) | bond compression / contact force (kN) |")
+    w.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        st, bp, k = r["state"], r["body_pairs"], r["by_kind"]
+        rel = [k[x]["overlap_over_r"] for x in k if k[x]["overlap_over_r"]]
+        p50 = max(x["p50"] for x in rel) if rel else None
+        p99 = max(x["p99"] for x in rel) if rel else None
+        mx = max(x["max"] for x in rel) if rel else None
+        walls = r["walls"]
+        wall_kn = " / ".join(s6.fmt(walls[n]["normal_force_N"] * 1e-3, 3) if n in walls else "–"
+                             for n in ("top", "mould", "bottom"))
+        one = bp["by_contact_count"][0]["normal_force_share"] if bp["by_contact_count"] else None
+        bonds = r["bonds"]
+        w.append("| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s / %s / %s | %s | %s / %s |" % (
+            r["member"], s6.fmt(st.get("axial_strain"), 3), s6.fmt(st.get("void_ratio"), 3),
+            s6.fmt(_mpa(st.get("axial_stress")), 3), s6.fmt(st.get("clusters_broken_fraction"), 3),
+            s6.fmt(bonds["intact"]), s6.fmt(r["active_contacts"]), s6.fmt(bp["mean_contacts_per_pair"], 3),
+            s6.fmt(one, 3), s6.fmt(bp["inside_one_shell"]["normal_force_share"], 3),
+            s6.fmt(p50, 3), s6.fmt(p99, 3), s6.fmt(mx, 3), wall_kn,
+            s6.fmt(bonds["compression_N"] * 1e-3, 4), s6.fmt(r["normal_force_N"] * 1e-3, 4)))
+    w.append("")
 
 
 def _mpa(v):
