@@ -1,14 +1,12 @@
 #include "launcher.hpp"
 
-#include <fcntl.h>
 #include <signal.h>
 #include <sys/wait.h>
-#include <unistd.h>
 
-#include <cerrno>
 #include <cstring>
 #include <fstream>
 
+#include "io/atomic_file.hpp"
 #include "local_launcher.hpp"
 #include "slurm_launcher.hpp"
 
@@ -22,24 +20,13 @@ std::unique_ptr<Launcher> make_launcher(const ServerConfig& cfg) {
 }
 
 void write_file_atomic(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.string() + ".tmp";
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  // Named by the file's name only: the message may become a run's error, which
-  // users read, and the server's folders are not theirs to see.
-  if (fd < 0) throw std::runtime_error("cannot write " + tmp.filename().string() + ": " + std::strerror(errno));
-  std::size_t off = 0;
-  while (off < text.size()) {
-    const ssize_t n = ::write(fd, text.data() + off, text.size() - off);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      ::close(fd);
-      throw std::runtime_error("cannot write " + tmp.filename().string() + ": " + std::strerror(errno));
-    }
-    off += static_cast<std::size_t>(n);
+  try {
+    write_file_atomically(path.string(), text, "run file");
+  } catch (const AtomicFileError& e) {
+    // Named by the file's name only: the message may become a run's error, which
+    // users read, and the server's folders are not theirs to see.
+    throw std::runtime_error("cannot write " + path.filename().string() + ": " + e.reason());
   }
-  ::fsync(fd);
-  ::close(fd);
-  fs::rename(tmp, path);
 }
 
 std::string log_tail(const fs::path& log, std::uintmax_t from, std::size_t max_bytes) {

@@ -91,7 +91,8 @@ class Launcher {
 // Slurm launcher cannot reach its commands.
 std::unique_ptr<Launcher> make_launcher(const ServerConfig& cfg);
 
-// Run folder files. `text` to `path` atomically (a temporary name, fsync, rename).
+// Run folder files. `text` to `path` atomically (io/atomic_file.hpp); the message of
+// a failure names the file, not its folder.
 void write_file_atomic(const std::filesystem::path& path, const std::string& text);
 // The last lines of a run's log written since byte `from`: why an attempt failed,
 // in the engine's own words.

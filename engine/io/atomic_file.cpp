@@ -7,7 +7,6 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <stdexcept>
 
 namespace tube {
 
@@ -24,19 +23,41 @@ struct TmpGuard {
   }
 };
 
+// fsync of an open descriptor, then close; the reason of the first failure, or "".
+std::string sync_and_close(int fd) {
+  if (::fsync(fd) != 0) {
+    const int err = errno;
+    ::close(fd);
+    return "cannot sync the temporary file: " + errno_text(err);
+  }
+  if (::close(fd) != 0) return "cannot close the temporary file: " + errno_text(errno);
+  return "";
+}
+
+// The rename and the directory's sync: best effort, as some file systems refuse
+// fsync on a directory, and the rename has happened by then.
+void rename_and_sync_dir(const std::string& tmp, const std::string& path, const std::string& what) {
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    throw AtomicFileError(what, path, "cannot rename the temporary file over it: " + errno_text(errno));
+  }
+  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+  const int dfd = ::open(dir.empty() ? "." : dir.c_str(), O_RDONLY | O_CLOEXEC | O_DIRECTORY);
+  if (dfd >= 0) {
+    ::fsync(dfd);
+    ::close(dfd);
+  }
+}
+
 }  // namespace
 
 void write_file_atomically(const std::string& path, std::string_view bytes, const std::string& what) {
-  auto fail = [&](const std::string& why) -> void {
-    throw std::runtime_error(what + " '" + path + "': " + why);
-  };
-  if (path.empty()) throw std::runtime_error(what + ": empty path");
+  if (path.empty()) throw AtomicFileError(what, path, "empty path");
   const std::string tmp = path + ".tmp";
   TmpGuard guard{tmp};
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) {
     guard.armed = false;  // not created by us: leave it
-    fail("cannot create '" + tmp + "': " + errno_text(errno));
+    throw AtomicFileError(what, path, "cannot create the temporary file: " + errno_text(errno));
   }
   std::size_t done = 0;
   while (done < bytes.size()) {
@@ -45,28 +66,20 @@ void write_file_atomically(const std::string& path, std::string_view bytes, cons
       if (errno == EINTR) continue;
       const int err = errno;
       ::close(fd);
-      fail("cannot write '" + tmp + "': " + errno_text(err));
+      throw AtomicFileError(what, path, "cannot write the temporary file: " + errno_text(err));
     }
     done += static_cast<std::size_t>(n);
   }
-  if (::fsync(fd) != 0) {
-    const int err = errno;
-    ::close(fd);
-    fail("cannot sync '" + tmp + "': " + errno_text(err));
-  }
-  if (::close(fd) != 0) fail("cannot close '" + tmp + "': " + errno_text(errno));
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    fail("cannot rename '" + tmp + "' over it: " + errno_text(errno));
-  }
+  if (const std::string why = sync_and_close(fd); !why.empty()) throw AtomicFileError(what, path, why);
+  rename_and_sync_dir(tmp, path, what);
   guard.armed = false;
-  // The directory: best effort, as some file systems refuse fsync on one, and
-  // the rename has happened by now.
-  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
-  const int dfd = ::open(dir.empty() ? "." : dir.c_str(), O_RDONLY | O_CLOEXEC | O_DIRECTORY);
-  if (dfd >= 0) {
-    ::fsync(dfd);
-    ::close(dfd);
-  }
+}
+
+void commit_file_atomically(const std::string& tmp, const std::string& path, const std::string& what) {
+  const int fd = ::open(tmp.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw AtomicFileError(what, path, "cannot open the temporary file to sync: " + errno_text(errno));
+  if (const std::string why = sync_and_close(fd); !why.empty()) throw AtomicFileError(what, path, why);
+  rename_and_sync_dir(tmp, path, what);
 }
 
 }  // namespace tube
