@@ -1,13 +1,32 @@
 include(GoogleTest)
 
-# One GoogleTest executable per test file. A file named <module>_..._test.cpp links
+# One GoogleTest executable per test file. Tests mirror the sources: a file in
+# tests/<module>/ (geometry, io, spec, observe, ...) tests engine/<module>/, links that
+# module's library (observe is part of tube_core) and is the executable
+# <module>_<file> (tests/spec/parse_test.cpp: spec_parse_test). Elsewhere (physics/,
+# integration/, unit/, server/, client/) a file named <module>_..._test.cpp links
 # the library tube_<module> when it exists (geometry, collision, core, spec, io),
 # else tube_scene; so each module's tests build without the rest of the engine.
+# The ctest names are GoogleTest's (Suite.Test), whatever the folder.
+set(tube_test_module_libs geometry:tube_geometry collision:tube_collision observe:tube_core io:tube_io
+                          spec:tube_spec scene:tube_scene)
 file(GLOB_RECURSE test_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 foreach(src ${test_srcs})
   get_filename_component(name ${src} NAME_WE)
+  file(RELATIVE_PATH rel ${CMAKE_CURRENT_SOURCE_DIR} ${src})
+  get_filename_component(dir ${rel} DIRECTORY)
+  set(lib "")
+  foreach(pair ${tube_test_module_libs})
+    string(REPLACE ":" ";" p "${pair}")
+    list(GET p 0 m)
+    if(dir STREQUAL m)
+      list(GET p 1 lib)
+      set(name ${m}_${name})
+    endif()
+  endforeach()
   string(REGEX MATCH "^[a-z]+" module ${name})
-  if(TARGET tube_${module})
+  if(lib)
+  elseif(TARGET tube_${module})
     set(lib tube_${module})
   elseif(module STREQUAL "server" OR module STREQUAL "client")
     continue()  # the job service is not built (TUBE_SERVICE=OFF)

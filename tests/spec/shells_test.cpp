@@ -1,5 +1,5 @@
 // Bonded shells and clusters in a scene spec, and the shell geometry checks
-// (schemas/scene.schema.json, defs.schema.json `shell`, engine/spec/parse.cpp):
+// (schemas/scene.schema.json, defs.schema.json `shell`, engine/spec/):
 // the structs are filled, every bad value is reported at its exact pointer, and
 // no shell geometry the spec accepts makes make_shell_sector throw.
 #include <gtest/gtest.h>

@@ -1,7 +1,6 @@
-// result.h5 writer and reader: every group round-trips bit for bit, a file is
-// complete or absent, and every kind of bad file is a std::runtime_error naming it.
-#include "temp_dir.hpp"
-#include "io/result_file.hpp"
+// result.h5 writer and reader: every group round-trips bit for bit and a file is
+// complete or absent (bad files and bad input: result_file_errors_test.cpp).
+#include "result_test_util.hpp"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -20,138 +19,7 @@
 namespace tube {
 namespace {
 
-namespace fs = std::filesystem;
-
-// A fresh directory per test, removed afterwards.
-class ResultFileTest : public ::testing::Test {
- protected:
-  std::string file(const std::string& name) const { return tmp_.file(name); }
-
-  test::TempDir tmp_{"tube-io-test"};
-};
-
-// Doubles compared by their bits: a round trip must not even flip a NaN payload
-// or the sign of zero.
-void expect_same_bits(double a, double b) {
-  EXPECT_EQ(std::bit_cast<std::uint64_t>(a), std::bit_cast<std::uint64_t>(b)) << a << " vs " << b;
-}
-void expect_same_bits(const std::vector<double>& a, const std::vector<double>& b) {
-  ASSERT_EQ(a.size(), b.size());
-  for (std::size_t i = 0; i < a.size(); ++i) expect_same_bits(a[i], b[i]);
-}
-void expect_same_bits(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
-  ASSERT_EQ(a.size(), b.size());
-  for (std::size_t i = 0; i < a.size(); ++i)
-    for (int k = 0; k < 3; ++k) expect_same_bits(a[i][k], b[i][k]);
-}
-void expect_same_bits(const std::vector<Quat>& a, const std::vector<Quat>& b) {
-  ASSERT_EQ(a.size(), b.size());
-  for (std::size_t i = 0; i < a.size(); ++i)
-    for (int k = 0; k < 4; ++k) expect_same_bits(a[i].coeffs()[k], b[i].coeffs()[k]);
-}
-
-void expect_same(const Snapshot& a, const Snapshot& b) {
-  expect_same_bits(a.time, b.time);
-  EXPECT_EQ(a.step, b.step);
-  expect_same_bits(a.position, b.position);
-  expect_same_bits(a.orientation, b.orientation);
-  expect_same_bits(a.velocity, b.velocity);
-  expect_same_bits(a.angular_velocity, b.angular_velocity);
-  EXPECT_EQ(a.cluster, b.cluster);
-  EXPECT_EQ(a.bond_state, b.bond_state);
-  EXPECT_EQ(a.fragment, b.fragment);
-  EXPECT_EQ(a.broken, b.broken);
-  ASSERT_EQ(a.mesh.has_value(), b.mesh.has_value());
-  if (a.mesh) {
-    EXPECT_EQ(a.mesh->points, b.mesh->points);  // float32 both ways: exact
-    EXPECT_EQ(a.mesh->velocity, b.mesh->velocity);
-    EXPECT_EQ(a.mesh->fragment, b.mesh->fragment);
-    EXPECT_EQ(a.mesh->broken, b.mesh->broken);
-  }
-}
-
-// Values with awkward bits: full-precision randoms, -0, subnormals, extremes.
-std::vector<double> awkward_doubles(std::size_t n, unsigned seed) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(-1, 1);
-  std::vector<double> v(n);
-  for (double& x : v) x = u(rng) * std::pow(10.0, static_cast<int>(rng() % 40) - 20);
-  const double specials[] = {-0.0, std::numeric_limits<double>::denorm_min(),
-                             std::numeric_limits<double>::max(), 1.0 / 3.0};
-  for (std::size_t i = 0; i < std::min<std::size_t>(n, 4); ++i) v[i] = specials[i];
-  return v;
-}
-
-std::vector<Vec3> vec3s(std::size_t n, unsigned seed) {
-  const std::vector<double> d = awkward_doubles(3 * n, seed);
-  std::vector<Vec3> out(n);
-  for (std::size_t i = 0; i < n; ++i) out[i] = Vec3(d[3 * i], d[3 * i + 1], d[3 * i + 2]);
-  return out;
-}
-
-Snapshot make_state(std::size_t n, unsigned seed, bool bonds) {
-  Snapshot s;
-  s.time = 0.125 + seed * 1e-7;
-  s.step = 1000 + seed;
-  s.position = vec3s(n, seed);
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> g;
-  for (std::size_t i = 0; i < n; ++i) {
-    s.orientation.push_back(Quat(g(rng), g(rng), g(rng), g(rng)).normalized());
-    s.cluster.push_back(i % 3 == 0 ? -1 : static_cast<std::int64_t>(i / 12));
-  }
-  s.velocity = vec3s(n, seed + 1);
-  s.angular_velocity = vec3s(n, seed + 2);
-  if (bonds) s.bond_state = std::vector<std::int8_t>{0, 1, 2, -1, 127, -128};
-  return s;
-}
-
-RootInfo make_root(const std::string& run_id) {
-  RootInfo r;
-  r.run_id = run_id;
-  r.kind = "deposition";
-  r.engine_version = "0.1.0";
-  r.spec = {{"kind", "deposition"}, {"tubes", 12}, {"dt", 1e-6}, {"name", "d\u00e9p\u00f4t"}};
-  r.extra = {{"git_revision", "abc1234"}, {"host", "lab-01"}};
-  return r;
-}
-
-BodyTable make_bodies(std::size_t n) {
-  BodyTable b;
-  b.mass = awkward_doubles(n, 11);
-  b.volume = awkward_doubles(n, 12);
-  b.inertia = vec3s(n, 13);
-  for (std::size_t i = 0; i < n; ++i) {
-    b.cluster.push_back(i < 2 ? -1 : static_cast<std::int64_t>(i / 4));
-    b.shape.push_back(i < 2 ? 0 : 1);
-  }
-  b.shapes.push_back({"sphere", 2e-3, {Vec3::Zero()}, {}});
-  // A unit-ish tetrahedron, faces CCW from outside.
-  b.shapes.push_back({"polyhedron",
-                      0.5e-3,
-                      {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1)},
-                      {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}}});
-  return b;
-}
-
-// Runs `f`, expects a std::runtime_error whose message contains `path`.
-void expect_error_naming(const std::function<void()>& f, const std::string& path) {
-  try {
-    f();
-    ADD_FAILURE() << "no exception for " << path;
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "not a runtime_error: " << e.what();
-  }
-}
-
-void write_minimal(const std::string& path, const std::string& run_id) {
-  ResultWriter w(path);
-  w.write_root(make_root(run_id));
-  w.write_history({"step", "time"}, {{0, 1, 2}, {0, 0.5, 1}});
-  w.commit();
-}
+using namespace result_test;
 
 TEST_F(ResultFileTest, RoundTripsEveryGroup) {
   const std::string path = file("result.h5");
@@ -355,71 +223,9 @@ TEST_F(ResultFileTest, WritesAfterCommitThrow) {
   EXPECT_THROW(w.commit(), std::logic_error);
 }
 
-TEST_F(ResultFileTest, MissingFileThrowsNamingThePath) {
-  const std::string path = file("nope.h5");
-  expect_error_naming([&] { ResultReader r(path); }, path);
-}
 
-TEST_F(ResultFileTest, NonHdf5FileThrowsNamingThePath) {
-  const std::string path = file("random.h5");
-  {
-    std::ofstream out(path, std::ios::binary);
-    std::mt19937 rng(7);
-    for (int i = 0; i < 4096; ++i) out.put(static_cast<char>(rng()));
-  }
-  expect_error_naming([&] { ResultReader r(path); }, path);
-}
 
-TEST_F(ResultFileTest, TruncatedFileThrowsNamingThePath) {
-  const std::string full = file("full.h5");
-  {
-    ResultWriter w(full);
-    w.write_root(make_root("r"));
-    w.write_bodies(make_bodies(200));
-    w.write_final(make_state(200, 1, true));
-    w.commit();
-  }
-  const std::string half = file("half.h5");
-  {
-    std::ifstream in(full, std::ios::binary);
-    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    ASSERT_GT(bytes.size(), 1000u);
-    std::ofstream(half, std::ios::binary).write(bytes.data(), bytes.size() / 2);
-  }
-  expect_error_naming(
-      [&] {
-        ResultReader r(half);
-        r.final_state();  // in case opening alone were to succeed
-      },
-      half);
-}
 
-TEST_F(ResultFileTest, Hdf5FileWithoutFormatThrowsNamingThePath) {
-  const std::string path = file("other.h5");
-  {
-    h5::File f = h5::File::create(path);
-    f.root().set_attribute("kind", "deposition");
-    f.close();
-  }
-  expect_error_naming([&] { ResultReader r(path); }, path);
-
-  const std::string wrong = file("wrong.h5");
-  {
-    h5::File f = h5::File::create(wrong);
-    f.root().set_attribute("format", "something-else");
-    f.close();
-  }
-  expect_error_naming([&] { ResultReader r(wrong); }, wrong);
-
-  const std::string future = file("future.h5");
-  {
-    h5::File f = h5::File::create(future);
-    f.root().set_attribute("format", kResultFormat);
-    f.root().set_attribute("format_version", std::int64_t{99});
-    f.close();
-  }
-  expect_error_naming([&] { ResultReader r(future); }, future);
-}
 
 TEST_F(ResultFileTest, ReadsVariableLengthStrings) {
   // h5py writes str attributes as variable-length strings; the reader accepts them.
@@ -454,57 +260,8 @@ TEST_F(ResultFileTest, LargeSpecAttributeRoundTrips) {
   EXPECT_EQ(ResultReader(path).root().spec, root.spec);
 }
 
-TEST_F(ResultFileTest, InconsistentInputThrows) {
-  ResultWriter w(file("result.h5"));
-  // History: unequal columns, count mismatches, bad or repeated names.
-  EXPECT_THROW(w.write_history({"step", "time"}, {{1, 2, 3}, {1, 2}}), std::invalid_argument);
-  EXPECT_THROW(w.write_history({"step", "time"}, {{1, 2}}), std::invalid_argument);
-  EXPECT_THROW(w.write_history({"step"}, {{1}}, {"", "s"}), std::invalid_argument);
-  EXPECT_THROW(w.write_history({"a/b"}, {{1}}), std::invalid_argument);
-  EXPECT_THROW(w.write_history({"a", "a"}, {{1}, {2}}), std::invalid_argument);
-  // Snapshots with per-body arrays of different lengths.
-  Snapshot s = make_state(4, 1, false);
-  s.velocity.pop_back();
-  EXPECT_THROW(w.write_final(s), std::invalid_argument);
-  EXPECT_THROW(w.write_snapshot(-1, make_state(4, 1, false)), std::invalid_argument);
-  // Bodies: shape index out of range, face vertex out of range.
-  BodyTable b = make_bodies(4);
-  b.shape[0] = 5;
-  EXPECT_THROW(w.write_bodies(b), std::invalid_argument);
-  // Reserved names in the extra root attributes.
-  RootInfo root = make_root("r");
-  root.extra["format"] = "x";
-  EXPECT_THROW(w.write_root(root), std::invalid_argument);
-  // Writing the same snapshot twice is an HDF5 error naming the object.
-  w.write_snapshot(1, make_state(4, 1, false));
-  expect_error_naming([&] { w.write_snapshot(1, make_state(4, 1, false)); }, "/snapshots/000001");
-}
 
 // A mesh of two bodies (3 + 2 points) for the layout tests; not a real surface.
-MeshTable make_mesh() {
-  MeshTable m;
-  m.triangles = {{0, 1, 2}, {3, 4, 3}};
-  m.point_body = {0, 0, 0, 1, 1};
-  m.point_vertex = {0, 1, 2, 0, 1};
-  m.body_points = vec3s(5, 21);
-  m.point_cluster = {-1, -1, -1, 7, 7};
-  m.first_point = {0, 3, 5};
-  return m;
-}
-
-Snapshot::Mesh make_mesh_state(std::size_t p, float seed) {
-  Snapshot::Mesh m;
-  for (std::size_t i = 0; i < 3 * p; ++i) {
-    m.points.push_back(seed + 0.1f * static_cast<float>(i));
-    m.velocity.push_back(-seed * static_cast<float>(i));
-  }
-  for (std::size_t i = 0; i < p; ++i) {
-    m.fragment.push_back(static_cast<std::int32_t>(i / 3));
-    m.broken.push_back(static_cast<std::int8_t>(i % 2));
-  }
-  return m;
-}
-
 TEST_F(ResultFileTest, MeshFragmentsAndMeshStatesRoundTrip) {
   const std::string path = file("result.h5");
   Snapshot s = make_state(2, 3, true);
@@ -563,39 +320,7 @@ TEST_F(ResultFileTest, StatesWithoutTheNewerDatasetsReadAsAbsent) {
   EXPECT_FALSE(r.mesh().has_value());
 }
 
-TEST_F(ResultFileTest, InconsistentMeshInputThrows) {
-  ResultWriter w(file("result.h5"));
-  Snapshot s = make_state(2, 1, false);
-  s.mesh = make_mesh_state(5, 1);
-  EXPECT_THROW(w.write_final(s), std::invalid_argument);  // no /mesh yet
-  MeshTable bad = make_mesh();
-  bad.triangles[1][2] = 5;  // point out of range
-  EXPECT_THROW(w.write_mesh(bad), std::invalid_argument);
-  bad = make_mesh();
-  bad.point_body[3] = 0;  // point of body 1 naming body 0
-  EXPECT_THROW(w.write_mesh(bad), std::invalid_argument);
-  bad = make_mesh();
-  bad.first_point.back() = 4;
-  EXPECT_THROW(w.write_mesh(bad), std::invalid_argument);
-  bad = make_mesh();
-  bad.first_point = {0, 9, 5};  // past the 5 points, then back
-  EXPECT_THROW(w.write_mesh(bad), std::invalid_argument);
-  w.write_mesh(make_mesh());
-  s.mesh = make_mesh_state(4, 1);  // 4 points, the mesh has 5
-  EXPECT_THROW(w.write_final(s), std::invalid_argument);
-  s.mesh = make_mesh_state(5, 1);
-  s.fragment = std::vector<std::int64_t>{0};  // 1 label for 2 bodies
-  EXPECT_THROW(w.write_final(s), std::invalid_argument);
-  s.fragment.reset();
-  w.write_final(s);
-}
 
-TEST_F(ResultFileTest, InconsistentFaceIndexThrows) {
-  ResultWriter w(file("result.h5"));
-  BodyTable b = make_bodies(4);
-  b.shapes[1].faces[0][0] = 4;
-  EXPECT_THROW(w.write_bodies(b), std::invalid_argument);
-}
 
 }  // namespace
 }  // namespace tube

@@ -1,5 +1,5 @@
 // The `deposition` run kind's spec (schemas/deposition.schema.json,
-// engine/spec/parse.cpp): a preset fills its sample's mould and shell count, the
+// engine/spec/): a preset fills its sample's mould and shell count, the
 // seating plate that measures h0 is on by default, and the deposition's wall
 // friction defaults to its shell friction (one friction coefficient for the whole
 // deposition, paper section 3.1), written into the resolved spec.

@@ -1,4 +1,4 @@
-// The `radial` run kind's spec (schemas/radial.schema.json, engine/spec/parse.cpp):
+// The `radial` run kind's spec (schemas/radial.schema.json, engine/spec/):
 // `{"kind": "radial"}` alone is complete, every default is written out and equals
 // the struct's, the orientation names and degrees become an angle, and every bad
 // value is reported at its exact pointer.

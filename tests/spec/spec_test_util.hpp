@@ -1,4 +1,4 @@
-// Helpers shared by the run-spec tests (tests/unit/spec_*_test.cpp).
+// Helpers shared by the run-spec tests (tests/spec/*_test.cpp).
 #pragma once
 
 #include <gtest/gtest.h>
