@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
@@ -19,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "io/result_file.hpp"
 #include "temp_dir.hpp"
 
 extern char** environ;
@@ -128,6 +130,27 @@ inline std::vector<nlohmann::json> of_type(const std::vector<nlohmann::json>& re
   for (const nlohmann::json& j : records)
     if (j["type"] == type) r.push_back(j);
   return r;
+}
+
+// Exit codes of `dem` (engine/scene/cli.hpp).
+inline constexpr int kOk = 0, kFailed = 1, kUsage = 2, kInvalid = 3;
+
+inline const std::vector<std::string> kContractColumns = {
+    "step", "time", "kinetic_energy", "contacts", "bonds_broken_fraction",
+    "clusters_broken_fraction", "fragments"};
+
+// The column `name` of a reader's history (a test failure, and empty, when absent).
+inline std::vector<double> column(const ResultReader& r, const std::string& name) {
+  const auto names = r.history_names();
+  if (std::find(names.begin(), names.end(), name) == names.end()) {
+    ADD_FAILURE() << "no history column '" << name << "' in " << r.path();
+    return {};
+  }
+  return r.history_column(name);
+}
+
+inline bool contains(const std::string& text, const std::string& words) {
+  return text.find(words) != std::string::npos;
 }
 
 }  // namespace tube::cli_test
