@@ -37,7 +37,7 @@ std::string phase_of(const RunRecord& r) {
 
 // Simulated time of a deposition (s): the top grid layer's free fall plus half a
 // second of settling and, with a seating plate, 0.3 s of seating (the engine's
-// own progress estimate, scene/sample.cpp), capped by max_time. The grid is the
+// own progress estimate, scene/deposition.cpp), capped by max_time. The grid is the
 // engine's: bounding spheres of radius rb on a square grid of pitch 2 rb + gap
 // inside the mould.
 double deposition_time(const RunSpec& spec, const DepositionSpec& d) {

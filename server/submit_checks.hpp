@@ -6,7 +6,7 @@
 //     /shell when the run starts);
 //   - a deposition that stopped at its max_time without coming to rest (summary
 //     at_rest: false), unless oedometer.sample.accept_unsettled is true (the
-//     engine applies the same rule to a sample file, scene/sample.cpp).
+//     engine applies the same rule to a sample file, scene/oedometer.cpp).
 #pragma once
 
 #include <string>

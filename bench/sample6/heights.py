@@ -76,7 +76,7 @@ def main(argv):
         k = int(np.argmax(w[:, 2]))
         zlo[b], zhi[b] = w[:, 2].min() - r, w[k, 2] + r
         top_xy[b] = w[k, :2]
-    bottom = 0.0  # the mould's bottom plate is z = 0 (engine/scene/sample.cpp)
+    bottom = 0.0  # the mould's bottom plate is z = 0 (engine/scene/mould.cpp)
 
     heights = {}
     heights["top"] = float(zhi.max()) - bottom
