@@ -24,14 +24,14 @@ struct CheckpointSceneOptions {
 
 inline constexpr double kPull = 0.05;  // m/s, the driven pairs
 
-inline std::unique_ptr<World> make_checkpoint_scene(const CheckpointSceneOptions& o = {}) {
+inline std::unique_ptr<TestWorld> make_checkpoint_scene(const CheckpointSceneOptions& o = {}) {
   WorldSettings s;  // paper defaults: k_n = k_t = k_I = k_II = 5.5e6
   s.friction = 0.3;
   s.wall_friction = 0.3;
   s.normal_damping = 0.1;
   s.numerical_damping = 0.1;
   s.gravity = Vec3(0, 0, -9.81);
-  auto w = std::make_unique<World>(s);
+  auto w = std::make_unique<TestWorld>(s);
   World& W = *w;
   const int sphere = W.add_shape(make_sphere(0.004));
   const int box = W.add_shape(make_box(Vec3(0.010, 0.008, 0.006), 0.001));

@@ -19,7 +19,7 @@
 namespace tube {
 namespace {
 
-using phys::expect_clean;
+using phys::TestWorld;
 
 const auto* kSerial = ::testing::AddGlobalTestEnvironment(new phys::SerialScenes);
 
@@ -27,17 +27,19 @@ constexpr double kR = 0.01;     // sphere radius (m)
 constexpr double kRho = 2000;   // density (kg/m^3)
 constexpr double kK = 5.5e6;    // k_n = k_t (N/m)
 
-std::unique_ptr<World> sphere_on_floor(double fraction, double vz, double gap) {
+std::unique_ptr<TestWorld> sphere_on_floor(double fraction, double vz, double gap) {
   WorldSettings s = phys::base_settings(kK, 1e-6);
   s.adaptive_dt_fraction = fraction;
-  auto w = std::make_unique<World>(s);
+  auto w = std::make_unique<TestWorld>(s);
   const int sh = w->add_shape(make_sphere(kR));
   phys::add_free_body(*w, sh, kRho, Vec3(0, 0, kR + gap), Vec3(0, 0, vz));
   w->add_wall(phys::plane_wall("floor", Vec3::Zero(), Vec3::UnitZ()));
   return w;
 }
 
-TEST(AdaptiveStep, BoundOfARestingSphereCoversBothModesAndStaysWithinTwice) {
+using AdaptiveStep = phys::PhysicsTest;
+
+TEST_F(AdaptiveStep, BoundOfARestingSphereCoversBothModesAndStaysWithinTwice) {
   auto w = sphere_on_floor(0.4, 0, -1e-5);  // pressed 10 um into the floor
   w->prepare();
   ASSERT_EQ(phys::active_wall_contacts(*w), 1);
@@ -51,7 +53,7 @@ TEST(AdaptiveStep, BoundOfARestingSphereCoversBothModesAndStaysWithinTwice) {
   EXPECT_EQ(free->contact_omega2_of(true), 0.0);
 }
 
-TEST(AdaptiveStep, StepShrinksInContactGrowsInFlightAndBounceIsElastic) {
+TEST_F(AdaptiveStep, StepShrinksInContactGrowsInFlightAndBounceIsElastic) {
   // Dropped at 1 m/s from 0.2 mm above the floor, no gravity, no damping: it must
   // leave at 1 m/s (the fixed-step test gets e = 1 to 1e-5 at ~1000 steps per
   // contact; here the contact gets what the bound allows).
@@ -66,7 +68,6 @@ TEST(AdaptiveStep, StepShrinksInContactGrowsInFlightAndBounceIsElastic) {
     else dt_flight_max = std::max(dt_flight_max, dt);
     w->step();
   }
-  expect_clean(*w);
   EXPECT_GT(w->velocity(0).z(), 0);
   EXPECT_NEAR(w->velocity(0).z(), 1.0, 2e-3);
   // In flight: the allowance for one contact, 2 k (1/m + R^2/I) = 7 k/m (the
@@ -79,14 +80,13 @@ TEST(AdaptiveStep, StepShrinksInContactGrowsInFlightAndBounceIsElastic) {
   EXPECT_LE(w->stats().dt_min, dt_in_contact);
 }
 
-TEST(AdaptiveStep, HalvingTheFractionHalvesTheStepAndKeepsTheBounce) {
+TEST_F(AdaptiveStep, HalvingTheFractionHalvesTheStepAndKeepsTheBounce) {
   double v_after[2];
   std::int64_t steps[2];
   const double fractions[2] = {0.4, 0.2};
   for (int k = 0; k < 2; ++k) {
     auto w = sphere_on_floor(fractions[k], -1.0, 2e-4);
     while (w->time() < 5e-3) w->step();
-    expect_clean(*w);
     v_after[k] = w->velocity(0).z();
     steps[k] = w->step_count();
   }

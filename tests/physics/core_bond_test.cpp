@@ -34,7 +34,7 @@ WorldSettings bond_settings() {
 // but 1e12 times denser, so that it can meet body 1 in a contact (two driven
 // bodies are never searched for contacts).
 struct Pair {
-  World w;
+  TestWorld w;
   int iface;
   explicit Pair(const Vec3& velocity, const WorldSettings& s = bond_settings(), bool held = true)
       : w(s) {
@@ -49,16 +49,18 @@ struct Pair {
   Vec3 displacement() const { return w.position(1) - Vec3(kSize, 0, 0); }
 };
 
-TEST(Bond, FourBondsAtTheTouchingCornerPairs) {
+using Bond = phys::PhysicsTest;
+
+TEST_F(Bond, FourBondsAtTheTouchingCornerPairs) {
   Pair p(Vec3::Zero());
   ASSERT_EQ(p.iface, 0);
   EXPECT_EQ(p.w.bonds().size(), 4u);
-  for (const Bond& b : p.w.bonds()) {
+  for (const tube::Bond& b : p.w.bonds()) {
     const double d = (p.w.shape(0).vertices[b.va] - p.w.shape(0).vertices[b.vb - 8]).norm();
     EXPECT_NEAR(d, kSize - 2 * kR, 1e-15);  // vertex b.va of body 0 faces vertex b.vb of body 1
   }
   // Bodies that do not touch get no interface.
-  World w(bond_settings());
+  TestWorld w(bond_settings());
   const int box = w.add_shape(make_box(Vec3::Constant(kSize), kR));
   w.add_body(box, 2000, Vec3::Zero(), Quat::Identity(), Vec3::Zero(), Vec3::Zero(), false);
   w.add_body(box, 2000, Vec3(kSize * 1.01, 0, 0), Quat::Identity(), Vec3::Zero(), Vec3::Zero(), false);
@@ -97,7 +99,7 @@ Loading load_to_failure(const Vec3& direction, Pair& p) {
   return out;
 }
 
-TEST(Bond, PureTensionStiffnessAndStrength) {
+TEST_F(Bond, PureTensionStiffnessAndStrength) {
   const Vec3 dir(1, 0, 0);
   Pair p(kSpeed * dir);
   const Loading l = load_to_failure(dir, p);
@@ -117,10 +119,9 @@ TEST(Bond, PureTensionStiffnessAndStrength) {
   // the brittle drop itself (no spurious repulsion from the released bonds).
   EXPECT_EQ(l.force_after.norm(), 0.0);
   EXPECT_EQ(p.w.fragment_count(), 2);
-  expect_clean(p.w);
 }
 
-TEST(Bond, PureShearStiffnessAndStrength) {
+TEST_F(Bond, PureShearStiffnessAndStrength) {
   const Vec3 dir(0, 1, 0);
   Pair p(kSpeed * dir);
   const Loading l = load_to_failure(dir, p);
@@ -134,14 +135,13 @@ TEST(Bond, PureShearStiffnessAndStrength) {
   EXPECT_EQ(p.w.breaks().front().fI_ratio < 0, true);  // the tilt opens the bonds a little
   // After a shear failure the spheres no longer overlap: no force.
   EXPECT_LT(l.force_after.norm(), 1e-9);
-  expect_clean(p.w);
 }
 
 // Mixed mode: displacement at angle theta from the bond normal (theta < 90 deg
 // opens the interface). Per bond f_I = -k_I d cos(theta), f_II = k_II d sin(theta),
 // and Eq. 2.2 with q = 2 gives the failure displacement d from
 //   (k_I cos / f_I*) d + (k_II sin / f_II*)^2 d^2 = 1.
-TEST(Bond, MixedModeFailureForceFollowsEquation22) {
+TEST_F(Bond, MixedModeFailureForceFollowsEquation22) {
   for (double deg : {15.0, 45.0, 75.0, 120.0}) {
     const double th = deg * kPi / 180;
     const Vec3 dir(std::cos(th), std::sin(th), 0);
@@ -154,11 +154,10 @@ TEST(Bond, MixedModeFailureForceFollowsEquation22) {
     const InterfaceBreak& br = p.w.breaks().front();
     // The recorded ratios satisfy Eq. 2.2 at the break.
     EXPECT_NEAR(-br.fI_ratio + br.fII_ratio * br.fII_ratio - 1, 0.0, 2e-3) << deg;
-    expect_clean(p.w);
   }
 }
 
-TEST(Bond, UnbreakableBondsHold) {
+TEST_F(Bond, UnbreakableBondsHold) {
   WorldSettings s = bond_settings();
   s.bonds_breakable = false;
   Pair p(Vec3(kSpeed, 0, 0), s);
@@ -167,7 +166,7 @@ TEST(Bond, UnbreakableBondsHold) {
   EXPECT_NEAR(p.force().x(), -4 * kI * p.displacement().x(), 1e-6);
 }
 
-TEST(Bond, BrokenPairBecomesAnOrdinaryFrictionalContact) {
+TEST_F(Bond, BrokenPairBecomesAnOrdinaryFrictionalContact) {
   // Break in tension, then push the pieces back together: the frictional
   // contact law carries them (the pair has joined the contact search).
   WorldSettings s = bond_settings();
@@ -183,15 +182,14 @@ TEST(Bond, BrokenPairBecomesAnOrdinaryFrictionalContact) {
   // Aligned faces: 4 vertex-vertex contacts of stiffness k_n in parallel.
   EXPECT_LT(rel_err(p.force().x(), 4 * s.kn * overlap), 1e-6);
   EXPECT_EQ(p.w.contact_counts().active_vv, 4);
-  expect_clean(p.w);
 }
 
-TEST(Bond, BondedEigenfrequencyOfTwoSpheresIsExact) {
+TEST_F(Bond, BondedEigenfrequencyOfTwoSpheresIsExact) {
   // Two bonded spheres of radius r: along the bond omega^2 = 2 k_I / m; across
   // it, translation and rolling couple: omega^2 = k_II (2/m + 2 r^2 / I) = 7 k_II / m.
   WorldSettings s = bond_settings();
   s.kII = 2e6;
-  World w(s);
+  TestWorld w(s);
   const double r = 0.002;
   const int sph = w.add_shape(make_sphere(r));
   w.add_body(sph, 2000, Vec3::Zero(), Quat::Identity(), Vec3::Zero(), Vec3::Zero(), false);
@@ -204,12 +202,12 @@ TEST(Bond, BondedEigenfrequencyOfTwoSpheresIsExact) {
   EXPECT_LT(rel_err(est.dt, 2 / std::hypot(est.omega_bonds, est.omega_contacts)), 1e-12);
 }
 
-TEST(Bond, ElasticVibrationConservesEnergy) {
+TEST_F(Bond, ElasticVibrationConservesEnergy) {
   // A free bonded pair set vibrating (no damping): bond elastic energy plus
   // kinetic energy stays constant, a check of the mode-II spring's rotation
   // with the bodies.
   WorldSettings s = bond_settings();
-  World w(s);
+  TestWorld w(s);
   const int box = w.add_shape(make_box(Vec3::Constant(kSize), kR));
   w.add_body(box, 2000, Vec3::Zero(), Quat::Identity(), Vec3(0.001, 0.002, 0), Vec3(0, 0, 3),
              false);
@@ -225,7 +223,6 @@ TEST(Bond, ElasticVibrationConservesEnergy) {
   }
   EXPECT_LT(worst, 2e-3);
   EXPECT_EQ(w.broken_interfaces(), 0);
-  expect_clean(w);
 }
 
 }  // namespace

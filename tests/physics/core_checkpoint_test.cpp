@@ -72,7 +72,9 @@ std::string load_error(World& w, const std::string& blob) {
   return "";
 }
 
-TEST(Checkpoint, ResumedRunIsBitIdenticalToTheUninterruptedOne) {
+using Checkpoint = phys::PhysicsTest;
+
+TEST_F(Checkpoint, ResumedRunIsBitIdenticalToTheUninterruptedOne) {
   auto a = make_checkpoint_scene();
   a->run(kBefore);
   // Mid-run changes the checkpoint must carry (a driver's doing).
@@ -122,10 +124,9 @@ TEST(Checkpoint, ResumedRunIsBitIdenticalToTheUninterruptedOne) {
   // The resumed run did its own rebuilds and its own break.
   EXPECT_GT(b->stats().rebuilds, rebuilds_at_checkpoint);
   EXPECT_EQ(b->broken_interfaces(), 2);
-  expect_clean(*a);
 }
 
-TEST(Checkpoint, RightAfterABreak) {
+TEST_F(Checkpoint, RightAfterABreak) {
   // The step that breaks an interface leaves a list rebuild pending for the
   // next one (the pair turns into an ordinary contact): the checkpoint carries it.
   auto a = make_checkpoint_scene();
@@ -140,7 +141,7 @@ TEST(Checkpoint, RightAfterABreak) {
   expect_same_outputs(*a, *b);
 }
 
-TEST(Checkpoint, StepZeroBlobLoadsAtOnceAndResetsAWorldThatMovedOn) {
+TEST_F(Checkpoint, StepZeroBlobLoadsAtOnceAndResetsAWorldThatMovedOn) {
   auto a = make_checkpoint_scene();
   const std::string blob = a->save_state();  // before prepare(): no list, no forces
   auto b = make_checkpoint_scene();
@@ -171,7 +172,7 @@ TEST(Checkpoint, StepZeroBlobLoadsAtOnceAndResetsAWorldThatMovedOn) {
   expect_same_outputs(*d, *e);
 }
 
-TEST(Checkpoint, BlobOfAnotherWorldIsRefusedAndTheWorldLeftAsItWas) {
+TEST_F(Checkpoint, BlobOfAnotherWorldIsRefusedAndTheWorldLeftAsItWas) {
   auto a = make_checkpoint_scene();
   a->run(100);
   const std::string blob = a->save_state();
@@ -196,7 +197,7 @@ TEST(Checkpoint, BlobOfAnotherWorldIsRefusedAndTheWorldLeftAsItWas) {
   EXPECT_EQ(h->step_count(), 0);
 }
 
-TEST(Checkpoint, CorruptBlobsAreRefused) {
+TEST_F(Checkpoint, CorruptBlobsAreRefused) {
   auto a = make_checkpoint_scene();
   a->run(500);
   const std::string blob = a->save_state();
@@ -224,6 +225,10 @@ TEST(Checkpoint, CorruptBlobsAreRefused) {
     std::string bad = blob;
     bad[at] = static_cast<char>(bad[at] ^ 0x5a);
     auto c = make_checkpoint_scene();
+    // A flip inside the saved diagnostics loads as garbage problem counts (found by
+    // the fixture: e.g. non_finite = 6.5e18 at step -1); that state is what this
+    // test provokes, not a problem of the physics.
+    c->expect_problems("a flipped byte may land in the saved diagnostics counters");
     const std::string c0 = c->save_state();
     if (load_error(*c, bad) != "") {
       ++refused;

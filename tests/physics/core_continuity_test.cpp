@@ -24,7 +24,7 @@
 namespace tube {
 namespace {
 
-using phys::expect_clean;
+using phys::TestWorld;
 using phys::rel_err;
 
 const auto* kSerial = ::testing::AddGlobalTestEnvironment(new phys::SerialScenes);
@@ -52,7 +52,7 @@ struct Probe {
 // (1e-6 delta), so the force must be k_n delta on both sides.
 Probe vertex_edge_vs_edge_edge(double eps) {
   WorldSettings s = phys::base_settings(kKn, 1e-7);
-  World w(s);
+  TestWorld w(s);
   const double r = 0.001, delta = 1e-5, h = 2 * r - delta;
   const int sa = w.add_shape(make_box(Vec3(0.04, 0.02, 0.02), r));
   w.add_body(sa, 2000, Vec3::Zero(), Quat::Identity(), Vec3::Zero(), Vec3::Zero(), true);
@@ -74,9 +74,10 @@ Probe vertex_edge_vs_edge_edge(double eps) {
   p.elastic = w.elastic_energy();
   p.force = w.contact_force(b);
   p.counts = w.contact_counts();
-  expect_clean(w);
   return p;
 }
+
+using Continuity = phys::PhysicsTest;
 
 // Regression test (a bug found and fixed in issue 2): a vertex contact (vertex V of body i, closest feature
 // edge e_j of body j) and an edge contact (e_i incident to V, e_j) are both
@@ -84,7 +85,7 @@ Probe vertex_edge_vs_edge_edge(double eps) {
 // is counted twice, so the force and the spring energy double in a step
 // (engine/world/contacts.cpp, compute_contact_forces: the vertex-contact loop
 // and the edge-contact loop of a pair are independent).
-TEST(Continuity, VertexEdgeToEdgeEdgeSwitch) {
+TEST_F(Continuity, VertexEdgeToEdgeEdgeSwitch) {
   const double eps = 1e-4;
   const Probe up = vertex_edge_vs_edge_edge(+eps);
   const Probe down = vertex_edge_vs_edge_edge(-eps);
@@ -110,7 +111,7 @@ TEST(Continuity, VertexEdgeToEdgeEdgeSwitch) {
 // whichever feature of A carries it. sphere_first: add the sphere as body 0.
 Probe sphere_on_box(const Vec3& core_point, const Vec3& dir, bool sphere_first = false) {
   WorldSettings s = phys::base_settings(kKn, 1e-7);
-  World w(s);
+  TestWorld w(s);
   const double r = 0.001, R = 0.003, delta = 1e-5;
   const int sa = w.add_shape(make_box(Vec3(0.04, 0.02, 0.02), r));
   const int ss = w.add_shape(make_sphere(R));
@@ -131,7 +132,6 @@ Probe sphere_on_box(const Vec3& core_point, const Vec3& dir, bool sphere_first =
   p.elastic = w.elastic_energy();
   p.force = w.contact_force(b);
   p.counts = w.contact_counts();
-  expect_clean(w);
   return p;
 }
 
@@ -149,7 +149,7 @@ void expect_single_contact(const Probe& p) {
   EXPECT_LT(rel_err(p.force.norm(), kKn * 1e-5), 1e-6);
 }
 
-TEST(Continuity, VertexFaceToVertexEdgeSwitch) {
+TEST_F(Continuity, VertexFaceToVertexEdgeSwitch) {
   // Top face z = 9 mm of A's core ends at y = 9 mm (the top-front edge). Straight
   // above the face a hair inside the edge (vertex-face), and on the edge with the
   // direction turned a hair outward (vertex-edge).
@@ -173,7 +173,7 @@ TEST(Continuity, VertexFaceToVertexEdgeSwitch) {
 // (engine/world/contacts.cpp, compute_contact_forces, the "counted once, from the
 // body of lower index" test: it must also require that the pair is mutual.)
 //
-TEST(Continuity, VertexVertexCountedOnceNearACorner) {
+TEST_F(Continuity, VertexVertexCountedOnceNearACorner) {
   // The top-front edge of A's core ends at the corner (19, 9, 9) mm. Sphere on the
   // edge eps before the corner (closest feature: the edge), past the corner
   // (closest feature: the corner vertex), and on the top face near the corner.

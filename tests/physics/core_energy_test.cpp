@@ -23,7 +23,7 @@
 namespace tube {
 namespace {
 
-using phys::expect_clean;
+using phys::TestWorld;
 using phys::kPi;
 using phys::total_energy;
 
@@ -32,14 +32,16 @@ const auto* kSerial = ::testing::AddGlobalTestEnvironment(new phys::SerialScenes
 constexpr double kRho = 2000;
 constexpr double kG = 9.81;
 
+using Energy = phys::PhysicsTest;
+
 // A sphere dropped from 5 mm above a floor, ~20 bounces. k_n is lowered to 5.5e4
 // N/m (contact 1.2 ms, 123 steps at dt = 1e-5) to keep the run short; the physics
 // is the same. Energy scale m g h (h = drop height); tolerance 1e-3 of it.
-TEST(Energy, BouncingSphereConservesTotalEnergy) {
+TEST_F(Energy, BouncingSphereConservesTotalEnergy) {
   const double R = 0.01, h = 0.005, kn = 5.5e4, dt = 1e-5;
   WorldSettings s = phys::base_settings(kn, dt);
   s.gravity = Vec3(0, 0, -kG);
-  World w(s);
+  TestWorld w(s);
   const int sh = w.add_shape(make_sphere(R));
   const int b = phys::add_free_body(w, sh, kRho, Vec3(0, 0, R + h));
   w.add_wall(phys::plane_wall("floor", Vec3::Zero(), Vec3::UnitZ()));
@@ -74,14 +76,13 @@ TEST(Energy, BouncingSphereConservesTotalEnergy) {
   // The apex height follows from the conserved energy (sampled at dt: the apex
   // is flat, a step off costs g dt^2 / 8 ~ 1e-10 m).
   EXPECT_NEAR(last_apex - R, h, 1e-3 * h);
-  expect_clean(w);
 }
 
 // A small gas: 8 spheres of three sizes in a closed box of 6 plane walls, no
 // gravity, random velocities (~1 m/s, fixed seed), ~0.5 s of collisions with the
 // walls and each other. Energy scale: E0 (all kinetic).
 struct Gas {
-  World w;
+  TestWorld w;
   explicit Gas(double mu) : w(settings(mu)) {
     const double half = 0.04;  // box [-half, half]^3
     const Vec3 normals[6] = {Vec3::UnitX(), -Vec3::UnitX(), Vec3::UnitY(),
@@ -109,7 +110,7 @@ struct Gas {
   }
 };
 
-TEST(Energy, FrictionlessGasConservesEnergy) {
+TEST_F(Energy, FrictionlessGasConservesEnergy) {
   Gas g(0.0);
   ASSERT_TRUE(g.w.initial_overlaps(0).empty());
   const double e0 = total_energy(g.w);
@@ -127,10 +128,9 @@ TEST(Energy, FrictionlessGasConservesEnergy) {
               static_cast<long long>(starts), static_cast<long long>(contact_steps), max_err);
   EXPECT_GT(starts, 50);  // the check saw many collisions
   EXPECT_LT(max_err, 1e-3);
-  expect_clean(g.w);
 }
 
-TEST(Energy, FrictionalGasNeverGainsEnergy) {
+TEST_F(Energy, FrictionalGasNeverGainsEnergy) {
   Gas g(0.3);
   ASSERT_TRUE(g.w.initial_overlaps(0).empty());
   const double e0 = total_energy(g.w);
@@ -154,7 +154,6 @@ TEST(Energy, FrictionalGasNeverGainsEnergy) {
   EXPECT_LT(max_gain, 1e-3);
   EXPECT_LT(max_free_gain, 1e-4);
   EXPECT_LT(e_end, 0.99 * e0);  // friction did dissipate
-  expect_clean(g.w);
 }
 
 // The same with rounded boxes of three shapes, random orientations and spins:
@@ -165,7 +164,7 @@ TEST(Energy, FrictionalGasNeverGainsEnergy) {
 // from nowhere. Frictionless: E conserved to 1e-3 of E0. dt = 0.1 x the
 // stability estimate (~50 steps per contact at the stiffest vertex).
 struct BoxGas {
-  World w;
+  TestWorld w;
   explicit BoxGas(double mu) : w(Gas::settings(mu)) {
     const double half = 0.05;
     const Vec3 normals[6] = {Vec3::UnitX(), -Vec3::UnitX(), Vec3::UnitY(),
@@ -200,7 +199,7 @@ struct BoxGas {
 // happens once (step ~53400) and costs 3.5 % of E0; without the take-over rule
 // the double counting gave +12 %. The bound below catches any regression of
 // the rules (and any contact appearing unseen), not the model's limit.
-TEST(Energy, FrictionlessBoxGasConservesEnergy) {
+TEST_F(Energy, FrictionlessBoxGasConservesEnergy) {
   BoxGas g(0.0);
   ASSERT_TRUE(g.w.initial_overlaps(0).empty());
   const double e0 = total_energy(g.w);
@@ -224,10 +223,9 @@ TEST(Energy, FrictionlessBoxGasConservesEnergy) {
               g.w.settings().dt, steps, static_cast<long long>(starts), max_err, worst_step);
   EXPECT_GT(starts, 50);
   EXPECT_LT(max_err, 5e-2);
-  expect_clean(g.w);
 }
 
-TEST(Energy, FrictionalBoxGasNeverGainsEnergy) {
+TEST_F(Energy, FrictionalBoxGasNeverGainsEnergy) {
   BoxGas g(0.3);
   ASSERT_TRUE(g.w.initial_overlaps(0).empty());
   const double e0 = total_energy(g.w);
@@ -242,7 +240,6 @@ TEST(Energy, FrictionalBoxGasNeverGainsEnergy) {
               e_end / e0);
   EXPECT_LT(max_gain, 1e-3);
   EXPECT_LT(e_end, 0.99 * e0);
-  expect_clean(g.w);
 }
 
 }  // namespace

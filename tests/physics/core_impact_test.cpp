@@ -39,7 +39,7 @@
 namespace tube {
 namespace {
 
-using phys::expect_clean;
+using phys::TestWorld;
 using phys::kPi;
 using phys::rel_err;
 
@@ -49,24 +49,24 @@ constexpr double kR = 0.01;      // sphere radius (m)
 constexpr double kRho = 2000;    // density (kg/m^3)
 constexpr double kKn = 5.5e6;    // paper's k_n (N/m)
 
-struct Impact {
+struct ImpactResult {
   std::int64_t active_steps = 0;  // steps ending with an active contact
   double peak_force = 0;          // max |contact force| on the body (N)
   double v_before = 0, v_after = 0;  // approach / separation speed (m/s)
   double dt = 0;
-  std::unique_ptr<World> world;   // the world after the impact, for more checks
+  std::unique_ptr<TestWorld> world;   // the world after the impact, for more checks
 };
 
 // m_eff-based time step: `steps` steps per undamped contact duration.
 double dt_for(double meff, int steps) { return kPi * std::sqrt(meff / kKn) / steps; }
 
 // Two equal spheres on the x axis, approaching at v each (relative speed 2v).
-Impact pair_impact(double zeta, double v, int steps_per_contact) {
+ImpactResult pair_impact(double zeta, double v, int steps_per_contact) {
   const double m = kRho * 4.0 / 3.0 * kPi * kR * kR * kR;
   WorldSettings s = phys::base_settings(kKn, dt_for(0.5 * m, steps_per_contact));
   s.normal_damping = zeta;
-  Impact r;
-  r.world = std::make_unique<World>(s);
+  ImpactResult r;
+  r.world = std::make_unique<TestWorld>(s);
   World& w = *r.world;
   const int sh = w.add_shape(make_sphere(kR));
   const double gap = 2e-6;  // closes in a few steps
@@ -93,12 +93,12 @@ Impact pair_impact(double zeta, double v, int steps_per_contact) {
 }
 
 // A sphere falling at v onto the fixed plane z = 0.
-Impact wall_impact(double zeta, double v, int steps_per_contact) {
+ImpactResult wall_impact(double zeta, double v, int steps_per_contact) {
   const double m = kRho * 4.0 / 3.0 * kPi * kR * kR * kR;
   WorldSettings s = phys::base_settings(kKn, dt_for(m, steps_per_contact));
   s.normal_damping = zeta;
-  Impact r;
-  r.world = std::make_unique<World>(s);
+  ImpactResult r;
+  r.world = std::make_unique<TestWorld>(s);
   World& w = *r.world;
   const int sh = w.add_shape(make_sphere(kR));
   const int b = phys::add_free_body(w, sh, kRho, Vec3(0, 0, kR + 2e-6), Vec3(0, 0, -v));
@@ -130,10 +130,12 @@ double clamped_restitution(double zeta) {
   return std::exp(-zeta / s * (kPi - std::atan2(2 * zeta * s, 1 - 2 * zeta * zeta)));
 }
 
-TEST(Impact, HeadOnEqualSpheresUndamped) {
+using Impact = phys::PhysicsTest;
+
+TEST_F(Impact, HeadOnEqualSpheresUndamped) {
   const double v = 1.0;  // each; relative 2 m/s
-  const Impact r = pair_impact(0.0, v, 1000);
-  const World* w = r.world.get();
+  const ImpactResult r = pair_impact(0.0, v, 1000);
+  const TestWorld* w = r.world.get();
   const double m = w->mass(0);
   const double meff = 0.5 * m;
   const double tc = kPi * std::sqrt(meff / kKn);
@@ -146,13 +148,12 @@ TEST(Impact, HeadOnEqualSpheresUndamped) {
   EXPECT_NEAR(e, 1.0, 1e-3);
   // Momentum: both bodies have equal and opposite velocities throughout.
   EXPECT_NEAR(w->velocity(0).x() + w->velocity(1).x(), 0, 1e-12);
-  expect_clean(*w);
 }
 
-TEST(Impact, SphereOnPlaneUndamped) {
+TEST_F(Impact, SphereOnPlaneUndamped) {
   const double v = 1.0;
-  const Impact r = wall_impact(0.0, v, 1000);
-  const World* w = r.world.get();
+  const ImpactResult r = wall_impact(0.0, v, 1000);
+  const TestWorld* w = r.world.get();
   const double m = w->mass(0);
   const double tc = kPi * std::sqrt(m / kKn);
   const double fmax = v * std::sqrt(m * kKn);
@@ -162,28 +163,26 @@ TEST(Impact, SphereOnPlaneUndamped) {
   EXPECT_NEAR(r.active_steps * r.dt, tc, 2 * r.dt);
   EXPECT_LT(rel_err(r.peak_force, fmax), 0.01);
   EXPECT_NEAR(e, 1.0, 1e-3);
-  expect_clean(*w);
 }
 
 // The linear law makes duration and restitution independent of the impact speed:
 // same checks at 0.1 m/s and 3 m/s (peak overlap 3 v sqrt(m/k) = 1.2e-4 m < 1.2 % of R).
-TEST(Impact, DurationIndependentOfSpeed) {
+TEST_F(Impact, DurationIndependentOfSpeed) {
   for (double v : {0.1, 3.0}) {
-    const Impact r = wall_impact(0.0, v, 1000);
-    const World* w = r.world.get();
+    const ImpactResult r = wall_impact(0.0, v, 1000);
+    const TestWorld* w = r.world.get();
     const double tc = kPi * std::sqrt(w->mass(0) / kKn);
     EXPECT_NEAR(r.active_steps * r.dt, tc, 2 * r.dt) << "v = " << v;
     EXPECT_NEAR(r.v_after / r.v_before, 1.0, 1e-3) << "v = " << v;
-    expect_clean(*w);
   }
 }
 
 // The same impact against the inside of a cylindrical wall (radius 50 mm, axis z):
 // the sphere moves along x, hits the wall at normal incidence, m_eff = m.
-TEST(Impact, SphereInsideCylinderUndamped) {
+TEST_F(Impact, SphereInsideCylinderUndamped) {
   const double m = kRho * 4.0 / 3.0 * kPi * kR * kR * kR;
   WorldSettings s = phys::base_settings(kKn, dt_for(m, 1000));
-  World w(s);
+  TestWorld w(s);
   const int sh = w.add_shape(make_sphere(kR));
   const double Rc = 0.05, v = 1.0;
   const int b = phys::add_free_body(w, sh, kRho, Vec3(Rc - kR - 2e-6, 0, 0), Vec3(v, 0, 0));
@@ -216,21 +215,18 @@ TEST(Impact, SphereInsideCylinderUndamped) {
   EXPECT_LT(rel_err(peak, fmax), 0.01);
   EXPECT_NEAR(e, 1.0, 1e-3);
   EXPECT_NEAR(w.velocity(b).y(), 0, 1e-12);
-  expect_clean(w);
 }
 
-class DampedImpact : public ::testing::TestWithParam<double> {};
+class DampedImpact : public phys::PhysicsTest, public ::testing::WithParamInterface<double> {};
 
 // Restitution of the clamped linear spring-dashpot, pair and wall; 0.5 %.
 TEST_P(DampedImpact, RestitutionMatchesClampedSolution) {
   const double zeta = GetParam();
   const double e_an = clamped_restitution(zeta);
-  const Impact rp = pair_impact(zeta, 1.0, 2000);
+  const ImpactResult rp = pair_impact(zeta, 1.0, 2000);
   const double ep = rp.v_after / rp.v_before;
-  expect_clean(*rp.world);
-  const Impact rw = wall_impact(zeta, 1.0, 2000);
+  const ImpactResult rw = wall_impact(zeta, 1.0, 2000);
   const double ew = rw.v_after / rw.v_before;
-  expect_clean(*rw.world);
   std::printf("zeta %.2f: e analytic %.6f, pair %.6f, wall %.6f\n", zeta, e_an, ep, ew);
   EXPECT_LT(rel_err(ep, e_an), 0.005) << "pair, zeta = " << zeta;
   EXPECT_LT(rel_err(ew, e_an), 0.005) << "wall, zeta = " << zeta;

@@ -64,7 +64,7 @@
 namespace tube {
 namespace {
 
-using phys::expect_clean;
+using phys::TestWorld;
 using phys::kPi;
 
 const auto* kSerial = ::testing::AddGlobalTestEnvironment(new phys::SerialScenes);
@@ -73,14 +73,16 @@ constexpr double kRho = 2000;
 constexpr double kKn = 5.5e6;
 constexpr double kG = 9.81;
 
-TEST(Neighbor, TangentialHistorySurvivesRebuilds) {
+using Neighbor = phys::PhysicsTest;
+
+TEST_F(Neighbor, TangentialHistorySurvivesRebuilds) {
   const double mu = 0.3, theta = 0.8 * std::atan(mu), dt = 5e-7;
   WorldSettings s = phys::base_settings(kKn, dt);
   s.gravity = Vec3(0, 0, -kG);
   s.wall_friction = mu;
   s.normal_damping = 0.5;
   s.neighbor_skin = 1e-6;
-  World w(s);
+  TestWorld w(s);
   const Quat q(Eigen::AngleAxisd(theta, Vec3::UnitY()));
   const Vec3 n = q * Vec3::UnitZ(), down = q * Vec3::UnitX();
   const Vec3 V = 2e-3 * down;  // slope velocity along itself (m/s)
@@ -127,14 +129,13 @@ TEST(Neighbor, TangentialHistorySurvivesRebuilds) {
   // It rode along: still stuck to the moving plane.
   EXPECT_LT((w.velocity(b) - V).norm(), 1e-9);
   EXPECT_EQ(w.stats().active_contacts, 4);
-  expect_clean(w);
 }
 
-TEST(Neighbor, FastApproachNeverMissesTheContact) {
+TEST_F(Neighbor, FastApproachNeverMissesTheContact) {
   const double R = 0.01, kn = 5.5e4, v = 1.0;
   WorldSettings s = phys::base_settings(kn, 3e-6);
   s.neighbor_skin = 1e-5;
-  World w(s);
+  TestWorld w(s);
   const int sh = w.add_shape(make_sphere(R));
   const double gap = 1e-3;  // ~170 steps of approach, ~100 skins
   const int a = phys::add_free_body(w, sh, kRho, Vec3(-R - gap / 2, 0, 0), Vec3(v, 0, 0));
@@ -162,7 +163,6 @@ TEST(Neighbor, FastApproachNeverMissesTheContact) {
   EXPECT_GT(rebuilds_before_contact, 50);
   EXPECT_NEAR(e, 1.0, 1e-3);
   EXPECT_NEAR(active_steps * s.dt, tc, 2 * s.dt);
-  expect_clean(w);
 }
 
 // World-frame core of every body, from its public pose: vertices, edges and
@@ -191,7 +191,10 @@ WorldCores world_cores(const World& w) {
 void check_list_against_brute_force(double skin, std::uint32_t seed) {
   WorldSettings s = phys::base_settings(kKn, 1e-7);
   s.neighbor_skin = skin;
-  World w(s);
+  TestWorld w(s);
+  // 60 bodies at random poses in a 36 mm box interpenetrate deeply (the fixture
+  // reports excessive overlaps at step 0): this checks the neighbour list only.
+  w.expect_problems("random poses overlap on purpose: the list is checked, not the contact response");
   ShellGeometry g;
   const int sector = w.add_shape(make_shell_sector(g));
   const int box = w.add_shape(make_box(Vec3(0.012, 0.008, 0.005), 0.0008));
@@ -313,7 +316,7 @@ void step_blocks(World& w, int blocks, std::vector<std::uint64_t>* hash, std::in
   }
 }
 
-std::unique_ptr<World> make_mixed_motion_scene(double relist_fraction, bool sleep) {
+std::unique_ptr<TestWorld> make_mixed_motion_scene(double relist_fraction, bool sleep) {
   WorldSettings s;  // paper defaults: k_n = k_t = k_I = k_II = 5.5e6, mu = 0.3
   s.gravity = Vec3(0, 0, -kG);
   s.normal_damping = 0.1;
@@ -321,7 +324,7 @@ std::unique_ptr<World> make_mixed_motion_scene(double relist_fraction, bool slee
   s.relist_fraction = relist_fraction;
   s.contact_sleep = sleep;
   s.parallel_min = 1;
-  auto w = std::make_unique<World>(s);
+  auto w = std::make_unique<TestWorld>(s);
   const int sphere = w->add_shape(make_sphere(0.004));
   const int box = w->add_shape(make_box(Vec3(0.010, 0.008, 0.006), 0.001));
   const int cube = w->add_shape(make_box(Vec3::Constant(0.01), 0.001));
@@ -359,7 +362,7 @@ std::unique_ptr<World> make_mixed_motion_scene(double relist_fraction, bool slee
   return w;
 }
 
-TEST(Neighbor, PartialRebuildsAndContactSleepGiveTheSameBits) {
+TEST_F(Neighbor, PartialRebuildsAndContactSleepGiveTheSameBits) {
   struct Run {
     std::vector<std::uint64_t> hash;
     std::int64_t rebuilds = 0, relisted = 0, contact_steps = 0, listed = 0, evaluated = 0;
@@ -385,7 +388,6 @@ TEST(Neighbor, PartialRebuildsAndContactSleepGiveTheSameBits) {
                 static_cast<double>(r.evaluated) / static_cast<double>(r.listed), r.breaks,
                 w->interfaces().size(), static_cast<long long>(r.contact_steps),
                 static_cast<unsigned long long>(r.hash.back()));
-    expect_clean(*w);
     return r;
   };
   const Run full = run(-1, false);  // full rebuilds, every listed contact evaluated
@@ -416,7 +418,7 @@ TEST(Neighbor, PartialRebuildsAndContactSleepGiveTheSameBits) {
 // must count each body's rotation chord (World::step_motion: 2 bound |dq.vec|),
 // not only its centre's travel: with the chord dropped, the sleeping run misses
 // tip contacts and its hashes part from the awake run's (test 5 above).
-std::unique_ptr<World> make_spinning_needle_scene(bool sleep) {
+std::unique_ptr<TestWorld> make_spinning_needle_scene(bool sleep) {
   WorldSettings s;  // paper defaults: k_n = k_t = 5.5e6, mu = 0.3
   s.gravity = Vec3::Zero();
   s.normal_damping = 0.05;
@@ -424,7 +426,7 @@ std::unique_ptr<World> make_spinning_needle_scene(bool sleep) {
   s.relist_fraction = 0.25;
   s.contact_sleep = sleep;
   s.parallel_min = 1;
-  auto w = std::make_unique<World>(s);
+  auto w = std::make_unique<TestWorld>(s);
   const int needle = w->add_shape(make_box(Vec3(0.040, 0.003, 0.003), 0.0005));
   const int sphere = w->add_shape(make_sphere(0.003));
   std::mt19937_64 rng(77);
@@ -456,7 +458,7 @@ std::unique_ptr<World> make_spinning_needle_scene(bool sleep) {
   return w;
 }
 
-TEST(Neighbor, ContactSleepCountsTheSweepOfSpinningBodies) {
+TEST_F(Neighbor, ContactSleepCountsTheSweepOfSpinningBodies) {
   struct Run {
     std::vector<std::uint64_t> hash;
     std::int64_t contact_steps = 0, listed = 0, evaluated = 0;
@@ -471,7 +473,6 @@ TEST(Neighbor, ContactSleepCountsTheSweepOfSpinningBodies) {
     std::printf("sleep %d: dt %.3g s, %lld rebuilds, %.3f of the listed contacts evaluated, %lld contact-steps, hash %016llx\n",
                 sleep ? 1 : 0, w->settings().dt, static_cast<long long>(w->stats().rebuilds), static_cast<double>(r.evaluated) / static_cast<double>(r.listed),
                 static_cast<long long>(r.contact_steps), static_cast<unsigned long long>(r.hash.back()));
-    expect_clean(*w);
     return r;
   };
   const Run awake = run(false);
@@ -484,7 +485,7 @@ TEST(Neighbor, ContactSleepCountsTheSweepOfSpinningBodies) {
   EXPECT_LT(slept.evaluated, awake.evaluated) << "contacts must sleep";
 }
 
-TEST(Neighbor, ListHoldsEveryFeaturePairWithinReach) {
+TEST_F(Neighbor, ListHoldsEveryFeaturePairWithinReach) {
   check_list_against_brute_force(2e-3, 11);  // skin 4 r: far-reaching lists
   check_list_against_brute_force(1e-4, 12);  // the oedometer's skin (0.2 r)
 }

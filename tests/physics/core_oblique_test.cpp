@@ -29,7 +29,7 @@
 namespace tube {
 namespace {
 
-using phys::expect_clean;
+using phys::TestWorld;
 using phys::kPi;
 using phys::rel_err;
 
@@ -40,12 +40,14 @@ constexpr double kRho = 2000;
 constexpr double kKn = 5.5e6;
 constexpr double kMu = 0.1;
 
-TEST(Oblique, SphereOnPlaneGrossSliding) {
+using Oblique = phys::PhysicsTest;
+
+TEST_F(Oblique, SphereOnPlaneGrossSliding) {
   const double m = kRho * 4.0 / 3.0 * kPi * kR * kR * kR;
   const double tc = kPi * std::sqrt(m / kKn);
   WorldSettings s = phys::base_settings(kKn, tc / 1000);
   s.wall_friction = kMu;
-  World w(s);
+  TestWorld w(s);
   const int sh = w.add_shape(make_sphere(kR));
   const double vn = 1.0, vt = 3.0;
   const int b = phys::add_free_body(w, sh, kRho, Vec3(0, 0, kR + 1e-6), Vec3(vt, 0, -vn));
@@ -87,7 +89,6 @@ TEST(Oblique, SphereOnPlaneGrossSliding) {
   // The wall saw the friction force at the Coulomb limit (sliding): |F_t| <= mu F_n.
   EXPECT_LE(max_tangential_ratio, kMu * (1 + 1e-9));
   EXPECT_GT(max_tangential_ratio, kMu * (1 - 1e-6));
-  expect_clean(w);
 }
 
 // Two equal spheres meeting head-on along z (relative normal speed 2 u_n), the
@@ -99,12 +100,12 @@ TEST(Oblique, SphereOnPlaneGrossSliding) {
 //   upper sphere B: v_x' = +2 mu u_n,                Delta omega_y = -R J_t / I
 // (both spins drop by (5/2) mu J_n / (m R) = 5 mu u_n / R). Slip drops by
 // 2 J_t/m + 2 R^2 J_t / I = 14 mu u_n = 0.7 m/s < Omega R = 3 m/s: sliding throughout.
-TEST(Oblique, SpinningSpheresGrossSliding) {
+TEST_F(Oblique, SpinningSpheresGrossSliding) {
   const double m = kRho * 4.0 / 3.0 * kPi * kR * kR * kR;
   const double tc = kPi * std::sqrt(0.5 * m / kKn);
   WorldSettings s = phys::base_settings(kKn, tc / 1000);
   s.friction = kMu;
-  World w(s);
+  TestWorld w(s);
   const int sh = w.add_shape(make_sphere(kR));
   const double un = 0.5, spin = 300;  // Omega R = 3 m/s
   const int a = phys::add_free_body(w, sh, kRho, Vec3(0, 0, -kR - 1e-6), Vec3(0, 0, un),
@@ -144,7 +145,6 @@ TEST(Oblique, SpinningSpheresGrossSliding) {
   };
   const double l0 = 0.4 * m * kR * kR * spin;
   EXPECT_LT((total_l() - Vec3(0, l0, 0)).norm(), 1e-9 * l0);
-  expect_clean(w);
 }
 
 }  // namespace

@@ -20,7 +20,7 @@
 namespace tube {
 namespace {
 
-using phys::expect_clean;
+using phys::TestWorld;
 using phys::rel_err;
 
 const auto* kSerial = ::testing::AddGlobalTestEnvironment(new phys::SerialScenes);
@@ -38,9 +38,11 @@ WorldSettings settling_settings(double dt) {
   return s;
 }
 
-TEST(Rest, SphereOnPlane) {
+using Rest = phys::PhysicsTest;
+
+TEST_F(Rest, SphereOnPlane) {
   const double R = 0.01;
-  World w(settling_settings(1e-6));
+  TestWorld w(settling_settings(1e-6));
   const int sh = w.add_shape(make_sphere(R));
   // Start just touching, at rest: it sinks to the static overlap.
   const int b = phys::add_free_body(w, sh, kRho, Vec3(0, 0, R));
@@ -59,14 +61,13 @@ TEST(Rest, SphereOnPlane) {
   // The wall takes the weight, pointing down (force the bodies exert on it).
   EXPECT_LT(rel_err(-w.walls()[0].force.z(), m * kG), 1e-6);
   EXPECT_LT(w.velocity(b).norm(), 1e-9);
-  expect_clean(w);
 }
 
-TEST(Rest, BoxFaceDownOnPlane) {
+TEST_F(Rest, BoxFaceDownOnPlane) {
   const Vec3 size(0.02, 0.03, 0.01);
   const double r = 0.001;
   const double hz = 0.5 * size.z() - r;
-  World w(settling_settings(5e-7));
+  TestWorld w(settling_settings(5e-7));
   const int sh = w.add_shape(make_box(size, r));
   const int b = phys::add_free_body(w, sh, kRho, Vec3(0, 0, hz + r));
   w.add_wall(phys::plane_wall("floor", Vec3::Zero(), Vec3::UnitZ()));
@@ -87,18 +88,17 @@ TEST(Rest, BoxFaceDownOnPlane) {
   EXPECT_LT((w.orientation(b).toRotationMatrix() - Mat3::Identity()).norm(), 1e-9);
   EXPECT_LT(w.velocity(b).norm(), 1e-9);
   EXPECT_LT(w.angular_velocity(b).norm(), 1e-6);
-  expect_clean(w);
 }
 
 // A small box on the top face of a larger fixed (driven, zero-velocity) box: its 4
 // bottom vertex spheres sit on the big box's top face (vertex-face contacts; the
 // vertices project 10 mm inside the face, so no edge or vertex of the big box is
 // within reach). Same equilibrium, gap between the core planes 2 r - delta.
-TEST(Rest, BoxOnBoxFace) {
+TEST_F(Rest, BoxOnBoxFace) {
   const double r = 0.001;
   const Vec3 big(0.04, 0.04, 0.01), small(0.02, 0.02, 0.01);
   const double hb = 0.5 * big.z() - r, ht = 0.5 * small.z() - r;
-  World w(settling_settings(5e-7));
+  TestWorld w(settling_settings(5e-7));
   const int sb = w.add_shape(make_box(big, r));
   const int st = w.add_shape(make_box(small, r));
   const int base = w.add_body(sb, kRho, Vec3::Zero(), Quat::Identity(), Vec3::Zero(),
@@ -122,7 +122,6 @@ TEST(Rest, BoxOnBoxFace) {
   EXPECT_LT(rel_err(w.contact_force(top).z(), m * kG), 1e-6);
   EXPECT_EQ(w.position(base), Vec3::Zero());
   EXPECT_LT(w.velocity(top).norm(), 1e-9);
-  expect_clean(w);
 }
 
 }  // namespace

@@ -37,13 +37,13 @@
 namespace tube {
 namespace {
 
-using phys::expect_clean;
+using phys::TestWorld;
 using phys::rel_err;
 
 const auto* kSerial = ::testing::AddGlobalTestEnvironment(new phys::SerialScenes);
 
 struct FreeBox {
-  World w;
+  TestWorld w;
   int b = 0;
   std::array<int, 3> axis{};  // body-frame indices of I1 < I2 < I3
   Vec3 I;                     // principal moments (body-frame order)
@@ -71,7 +71,9 @@ struct FreeBox {
   }
 };
 
-TEST(Rotation, FreeBodyConservesAngularMomentumAndEnergy) {
+using Rotation = phys::PhysicsTest;
+
+TEST_F(Rotation, FreeBodyConservesAngularMomentumAndEnergy) {
   const double dt = 5e-4;  // omega h ~ 3e-3
   FreeBox fb(dt);
   // A generic spin: far from every axis, ~6 rad/s.
@@ -99,7 +101,6 @@ TEST(Rotation, FreeBodyConservesAngularMomentumAndEnergy) {
   EXPECT_LT((L_from_omega - L0).norm() / L0.norm(), 1e-12);
   EXPECT_LT(max_dt, 1e-4);
   EXPECT_DOUBLE_EQ(fb.w.position(fb.b).norm(), 0.0);
-  expect_clean(fb.w);
 }
 
 // Half period of omega_2 (time between its zero crossings) from L, E, I1 < I2 < I3.
@@ -141,14 +142,13 @@ void check_flips(const Vec3& omega_p, double dt) {
               rel_err(measured, half));
   EXPECT_LT(rel_err(measured, half), 0.01);
   // Between flips omega_2 swings to about -/+ its initial value.
-  expect_clean(fb.w);
 }
 
 // Perturbation on the I3 axis: L^2 > 2 E I2 (omega_3 goes as dn, never vanishes).
-TEST(Rotation, DzhanibekovFlipPeriodAboveSeparatrix) { check_flips(Vec3(0, 10.0, 0.1), 4e-4); }
+TEST_F(Rotation, DzhanibekovFlipPeriodAboveSeparatrix) { check_flips(Vec3(0, 10.0, 0.1), 4e-4); }
 
 // Perturbation on the I1 axis: L^2 < 2 E I2 (omega_1 goes as dn).
-TEST(Rotation, DzhanibekovFlipPeriodBelowSeparatrix) { check_flips(Vec3(0.1, 10.0, 0), 4e-4); }
+TEST_F(Rotation, DzhanibekovFlipPeriodBelowSeparatrix) { check_flips(Vec3(0.1, 10.0, 0), 4e-4); }
 
 }  // namespace
 }  // namespace tube

@@ -37,7 +37,7 @@
 namespace tube {
 namespace {
 
-using phys::expect_clean;
+using phys::TestWorld;
 using phys::rel_err;
 
 const auto* kSerial = ::testing::AddGlobalTestEnvironment(new phys::SerialScenes);
@@ -47,13 +47,13 @@ constexpr double kKn = 5.5e6;
 constexpr double kG = 9.81;
 constexpr double kMu = 0.3;
 
-struct Slope {
-  World w;
+struct SlopeScene {
+  TestWorld w;
   int box;
   Vec3 down;  // unit vector down the slope
   Vec3 x0;
   double theta;
-  explicit Slope(double theta_, double dt) : w(make_settings(dt)), theta(theta_) {
+  explicit SlopeScene(double theta_, double dt) : w(make_settings(dt)), theta(theta_) {
     const Vec3 size(0.02, 0.02, 0.01);
     const double r = 0.001;
     const double hz = 0.5 * size.z() - r;
@@ -75,9 +75,11 @@ struct Slope {
   double along() const { return (w.position(box) - x0).dot(down); }
 };
 
-TEST(Slope, SticksBelowFrictionAngle) {
+using Slope = phys::PhysicsTest;
+
+TEST_F(Slope, SticksBelowFrictionAngle) {
   const double theta = 0.8 * std::atan(kMu);
-  Slope sl(theta, 5e-7);
+  SlopeScene sl(theta, 5e-7);
   ASSERT_LT(sl.w.settings().dt, 0.5 * sl.w.critical_time_step());
   const double m = sl.w.mass(sl.box);
   const double u_eq = m * kG * std::sin(theta) / (4 * kKn);  // k_t = k_n
@@ -104,12 +106,11 @@ TEST(Slope, SticksBelowFrictionAngle) {
   EXPECT_LT(rel_err(f.dot(sl.down), m * kG * std::sin(theta)), 1e-6);
   EXPECT_LT(rel_err(-f.dot(n), m * kG * std::cos(theta)), 1e-6);
   EXPECT_EQ(sl.w.stats().active_contacts, 4);
-  expect_clean(sl.w);
 }
 
-TEST(Slope, SlidesAboveFrictionAngle) {
+TEST_F(Slope, SlidesAboveFrictionAngle) {
   const double theta = 1.3 * std::atan(kMu);
-  Slope sl(theta, 5e-7);
+  SlopeScene sl(theta, 5e-7);
   ASSERT_LT(sl.w.settings().dt, 0.5 * sl.w.critical_time_step());
   const double a_an = kG * (std::sin(theta) - kMu * std::cos(theta));
   const double dt = sl.w.settings().dt;
@@ -127,7 +128,6 @@ TEST(Slope, SlidesAboveFrictionAngle) {
   EXPECT_EQ(sl.w.stats().active_contacts, 4);  // slides flat, does not tip
   // Still on the plane: no drift off it, and sliding along the fall line.
   EXPECT_LT(std::abs(sl.w.velocity(sl.box).y()), 1e-9);
-  expect_clean(sl.w);
 }
 
 }  // namespace

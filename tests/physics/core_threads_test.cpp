@@ -27,9 +27,9 @@
 namespace tube {
 namespace {
 
-using phys::expect_clean;
+using phys::TestWorld;
 
-std::unique_ptr<World> make_scene() {
+std::unique_ptr<TestWorld> make_scene() {
   WorldSettings s;  // paper defaults: k_n = k_t = 5.5e6, mu = 0.3
   s.gravity = Vec3(0, 0, -9.81);
   s.normal_damping = 0.2;
@@ -38,7 +38,7 @@ std::unique_ptr<World> make_scene() {
   // Every loop parallel, however small, so both thread counts really split the
   // work (by default loops under 256 items run on one thread).
   s.parallel_min = 1;
-  auto w = std::make_unique<World>(s);
+  auto w = std::make_unique<TestWorld>(s);
   const int shapes[4] = {w->add_shape(make_sphere(0.004)), w->add_shape(make_sphere(0.0055)),
                          w->add_shape(make_box(Vec3(0.010, 0.008, 0.006), 0.001)),
                          w->add_shape(make_box(Vec3(0.012, 0.006, 0.006), 0.0008))};
@@ -109,11 +109,12 @@ Trace run_with_threads(int threads) {
               threads, secs, w->settings().dt, 50 * kBlocks, static_cast<long long>(t.max_active),
               static_cast<long long>(w->stats().rebuilds),
               static_cast<unsigned long long>(t.hash.back()));
-  expect_clean(*w);
   return t;
 }
 
-TEST(Threads, SameBitsWithOneAndTwoThreads) {
+using Threads = phys::PhysicsTest;
+
+TEST_F(Threads, SameBitsWithOneAndTwoThreads) {
   const Trace t1 = run_with_threads(1);
   const Trace t2 = run_with_threads(2);
   const Trace t3 = run_with_threads(2);

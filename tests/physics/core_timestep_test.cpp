@@ -19,16 +19,18 @@
 namespace tube {
 namespace {
 
-using phys::expect_clean;
+using phys::TestWorld;
 using phys::total_energy;
 
 const auto* kSerial = ::testing::AddGlobalTestEnvironment(new phys::SerialScenes);
 
 constexpr double kRho = 2000;
 
-TEST(Timestep, EstimateIsPositiveAndFinite) {
+using Timestep = phys::PhysicsTest;
+
+TEST_F(Timestep, EstimateIsPositiveAndFinite) {
   WorldSettings s;
-  World w(s);
+  TestWorld w(s);
   w.add_body(w.add_shape(make_sphere(0.01)), kRho, Vec3::Zero(), Quat::Identity(),
              Vec3::Zero(), Vec3::Zero(), false);
   w.add_body(w.add_shape(make_box(Vec3(0.01, 0.02, 0.03), 0.001)), kRho, Vec3(0.1, 0, 0),
@@ -45,12 +47,12 @@ TEST(Timestep, EstimateIsPositiveAndFinite) {
   EXPECT_NEAR(w.critical_time_step(), 0.5 * dt, 1e-12 * dt);
 }
 
-TEST(Timestep, EstimateBelowTwoSphereVerletLimit) {
+TEST_F(Timestep, EstimateBelowTwoSphereVerletLimit) {
   for (double kn : {5.5e4, 5.5e6}) {
     for (double r2 : {0.01, 0.003}) {  // equal and unequal spheres
       WorldSettings s;
       s.kn = s.kt = kn;
-      World w(s);
+      TestWorld w(s);
       const int a = w.add_body(w.add_shape(make_sphere(0.01)), kRho, Vec3::Zero(),
                                Quat::Identity(), Vec3::Zero(), Vec3::Zero(), false);
       const int b = w.add_body(w.add_shape(make_sphere(r2)), kRho, Vec3(0.01 + r2, 0, 0),
@@ -79,7 +81,7 @@ void dense_stack_run(double zeta) {
   WorldSettings s;
   s.gravity = Vec3(0, 0, -9.81);
   s.normal_damping = zeta;
-  World w(s);
+  TestWorld w(s);
   w.add_wall(phys::plane_wall("floor", Vec3::Zero(), Vec3::UnitZ()));
   const double R = 0.005;
   const int sph = w.add_shape(make_sphere(R));
@@ -114,15 +116,14 @@ void dense_stack_run(double zeta) {
   EXPECT_GT(w.stats().active_contacts, 40);
   EXPECT_LT(max_gain, max_elastic);
   for (int b = 0; b < w.body_count(); ++b) EXPECT_LT(w.velocity(b).norm(), 0.1) << "body " << b;
-  expect_clean(w);
 }
 
-TEST(Timestep, DenseStackStableAtNinetyPercentUndamped) { dense_stack_run(0.0); }
+TEST_F(Timestep, DenseStackStableAtNinetyPercentUndamped) { dense_stack_run(0.0); }
 
 // The normal dashpot lowers the Verlet limit for a damped oscillator to
 // 2 (sqrt(1 + zeta^2) - zeta) / omega (0.62 x at zeta = 0.5); the estimate must
 // still hold with the damping the paper's runs use.
-TEST(Timestep, DenseStackStableAtNinetyPercentDamped) { dense_stack_run(0.5); }
+TEST_F(Timestep, DenseStackStableAtNinetyPercentDamped) { dense_stack_run(0.5); }
 
 }  // namespace
 }  // namespace tube

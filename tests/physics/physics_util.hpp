@@ -1,6 +1,6 @@
-// Small helpers shared by the analytic physics tests (tests/physics/core_*_test.cpp):
-// scene set-up in one line, relative errors, and the "no silent problem" check
-// every test ends with (STYLE.md 11).
+// The fixture and small helpers shared by the physics tests (tests/physics/*_test.cpp):
+// the "no silent problem" check every test gets at TearDown (STYLE.md 11), scene
+// set-up in one line, relative errors.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -8,7 +8,9 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include <omp.h>
 
@@ -63,15 +65,105 @@ inline int add_free_body(World& w, int shape, double density, const Vec3& x,
   return w.add_body(shape, density, x, q, v, omega, false);
 }
 
-// Every test must end clean: no non-finite state, no excessive overlap, no
-// contact lost by a neighbour-list rebuild.
-inline void expect_clean(const World& w) {
-  const Diagnostics& d = w.diagnostics();
-  EXPECT_FALSE(d.any()) << "diagnostics: non_finite=" << d.non_finite
-                        << " excessive_overlaps=" << d.excessive_overlaps
-                        << " lost_contacts=" << d.lost_contacts << " first at step "
-                        << d.first_step << ": " << d.first_what;
+// ---- No silent problems (STYLE.md 11; MuJoCo's test fixtures fail any test whose
+// model warned). A World counts its problems (World::diagnostics(): non-finite
+// state, contacts deeper than max_overlap, contacts lost by a list rebuild) instead
+// of stopping. Every World a physics test makes is watched, and PhysicsTest's
+// TearDown fails the test when any watched World reported one:
+//   - a World the test constructs is a TestWorld (a World with a watch);
+//   - a World built elsewhere (build_scene) gets a ProblemWatch declared after it;
+//   - a test that provokes a problem on purpose says so, with the reason:
+//     w.expect_problems("why"). Its problems are then not failures.
+// A watch reports when it ends (the World is still alive then) or, when it outlives
+// the test body, at TearDown. A watch made outside a PhysicsTest is itself a failure:
+// nothing would check it.
+
+class ProblemWatch;
+
+namespace detail {
+struct WatchRegistry {
+  bool in_test = false;                // between PhysicsTest::SetUp and TearDown
+  int made = 0;                        // watches made in this test (their labels)
+  std::vector<ProblemWatch*> live;
+  std::vector<std::string> problems;   // reports of the watches that have ended
+};
+inline WatchRegistry& registry() {
+  static WatchRegistry r;
+  return r;
 }
+}  // namespace detail
+
+inline std::string describe_problems(const Diagnostics& d) {
+  std::ostringstream os;
+  os << "non_finite=" << d.non_finite << " excessive_overlaps=" << d.excessive_overlaps
+     << " lost_contacts=" << d.lost_contacts << ", first at step " << d.first_step << " (t = " << d.first_time
+     << " s): " << d.first_what;
+  return os.str();
+}
+
+class ProblemWatch {
+ public:
+  explicit ProblemWatch(const World& w) : w_(w), label_(++detail::registry().made) {
+    if (!detail::registry().in_test) {
+      ADD_FAILURE() << "a World watched outside a phys::PhysicsTest: nothing would check its problems "
+                       "(make the test a TEST_F of a suite that is a phys::PhysicsTest)";
+    }
+    detail::registry().live.push_back(this);
+  }
+  ProblemWatch(const ProblemWatch&) = delete;
+  ProblemWatch& operator=(const ProblemWatch&) = delete;
+  ~ProblemWatch() {
+    if (std::string r = report(); !r.empty()) detail::registry().problems.push_back(std::move(r));
+    auto& live = detail::registry().live;
+    live.erase(std::remove(live.begin(), live.end(), this), live.end());
+  }
+
+  // The World's problems are the point of the test: `why` says why.
+  void expect_problems(std::string why) { expected_ = std::move(why); }
+  // What TearDown reports: "" while the World is clean or its problems expected.
+  std::string report() const {
+    if (!w_.diagnostics().any() || !expected_.empty()) return "";
+    return "World #" + std::to_string(label_) + " of this test reported a problem: " +
+           describe_problems(w_.diagnostics()) +
+           " (a test that provokes it on purpose says so: expect_problems(\"why\"))";
+  }
+
+ private:
+  const World& w_;
+  int label_;
+  std::string expected_;
+};
+
+// A World watched from its construction to its end.
+class TestWorld : public World {
+ public:
+  explicit TestWorld(const WorldSettings& s) : World(s), watch_(*this) {}
+  void expect_problems(std::string why) { watch_.expect_problems(std::move(why)); }
+
+ private:
+  ProblemWatch watch_;
+};
+
+// The fixture of every physics test: TEST_F(Suite, ...) with `using Suite =
+// phys::PhysicsTest;` (or a fixture class derived from it), so that the suite and
+// test names, hence ctest's, stay those of a plain TEST.
+class PhysicsTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    detail::WatchRegistry& r = detail::registry();
+    r = detail::WatchRegistry{};
+    r.in_test = true;
+  }
+  void TearDown() override {
+    detail::WatchRegistry& r = detail::registry();
+    for (const ProblemWatch* w : r.live) {
+      if (std::string rep = w->report(); !rep.empty()) r.problems.push_back(std::move(rep));
+    }
+    for (const std::string& p : r.problems) ADD_FAILURE() << p;
+    r.problems.clear();
+    r.in_test = false;
+  }
+};
 
 inline double total_energy(const World& w) {
   return w.kinetic_energy() + w.potential_energy() + w.elastic_energy();

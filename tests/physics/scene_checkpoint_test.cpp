@@ -22,9 +22,10 @@ namespace fs = std::filesystem;
 
 const auto* kSerial = ::testing::AddGlobalTestEnvironment(new SerialScenes);
 
-class CheckpointResume : public ::testing::Test {
+class CheckpointResume : public PhysicsTest {
  protected:
   void SetUp() override {
+    PhysicsTest::SetUp();
     std::random_device rd;
     dir_ = fs::temp_directory_path() /
            ("tube-resume-test-" + std::to_string(::getpid()) + "-" + std::to_string(rd()));
@@ -33,6 +34,7 @@ class CheckpointResume : public ::testing::Test {
   void TearDown() override {
     std::error_code ec;
     fs::remove_all(dir_, ec);
+    PhysicsTest::TearDown();
   }
   fs::path dir_;
 };
@@ -77,7 +79,6 @@ TEST_F(CheckpointResume, KilledRunResumedFromItsLastFileIsBitIdentical) {
   EXPECT_EQ(resumed->stats().rebuilds, reference->stats().rebuilds);
   for (std::size_t k = 0; k < reference->walls().size(); ++k)
     EXPECT_EQ(resumed->walls()[k].force, reference->walls()[k].force);
-  expect_clean(*resumed);
 }
 
 // One flipped bit in a double of the state would load without complaint (any

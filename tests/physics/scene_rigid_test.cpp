@@ -18,7 +18,7 @@ namespace {
 const auto* kSerial = ::testing::AddGlobalTestEnvironment(new SerialScenes);
 
 struct ShellWorld {
-  World w;
+  TestWorld w;
   std::vector<int> bodies;
   ShellWorld(const WorldSettings& s, bool rigid, const Vec3& c, const Quat& q, const Vec3& v,
              const Vec3& omega)
@@ -38,7 +38,9 @@ Vec3 total_angular_momentum(const World& w) {
   return l;
 }
 
-TEST(RigidGroup, FreeTumblingShellKeepsMomentumEnergyAndShape) {
+using RigidGroup = phys::PhysicsTest;
+
+TEST_F(RigidGroup, FreeTumblingShellKeepsMomentumEnergyAndShape) {
   WorldSettings s = base_settings(5.5e6, 5e-7);
   const Quat q(Eigen::AngleAxisd(0.3, Vec3(1, 2, 3).normalized()));
   ShellWorld sw(s, true, Vec3(0.1, 0, 0), q, Vec3(0.2, -0.1, 0.05), Vec3(30, -50, 80));
@@ -61,10 +63,9 @@ TEST(RigidGroup, FreeTumblingShellKeepsMomentumEnergyAndShape) {
     EXPECT_LT(rel.norm(), 1e-12);
   }
   EXPECT_EQ(w.broken_interfaces(), 0);
-  expect_clean(w);
 }
 
-TEST(RigidGroup, RestsOnAFloorWhereTheBondedShellRests) {
+TEST_F(RigidGroup, RestsOnAFloorWhereTheBondedShellRests) {
   // Axis horizontal, lowest skin touching the floor; damped, under gravity.
   WorldSettings s = base_settings(5.5e6, 2e-7);
   s.gravity = Vec3(0, 0, -9.81);
@@ -85,13 +86,12 @@ TEST(RigidGroup, RestsOnAFloorWhereTheBondedShellRests) {
     }
     z[rigid] = zc / m;
     EXPECT_LT(sw.w.kinetic_energy(), 1e-10);
-    expect_clean(sw.w);
   }
   // The bonded ring gives by about its weight over the bond stiffness.
   EXPECT_NEAR(z[0], z[1], 1e-7);
 }
 
-TEST(RigidGroup, CheckpointAndThreadsGiveTheSameBits) {
+TEST_F(RigidGroup, CheckpointAndThreadsGiveTheSameBits) {
   WorldSettings s = base_settings(5.5e6, 5e-7);
   s.gravity = Vec3(0, 0, -9.81);
   s.friction = 0.3;
@@ -124,7 +124,6 @@ TEST(RigidGroup, CheckpointAndThreadsGiveTheSameBits) {
   EXPECT_LT((total_angular_momentum(a->w) - l0).norm(), 1e-12 + 1e-9 * l0.norm());
   a->w.run(2000);
   EXPECT_EQ(a->w.broken_interfaces(), 0);
-  expect_clean(a->w);
 }
 
 }  // namespace

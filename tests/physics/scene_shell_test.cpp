@@ -31,9 +31,12 @@ BuiltScene one_shell(nlohmann::json extra = nlohmann::json::object()) {
   return build_scene(parse_spec(spec));
 }
 
-TEST(Shell, SolidVolumeAndMassOfTheDefaultShell) {
+using Shell = PhysicsTest;
+
+TEST_F(Shell, SolidVolumeAndMassOfTheDefaultShell) {
   BuiltScene s = one_shell();
   const World& w = *s.world;
+  const ProblemWatch watch(w);
   ASSERT_EQ(w.body_count(), 12);
   double volume = 0, mass = 0;
   for (int b = 0; b < w.body_count(); ++b) {
@@ -51,7 +54,7 @@ TEST(Shell, SolidVolumeAndMassOfTheDefaultShell) {
   EXPECT_EQ(w.cluster_count(), 1);
 }
 
-TEST(Shell, FastestBondedModeOfTheRing) {
+TEST_F(Shell, FastestBondedModeOfTheRing) {
   // DESIGN.md section 2: "about 8.3e5 rad/s" for the default shell and bond law,
   // far above sqrt(k / m) = 1.4e5 rad/s of one sector on one spring. Ours is the
   // exact eigenvalue of the linearised ring: 8.8e5 rad/s.
@@ -73,6 +76,10 @@ TEST(Shell, FastestBondedModeOfTheRing) {
 double vibration_growth(double dt_factor) {
   BuiltScene s = one_shell();
   World& w = *s.world;
+  ProblemWatch watch(w);
+  // Above the limit the ring blows up, which its World reports: that is what this
+  // measures (a non-finite state counts as unbounded growth).
+  if (dt_factor > 1) watch.expect_problems("dt above the ring's Verlet limit 2 / omega_b blows it up on purpose");
   w.settings().dt = dt_factor * 2 / s.estimate.omega_bonds;
   w.set_velocity(0, Vec3(1e-4, 2e-4, -1e-4));
   w.set_velocity(5, Vec3(-2e-4, 1e-4, 3e-4));
@@ -86,14 +93,15 @@ double vibration_growth(double dt_factor) {
   return w.diagnostics().any() ? INFINITY : emax / e0;
 }
 
-TEST(Shell, BondedModeIsTheStabilityLimit) {
+TEST_F(Shell, BondedModeIsTheStabilityLimit) {
   EXPECT_LT(vibration_growth(0.95), 10.0);
   EXPECT_GT(vibration_growth(1.05), 1e6);
 }
 
-TEST(Shell, UnloadedShellStaysIntactAndAtRest) {
+TEST_F(Shell, UnloadedShellStaysIntactAndAtRest) {
   BuiltScene s = one_shell();
   World& w = *s.world;
+  ProblemWatch watch(w);
   std::vector<Vec3> x0;
   for (int b = 0; b < w.body_count(); ++b) x0.push_back(w.position(b));
   w.prepare();
@@ -112,15 +120,15 @@ TEST(Shell, UnloadedShellStaysIntactAndAtRest) {
   double phi_max = -1e9;
   for (const Bond& b : w.bonds()) phi_max = std::max(phi_max, b.phi);
   EXPECT_NEAR(phi_max, -1.0, 1e-9);  // unloaded: phi = -1 exactly
-  expect_clean(w);
 }
 
-TEST(Shell, SpinningShellStaysIntact) {
+TEST_F(Shell, SpinningShellStaysIntact) {
   // A rigid spin of 100 rad/s about the axis: the bonds carry the centripetal
   // force (m w^2 R ~ 2.4 N per sector, far below 4 f_I*), nothing breaks, the
   // angular momentum is conserved.
   BuiltScene s = one_shell({{"shells", {{{"position", {0.0, 0.0, 0.0}}, {"angular_velocity", {0, 0, 100}}}}}});
   World& w = *s.world;
+  ProblemWatch watch(w);
   w.prepare();
   auto total_l = [&]() {
     Vec3 l = Vec3::Zero();
@@ -132,10 +140,9 @@ TEST(Shell, SpinningShellStaysIntact) {
   w.run(20000);
   EXPECT_EQ(w.broken_interfaces(), 0);
   EXPECT_LT((total_l() - l0).norm() / l0.norm(), 1e-9);
-  expect_clean(w);
 }
 
-TEST(Shell, WeibullStrengthsHaveTheMeanAndAreSeeded) {
+TEST_F(Shell, WeibullStrengthsHaveTheMeanAndAreSeeded) {
   BondSettings bond;
   bond.fI = 85;
   bond.weibull_modulus = 4;
@@ -162,7 +169,7 @@ TEST(Shell, WeibullStrengthsHaveTheMeanAndAreSeeded) {
   EXPECT_EQ(fixed.next_fI(), 85);
 }
 
-TEST(Shell, ShellsAndClustersInAScene) {
+TEST_F(Shell, ShellsAndClustersInAScene) {
   // Two boxes glued by `clusters` next to a shell: 1 + 12 interfaces.
   nlohmann::json box = {{"shape", {{"box", {{"size", {0.01, 0.01, 0.01}}, {"rounding_radius", 0.001}}}}}};
   nlohmann::json b0 = box, b1 = box;
@@ -170,6 +177,7 @@ TEST(Shell, ShellsAndClustersInAScene) {
   b1["position"] = {0.11, 0, 0};
   BuiltScene s = one_shell({{"bodies", {b0, b1}}, {"clusters", {{{"bodies", {0, 1}}}}}});
   const World& w = *s.world;
+  const ProblemWatch watch(w);
   EXPECT_EQ(w.body_count(), 14);
   EXPECT_EQ(w.interfaces().size(), 13u);
   EXPECT_EQ(w.interfaces()[0].bond1 - w.interfaces()[0].bond0, 4);
