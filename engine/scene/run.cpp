@@ -15,15 +15,14 @@
 #include "io/ndjson.hpp"
 #include "io/result_file.hpp"
 #include "io/xdmf.hpp"
-#include "io/fragments.hpp"
-#include "observe/history.hpp"
-#include "observe/surface_mesh.hpp"
-#include "observe/wall_mesh.hpp"
 #include "scene/build.hpp"
 #include "scene/contact_load.hpp"
 #include "scene/driver.hpp"
+#include "scene/loop_checkpoint.hpp"
 #include "scene/radial.hpp"
+#include "scene/records.hpp"
 #include "scene/sample.hpp"
+#include "scene/scene_driver.hpp"
 #include "spec/spec_error.hpp"
 
 #ifndef TUBE_VERSION
@@ -62,266 +61,6 @@ struct StopSignals {
     sigaction(SIGINT, &old_int, nullptr);
   }
 };
-
-Snapshot take_snapshot(const World& w) {
-  Snapshot s;
-  s.time = w.time();
-  s.step = w.step_count();
-  const int n = w.body_count();
-  s.position.reserve(n);
-  for (int b = 0; b < n; ++b) {
-    s.position.push_back(w.position(b));
-    s.orientation.push_back(w.body_orientation(b));
-    s.velocity.push_back(w.velocity(b));
-    s.angular_velocity.push_back(w.angular_velocity(b));
-    s.cluster.push_back(w.cluster(b));
-  }
-  if (!w.bonds().empty()) {
-    std::vector<std::int8_t> state;
-    state.reserve(w.bonds().size());
-    for (const Bond& bd : w.bonds()) state.push_back(w.interfaces()[bd.iface].intact ? 1 : 0);
-    s.bond_state = std::move(state);
-  }
-  Snapshot::Walls walls;
-  for (const Wall& wl : w.walls()) {
-    walls.position.push_back(wl.point);
-    walls.velocity.push_back(wl.velocity);
-    walls.force.push_back(wl.force);
-  }
-  s.walls = std::move(walls);
-  return s;
-}
-
-// The walls for viewers (result.h5 /walls; observe/wall_mesh.hpp draws them).
-std::vector<WallShape> wall_shapes(const World& w) {
-  std::vector<WallShape> out;
-  for (const Wall& wl : w.walls())
-    out.push_back({wl.kind == Wall::Kind::cylinder, wl.normal, wl.axis, wl.radius});
-  return out;
-}
-
-WallTable wall_table(const World& w, const WallMeshTopology& topo) {
-  WallTable t;
-  for (const Wall& wl : w.walls()) {
-    t.names.push_back(wl.name);
-    t.kind.push_back(wl.kind == Wall::Kind::cylinder ? 1 : 0);
-    t.normal.push_back(wl.normal);
-    t.axis.push_back(wl.axis);
-    t.radius.push_back(wl.kind == Wall::Kind::cylinder ? wl.radius : 0.0);
-  }
-  t.triangles = topo.triangles;
-  t.point_wall = topo.point_wall;
-  return t;
-}
-
-// Radius about each body's centre that holds its skin (m).
-std::vector<double> body_reach(const World& w) {
-  std::vector<double> reach(w.shape_count(), 0.0);
-  for (int k = 0; k < w.shape_count(); ++k) {
-    const Shape& sh = w.shape(k);
-    for (const Vec3& v : sh.vertices) reach[k] = std::max(reach[k], v.norm());
-    reach[k] += sh.radius;
-  }
-  std::vector<double> out;
-  out.reserve(w.body_count());
-  for (int b = 0; b < w.body_count(); ++b) out.push_back(reach[w.body_shape(b)]);
-  return out;
-}
-
-
-BondTable bond_table(const World& w) {
-  BondTable t;
-  for (const Bond& bd : w.bonds()) {
-    const BondInterface& f = w.interfaces()[bd.iface];
-    t.interface.push_back(bd.iface);
-    t.body_a.push_back(f.a);
-    t.body_b.push_back(f.b);
-    t.vertex_a.push_back(bd.va - w.first_vertex(f.a));
-    t.vertex_b.push_back(bd.vb - w.first_vertex(f.b));
-    t.fI_star.push_back(f.fI_star);
-    t.fII_star.push_back(f.fII_star);
-  }
-  return t;
-}
-
-BondBreak break_record(const World& w, const InterfaceBreak& e) {
-  const BondInterface& f = w.interfaces()[e.iface];
-  return {e.time, e.step, w.cluster(f.a), w.cluster_member(f.a), w.cluster_member(f.b),
-          e.fI_ratio, e.fII_ratio};
-}
-
-// --- checkpoints of the run loop ---------------------------------------------
-// Sections of out_dir/checkpoint: "spec" (the resolved spec, which must match on
-// resume), "engine" (the version, likewise), "world" (World::save_state),
-// "driver" (RunDriver::save), "loop" (history so far, snapshots, breaks,
-// counters).
-
-void put_vec3s(BlobWriter& o, const std::vector<Vec3>& v) {
-  std::vector<double> flat;
-  flat.reserve(3 * v.size());
-  for (const Vec3& x : v) flat.insert(flat.end(), {x.x(), x.y(), x.z()});
-  o.put_vector(flat);
-}
-std::vector<Vec3> get_vec3s(BlobReader& in) {
-  const std::vector<double> flat = in.get_vector<double>();
-  std::vector<Vec3> v;
-  for (size_t k = 0; k + 2 < flat.size(); k += 3) v.emplace_back(flat[k], flat[k + 1], flat[k + 2]);
-  return v;
-}
-void put_snapshot(BlobWriter& o, const Snapshot& s) {
-  o.put(s.time);
-  o.put(s.step);
-  put_vec3s(o, s.position);
-  std::vector<double> q;
-  for (const Quat& x : s.orientation) q.insert(q.end(), {x.w(), x.x(), x.y(), x.z()});
-  o.put_vector(q);
-  put_vec3s(o, s.velocity);
-  put_vec3s(o, s.angular_velocity);
-  o.put_vector(s.cluster);
-  o.put<std::uint8_t>(s.bond_state ? 1 : 0);
-  if (s.bond_state) o.put_vector(*s.bond_state);
-}
-Snapshot get_snapshot(BlobReader& in) {
-  Snapshot s;
-  s.time = in.get<double>();
-  s.step = in.get<std::int64_t>();
-  s.position = get_vec3s(in);
-  const std::vector<double> q = in.get_vector<double>();
-  for (size_t k = 0; k + 3 < q.size(); k += 4) s.orientation.emplace_back(q[k], q[k + 1], q[k + 2], q[k + 3]);
-  s.velocity = get_vec3s(in);
-  s.angular_velocity = get_vec3s(in);
-  s.cluster = in.get_vector<std::int64_t>();
-  if (in.get<std::uint8_t>()) s.bond_state = in.get_vector<std::int8_t>();
-  return s;
-}
-
-// The walls' states of the snapshots, for checkpoints (section "walls").
-std::string save_snapshot_walls(const std::vector<Snapshot>& snaps) {
-  BlobWriter o;
-  o.put<std::uint64_t>(snaps.size());
-  for (const Snapshot& sn : snaps) {
-    o.put<std::uint8_t>(sn.walls ? 1 : 0);
-    if (!sn.walls) continue;
-    put_vec3s(o, sn.walls->position);
-    put_vec3s(o, sn.walls->velocity);
-    put_vec3s(o, sn.walls->force);
-  }
-  return o.bytes();
-}
-void load_snapshot_walls(const std::string& bytes, const std::string& what, std::vector<Snapshot>& snaps) {
-  BlobReader in(bytes, what);
-  if (in.get<std::uint64_t>() != snaps.size()) throw RunFailed(what + ": wall states of another snapshot count");
-  for (Snapshot& sn : snaps) {
-    if (!in.get<std::uint8_t>()) continue;
-    Snapshot::Walls wl;
-    wl.position = get_vec3s(in);
-    wl.velocity = get_vec3s(in);
-    wl.force = get_vec3s(in);
-    sn.walls = std::move(wl);
-  }
-}
-
-// The plain scene: explicit bodies, walls, shells; runs for `duration`.
-class SceneDriver : public RunDriver {
- public:
-  SceneDriver(const RunSpec& spec, const World& w, const std::vector<int>& driven)
-      : hist_(w, driven),
-        duration_(spec.scene.duration),
-        adaptive_(w.settings().adaptive_dt_fraction > 0),
-        total_(std::max<std::int64_t>(
-            1, static_cast<std::int64_t>(std::ceil(spec.scene.duration / w.settings().dt - 1e-9)))) {}
-  const std::vector<std::string>& names() const override { return hist_.names(); }
-  const std::vector<std::string>& units() const override { return hist_.units(); }
-  std::vector<double> row(const World& w) const override { return hist_.row(w); }
-  void observe(const World&) override {}
-  // A fixed step: exactly ceil(duration / dt) steps. An adaptive one: until the
-  // clock reaches the duration (to round-off).
-  bool finished(const World& w) const override {
-    return adaptive_ ? w.time() >= duration_ * (1 - 1e-12) : w.step_count() >= total_;
-  }
-  double fraction(const World& w) const override {
-    return adaptive_ ? std::min(1.0, w.time() / duration_)
-                     : static_cast<double>(w.step_count()) / static_cast<double>(total_);
-  }
-  void summarize(const World& w, nlohmann::json& s) const override {
-    nlohmann::json walls = nlohmann::json::object();
-    for (const Wall& wl : w.walls()) walls[wl.name] = {wl.force.x(), wl.force.y(), wl.force.z()};
-    s["wall_forces"] = walls;
-    s["fragments"] = w.fragment_count();
-    s["broken_interfaces"] = w.broken_interfaces();
-  }
-  void save(BlobWriter&) const override {}  // nothing mutable: the World holds it all
-  void load(BlobReader&) override {}
-  std::string describe(const World& w) const override {
-    std::ostringstream os;
-    os << "scene with " << w.body_count() << " bodies, " << w.walls().size() << " walls, "
-       << w.bonds().size() << " bonds";
-    return os.str();
-  }
-
- private:
-  SceneHistory hist_;
-  double duration_;
-  bool adaptive_;
-  std::int64_t total_;
-};
-
-BodyTable body_table(const World& w) {
-  BodyTable t;
-  for (int s = 0; s < w.shape_count(); ++s) {
-    const Shape& sh = w.shape(s);
-    t.shapes.push_back({sh.kind, sh.radius, sh.vertices, sh.faces});
-  }
-  for (int b = 0; b < w.body_count(); ++b) {
-    t.mass.push_back(w.mass(b));
-    t.volume.push_back(w.volume(b));
-    t.inertia.push_back(w.principal_inertia(b));
-    t.cluster.push_back(w.cluster(b));
-    t.shape.push_back(w.body_shape(b));
-  }
-  return t;
-}
-
-// The surface mesh of the world's bodies (observe/surface_mesh.hpp).
-SurfaceMesh surface_mesh(const World& w) {
-  std::vector<Shape> shapes;
-  for (int s = 0; s < w.shape_count(); ++s) shapes.push_back(w.shape(s));
-  std::vector<int> body_shape;
-  for (int b = 0; b < w.body_count(); ++b) body_shape.push_back(w.body_shape(b));
-  return build_surface_mesh(shapes, body_shape);
-}
-
-MeshTable mesh_table(const SurfaceMesh& m, const World& w) {
-  MeshTable t;
-  t.triangles = m.triangles;
-  t.point_body = m.point_body;
-  t.point_vertex = m.point_vertex;
-  t.body_points = m.body_points;
-  t.first_point = m.first_point;
-  t.point_cluster.reserve(m.point_body.size());
-  for (const std::int32_t b : m.point_body) t.point_cluster.push_back(w.cluster(b));
-  return t;
-}
-
-// What a recorded state adds for viewers: fragments and broken clusters from its
-// bond states, and the mesh (when there is one) placed at its positions.
-void add_derived_fields(Snapshot& s, const BondTable& bonds, const std::optional<SurfaceMesh>& mesh) {
-  const std::vector<std::int8_t> none;
-  const std::vector<std::int8_t>& state = s.bond_state ? *s.bond_state : none;
-  s.fragment = fragment_labels(s.position.size(), bonds.body_a, bonds.body_b, state);
-  s.broken = broken_flags(s.cluster, bonds.body_a, bonds.body_b, state);
-  if (!mesh) return;
-  Snapshot::Mesh m;
-  place_surface_points(*mesh, s.position, s.orientation, s.velocity, s.angular_velocity, &m.points,
-                       &m.velocity);
-  m.fragment.reserve(mesh->point_body.size());
-  m.broken.reserve(mesh->point_body.size());
-  for (const std::int32_t b : mesh->point_body) {
-    m.fragment.push_back(static_cast<std::int32_t>((*s.fragment)[b]));
-    m.broken.push_back((*s.broken)[b]);
-  }
-  s.mesh = std::move(m);
-}
 
 // When to record something done every `every` simulated seconds (0 = every
 // step). A fixed step: every round(every / dt) steps. An adaptive step: at the
@@ -366,7 +105,7 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
   std::unique_ptr<RunDriver> driver;
   if (spec.kind == "scene") {
     scene = build_scene(spec);
-    driver = std::make_unique<SceneDriver>(spec, *scene.world, scene.driven_bodies);
+    driver = make_scene_driver(spec, *scene.world, scene.driven_bodies);
   } else if (spec.kind == "radial") {
     RadialScene r = build_radial(spec);
     scene = std::move(r.scene);
