@@ -3,7 +3,6 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
-#include <cstring>
 #include <set>
 
 #include "server_util.hpp"
@@ -28,33 +27,6 @@ void expect_problem_at(int line, const httplib::Result& r, int status, const std
 }
 
 #define expect_problem(...) expect_problem_at(__LINE__, __VA_ARGS__)
-
-// Raw HTTP/1.1 over a socket, for what httplib's client will not send (chunked
-// uploads of our choosing).
-std::string raw_request(int port, const std::string& request) {
-  const int s = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  a.sin_port = htons(static_cast<uint16_t>(port));
-  if (::connect(s, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) return "[connect failed]";
-  std::size_t off = 0;
-  while (off < request.size()) {
-    const ssize_t n = ::send(s, request.data() + off, request.size() - off, MSG_NOSIGNAL);
-    if (n <= 0) break;
-    off += static_cast<std::size_t>(n);
-  }
-  // No shutdown(SHUT_WR): the request says Connection: close, the server ends it.
-  timeval tv{10, 0};
-  ::setsockopt(s, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
-  std::string out;
-  char buf[4096];
-  ssize_t n;
-  while ((n = ::recv(s, buf, sizeof buf, 0)) > 0) out.append(buf, static_cast<std::size_t>(n));
-  if (n < 0) out += "\n[recv failed: " + std::string(std::strerror(errno)) + "]";
-  ::close(s);
-  return out;
-}
 
 }  // namespace
 

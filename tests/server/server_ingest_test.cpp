@@ -9,11 +9,10 @@
 
 #include "ids.hpp"
 #include "ingest.hpp"
-#include "server_util.hpp"
 #include "store.hpp"
+#include "store_fixture.hpp"
 
 using namespace tube::server;
-using tube::server_test::TempDir;
 using nlohmann::json;
 using line = nlohmann::ordered_json;  // the engine writes its keys in its own order
 
@@ -31,20 +30,11 @@ std::string checkpoint(std::int64_t step) {
 std::string progress(double f) { return line({{"type", "progress"}, {"fraction", f}}).dump() + "\n"; }
 
 // One run in a fresh store, and ingests that commit into it as the executor's do.
-struct Fixture {
-  TempDir dir;
-  Store store{(dir.path() / "server.db").string()};
-  RunRecord run;
+struct Fixture : tube::server_test::StoreDir {
+  RunRecord run = tube::server_test::make_run("local", "scene");
   std::vector<std::pair<std::string, std::string>> published;
   int commits = 0;
-  Fixture() {
-    run.id = new_run_id();
-    run.owner = "local";
-    run.kind = "scene";
-    run.spec = run.engine_spec = R"({"kind":"scene"})";
-    run.created_at = now_rfc3339();
-    store.insert_run(run);
-  }
+  Fixture() { store.insert_run(run); }
   std::unique_ptr<NdjsonIngest> ingest(bool truncate = false, std::int64_t offset = 0, std::size_t batch_rows = 500,
                                        double batch_seconds = 3600) {
     NdjsonIngest::Options o;

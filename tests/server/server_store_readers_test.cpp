@@ -10,11 +10,12 @@
 #include <mutex>
 
 #include "ids.hpp"
-#include "server_util.hpp"
 #include "store.hpp"
+#include "store_fixture.hpp"
 
 using namespace tube::server;
-using tube::server_test::TempDir;
+using tube::server_test::make_run;
+using tube::server_test::StoreDir;
 using namespace std::chrono_literals;
 
 namespace {
@@ -27,23 +28,12 @@ std::string row(int k) {
   return s;
 }
 
-RunRecord make_run() {
-  RunRecord r;
-  r.id = new_run_id();
-  r.owner = "local";
-  r.kind = "scene";
-  r.spec = R"({"kind":"scene"})";
-  r.engine_spec = r.spec;
-  r.created_at = now_rfc3339();
-  return r;
-}
-
 }  // namespace
 
 TEST(server_store_readers, AHistoryReadHoldsUpNeitherWritesNorOtherReads) {
-  TempDir dir;
-  Store s((dir.path() / "server.db").string());
-  RunRecord a = make_run(), b = make_run();
+  StoreDir sd;
+  Store& s = sd.store;
+  RunRecord a = make_run("local", "scene"), b = make_run("local", "scene");
   s.insert_run(a);
   s.insert_run(b);
   RunBatch rows;

@@ -3,17 +3,20 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
 
 #include "config.hpp"
 #include "embedded.hpp"
 #include "executor.hpp"
 #include "ids.hpp"
-#include "server_util.hpp"
 #include "sse.hpp"
 #include "store.hpp"
+#include "store_fixture.hpp"
 
 using namespace tube::server;
-using tube::server_test::TempDir;
+using tube::server_test::make_run;
+using tube::server_test::StoreDir;
+using tube::test::TempDir;
 namespace fs = std::filesystem;
 
 namespace {
@@ -24,17 +27,6 @@ std::string row(int step) {
   s.append(std::to_string(step));
   s.append(",0.5]");
   return s;
-}
-
-RunRecord make_run(const std::string& owner = "local", const std::string& kind = "radial") {
-  RunRecord r;
-  r.id = new_run_id();
-  r.owner = owner;
-  r.kind = kind;
-  r.spec = R"({"kind":")" + kind + R"("})";
-  r.engine_spec = r.spec;
-  r.created_at = now_rfc3339();
-  return r;
 }
 
 }  // namespace
@@ -103,8 +95,8 @@ TEST(server_store, RefusesADatabaseFromANewerServer) {
 }
 
 TEST(server_store, QueueIsOldestFirstAndListsNewestFirstWithPages) {
-  TempDir dir;
-  Store s((dir.path() / "server.db").string());
+  StoreDir sd;
+  Store& s = sd.store;
   std::vector<std::string> ids;
   for (int k = 0; k < 5; ++k) {
     RunRecord r = make_run(k % 2 ? "ann" : "bob");
@@ -140,8 +132,8 @@ TEST(server_store, QueueIsOldestFirstAndListsNewestFirstWithPages) {
 }
 
 TEST(server_store, HistoryBatchesAndResumeTruncation) {
-  TempDir dir;
-  Store s((dir.path() / "server.db").string());
+  StoreDir sd;
+  Store& s = sd.store;
   RunRecord r = make_run();
   s.insert_run(r);
   RunBatch b;
@@ -174,25 +166,25 @@ TEST(server_store, HistoryBatchesAndResumeTruncation) {
 }
 
 TEST(server_store, RestartRecoveryLeavesNothingRunning) {
-  TempDir dir;
+  StoreDir sd;
   ServerConfig cfg;
-  cfg.data_dir = dir.path().string();
+  cfg.data_dir = sd.dir.path().string();
   cfg.max_attempts = 2;
-  Store s((dir.path() / "server.db").string());
+  Store& s = sd.store;
   // a: interrupted with a checkpoint -> queued to resume; b: without one -> queued
   // to start over (its rows cleared); c: interrupted too often -> failed.
   RunRecord a = make_run(), b = make_run(), c = make_run();
   for (RunRecord* r : {&a, &b, &c}) s.insert_run(*r);
   for (int k = 0; k < 3; ++k) s.claim_next_queued(now_rfc3339());
   {
-    Db raw((dir.path() / "server.db").string());
+    Db raw(sd.db);
     raw.exec("UPDATE runs SET attempts = 2 WHERE id = '" + c.id + "'");
   }
   RunBatch rows;
   rows.history.emplace_back(0, "[0]");
   s.apply_batch(b.id, rows);
-  fs::create_directories(dir.path() / "runs" / a.id);
-  std::ofstream(dir.path() / "runs" / a.id / "checkpoint") << "x";
+  fs::create_directories(sd.dir.path() / "runs" / a.id);
+  std::ofstream(sd.dir.path() / "runs" / a.id / "checkpoint") << "x";
   EventHub hub;
   Executor exec(s, hub, cfg, "/bin/false");
   exec.recover();
@@ -207,8 +199,8 @@ TEST(server_store, RestartRecoveryLeavesNothingRunning) {
 }
 
 TEST(server_store, TokensAreStoredAsHashesOnly) {
-  TempDir dir;
-  Store s((dir.path() / "server.db").string());
+  StoreDir sd;
+  Store& s = sd.store;
   s.add_token("ann", "hash-a", false, now_rfc3339());
   EXPECT_THROW(s.add_token("ann", "hash-b", false, now_rfc3339()), DbError);
   EXPECT_EQ(s.find_token("hash-a")->name, "ann");

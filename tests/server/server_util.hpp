@@ -12,7 +12,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -47,6 +49,34 @@ inline int free_port() {
   ::getsockname(s, reinterpret_cast<sockaddr*>(&a), &len);
   ::close(s);
   return ntohs(a.sin_port);
+}
+
+// Raw HTTP/1.1 over a loopback socket, for what httplib's client will not send
+// (chunked uploads of our choosing, paths exactly as written): the whole answer, read
+// until the server closes the connection (the request says Connection: close).
+inline std::string raw_request(int port, const std::string& request) {
+  const int s = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = htons(static_cast<uint16_t>(port));
+  if (::connect(s, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) return "[connect failed]";
+  std::size_t off = 0;
+  while (off < request.size()) {
+    const ssize_t n = ::send(s, request.data() + off, request.size() - off, MSG_NOSIGNAL);
+    if (n <= 0) break;
+    off += static_cast<std::size_t>(n);
+  }
+  // No shutdown(SHUT_WR): the request says Connection: close, the server ends it.
+  timeval tv{10, 0};
+  ::setsockopt(s, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  std::string out;
+  char buf[4096];
+  ssize_t n;
+  while ((n = ::recv(s, buf, sizeof buf, 0)) > 0) out.append(buf, static_cast<std::size_t>(n));
+  if (n < 0) out += "\n[recv failed: " + std::string(std::strerror(errno)) + "]";
+  ::close(s);
+  return out;
 }
 
 // Runs `dem-server args...` to completion; returns (exit code, stdout, stderr).
@@ -184,16 +214,21 @@ inline httplib::Result post_json(httplib::Client& c, const std::string& path, co
   return c.Post(path.c_str(), body.dump(), "application/json");
 }
 
-// Submits a spec; the run's id (empty with a test failure when not 201).
-inline std::string submit(httplib::Client& c, const json& spec) {
-  auto r = post_json(c, "/runs", spec);
+// POSTs `body` to a collection ("/runs", "/campaigns"); the new item's id (empty with
+// a test failure unless the answer is 201 with Location: <collection>/<id>).
+inline std::string post_created(httplib::Client& c, const std::string& collection, const json& body) {
+  auto r = post_json(c, collection, body);
   EXPECT_TRUE(r);
   if (!r) return "";
   EXPECT_EQ(r->status, 201) << r->body;
   if (r->status != 201) return "";
-  EXPECT_EQ(r->get_header_value("Location"), "/runs/" + body_json(r)["id"].get<std::string>());
-  return body_json(r)["id"];
+  const json j = body_json(r);
+  EXPECT_EQ(r->get_header_value("Location"), collection + "/" + j["id"].get<std::string>());
+  return j["id"];
 }
+
+// Submits a spec; the run's id (empty with a test failure when not 201).
+inline std::string submit(httplib::Client& c, const json& spec) { return post_created(c, "/runs", spec); }
 
 // Polls GET /runs/{id} until its state is one of `states`; returns the run.
 inline json wait_state(httplib::Client& c, const std::string& id, const std::vector<std::string>& states,

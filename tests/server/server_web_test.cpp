@@ -6,7 +6,6 @@
 
 #include <atomic>
 #include <cmath>
-#include <cstring>
 #include <mutex>
 #include <functional>
 #include <set>
@@ -18,25 +17,11 @@ using namespace tube::server_test;
 
 namespace {
 
-// Raw HTTP/1.1 over a socket: the path is sent exactly as written (httplib's client
-// would encode it).
+// GET `target` sent exactly as written (httplib's client would encode it).
 std::string raw_get(int port, const std::string& target) {
-  const int s = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  a.sin_port = htons(static_cast<uint16_t>(port));
-  if (::connect(s, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) return "[connect failed]";
-  const std::string req = "GET " + target + " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n";
-  ::send(s, req.data(), req.size(), MSG_NOSIGNAL);
-  timeval tv{10, 0};
-  ::setsockopt(s, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
-  std::string out;
-  char buf[4096];
-  ssize_t n;
-  while ((n = ::recv(s, buf, sizeof buf, 0)) > 0) out.append(buf, static_cast<std::size_t>(n));
-  ::close(s);
-  return out;
+  std::string req = "GET ";  // appends: GCC 12 warns falsely on "literal" + std::string chains
+  req.append(target).append(" HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
+  return raw_request(port, req);
 }
 
 int status_of(const std::string& response) {
