@@ -1,5 +1,6 @@
 // What a campaign request and a campaign query may not be, through a real dem-server
-// (issue 18): every validation error of a request names its pointer.
+// (issue 18): every validation error of a request names its pointer; an empty name in
+// a columns list is refused by the campaign table and the run history alike.
 #include <gtest/gtest.h>
 
 #include "campaign_util.hpp"
@@ -121,4 +122,43 @@ TEST(server_campaign_requests, EveryValidationErrorNamesItsPointer) {
   // Unknown and malformed ids.
   EXPECT_EQ(c.Get("/campaigns/0123456789abcdef0123456789abcdef")->status, 404);
   EXPECT_EQ(c.Get("/campaigns/nonsense/stats")->status, 404);
+}
+
+// A columns list with an empty name is a 400 that names the parameter, on a campaign's
+// table and on a run's history alike. (The two routes once split the list apart in two
+// ways: the table dropped a trailing comma and answered 200, the history refused the
+// same list as asking for an unknown column "".)
+TEST(server_campaign_requests, AnEmptyNameInAColumnsListIsA400NamingTheParameter) {
+  TempDir dir;
+  Server srv(dir.path() / "data");
+  auto c = srv.client();
+  const std::string id = submit_campaign(c, {{"base", tiny_deposition()}});
+  ASSERT_FALSE(id.empty());
+  const std::string run = get(c, "/campaigns/" + id)["members"][0]["id"];
+  struct Route {
+    std::string path, a, b;  // two of its column names
+  };
+  const Route routes[] = {{"/campaigns/" + id + "/table", "id", "state"},  //
+                          {"/runs/" + run + "/history", "step", "time"}};
+  for (const Route& r : routes) {
+    SCOPED_TRACE(r.path);
+    for (const std::string& list : {r.a + ",," + r.b, r.a + ",", "," + r.a, std::string(",")}) {
+      SCOPED_TRACE(list);
+      auto res = c.Get((r.path + "?columns=" + list).c_str());
+      ASSERT_TRUE(res);
+      EXPECT_EQ(res->status, 400) << res->body;
+      EXPECT_EQ(res->get_header_value("Content-Type"), "application/problem+json");
+      const std::string detail = body_json(res)["detail"];
+      EXPECT_NE(detail.find("columns='" + list + "' has an empty name"), std::string::npos) << detail;
+    }
+    // The lists without a hole, and no list (every column), are answered.
+    auto both = c.Get((r.path + "?columns=" + r.a + "," + r.b).c_str());
+    ASSERT_TRUE(both);
+    EXPECT_EQ(both->status, 200) << both->body;
+    EXPECT_EQ(body_json(both)["columns"], json({r.a, r.b}));
+    auto all = c.Get((r.path + "?columns=").c_str());
+    ASSERT_TRUE(all);
+    EXPECT_EQ(all->status, 200) << all->body;
+  }
+  c.Post(("/campaigns/" + id + "/cancel").c_str());
 }
