@@ -19,8 +19,11 @@ add_custom_command(
   COMMENT "Embedding SQL migrations and the OpenAPI document")
 
 add_library(tube_server STATIC
-  app.cpp auth.cpp auth_throttle.cpp backup.cpp campaigns.cpp child_setup.cpp config.cpp data_lock.cpp executor.cpp
-  guarded_server.cpp http_api.cpp ids.cpp metrics.cpp problem.cpp retention.cpp
+  app.cpp auth.cpp auth_throttle.cpp backup.cpp child_setup.cpp config.cpp data_lock.cpp
+  campaigns.cpp campaign_json.cpp campaign_math.cpp campaign_request.cpp campaign_results.cpp sample_watcher.cpp
+  executor.cpp executor_follow.cpp executor_launch.cpp run_checkpoint.cpp
+  guarded_server.cpp history_rows.cpp http_api.cpp http_api_outputs.cpp http_api_runs.cpp http_request.cpp
+  ids.cpp metrics.cpp problem.cpp retention.cpp
   sha256.cpp sqlite.cpp sse.cpp store.cpp store_campaigns.cpp web.cpp ${TUBE_EMBEDDED_CPP}
   command.cpp ingest.cpp launcher.cpp local_launcher.cpp slurm_launcher.cpp
   engine_check.cpp estimate.cpp submit_checks.cpp)

@@ -16,7 +16,6 @@
 #include <thread>
 
 #include "auth.hpp"
-#include "campaigns.hpp"
 #include "backup.hpp"
 #include "config.hpp"
 #include "data_lock.hpp"
@@ -25,6 +24,7 @@
 #include "http_api.hpp"
 #include "metrics.hpp"
 #include "retention.hpp"
+#include "sample_watcher.hpp"
 #include "sse.hpp"
 #include "store.hpp"
 

@@ -21,18 +21,12 @@
 // waits in the queue while its sample run has not succeeded (Store::claim_next_queued)
 // and is failed when the sample run fails or is canceled (SampleWatcher): chaining is
 // a property of the queue, so a server restart changes nothing about it.
+//
+// The parts: campaign_request (the request read and checked), campaign_json (the
+// campaign's JSON, a member's campaign read back), campaign_results (table, stats,
+// history), campaign_math (the statistics), sample_watcher; this file's .cpp holds the
+// routes.
 #pragma once
-
-#include <atomic>
-#include <optional>
-#include <string>
-#include <thread>
-#include <vector>
-
-#include <nlohmann/json.hpp>
-
-#include "sse.hpp"
-#include "store.hpp"
 
 namespace tube::server {
 
@@ -40,43 +34,5 @@ class HttpApi;
 
 // Adds the routes above to `api` (called from HttpApi's constructor).
 void add_campaign_routes(HttpApi& api);
-
-// The `campaign` member of a run's JSON (GET /runs/{id}): {"id", "stage", "index",
-// "point", "seed"}.
-nlohmann::json campaign_of_run(const std::string& campaign_id, const std::optional<std::string>& member);
-
-// Fails queued runs whose sample run failed or was canceled (their state published to
-// the hub), once at start and whenever a run reaches a final state; a sweep every few
-// seconds is the safety net for a message missed.
-class SampleWatcher {
- public:
-  SampleWatcher(Store& store, EventHub& hub) : store_(store), hub_(hub) {}
-  SampleWatcher(const SampleWatcher&) = delete;
-  SampleWatcher& operator=(const SampleWatcher&) = delete;
-  ~SampleWatcher() { stop(); }
-  // One sweep now; returns the runs it failed.
-  std::vector<std::string> sweep();
-  void start();
-  void stop();
-
- private:
-  Store& store_;
-  EventHub& hub_;
-  std::atomic<bool> stopping_{false};
-  std::thread thread_;
-};
-
-// ---- the statistics, pure functions (tests/server/server_campaign_math_test.cpp) ----
-
-// count, mean, sample standard deviation (n - 1; null when count < 2), min, max of the
-// finite values, as a JSON object; count 0 gives nulls.
-nlohmann::ordered_json describe(const std::vector<double>& values);
-
-// One member's curve (x, y) resampled on `grid`: linear interpolation between the two
-// rows around each grid point, null outside [first x, last x] (no extrapolation). Rows
-// with a missing x or y are skipped, and so are rows whose x does not exceed the last
-// kept row's (a curve is read as a function of x increasing).
-std::vector<std::optional<double>> resample(const std::vector<double>& x, const std::vector<double>& y,
-                                            const std::vector<double>& grid);
 
 }  // namespace tube::server

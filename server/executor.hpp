@@ -17,6 +17,11 @@
 // any survivor and queues their runs again to resume (recover()). Slurm jobs go on
 // while the server is down: a restarted server re-attaches to them and reads their
 // NDJSON files on from the stored offset, so no row is lost or stored twice.
+//
+// The class in three files: executor.cpp (start, stop, recover, cancel, the loop),
+// executor_launch.cpp (claiming a run and starting its attempt), executor_follow.cpp
+// (reading output, polling, escalating a cancel, ending an attempt); the checkpoint a
+// resume starts from is run_checkpoint.hpp's.
 #pragma once
 
 #include <chrono>

@@ -2,136 +2,26 @@
 
 // Before httplib.h: it brings <resolv.h>, whose `_res` macro breaks Eigen (spec/).
 #include "spec/parse.hpp"
-#include "spec/spec_error.hpp"
 
 #include <httplib.h>
 
-#include <algorithm>
-#include <filesystem>
-#include <fstream>
-#include <iostream>
+#include <chrono>
 #include <memory>
 #include <set>
-#include <sstream>
 
 #include "campaigns.hpp"
 #include "embedded.hpp"
-#include "engine_check.hpp"
-#include "estimate.hpp"
 #include "guarded_server.hpp"
-#include "ids.hpp"
+#include "http_request.hpp"
 #include "problem.hpp"
 #include "quantities.hpp"
 #include "retention.hpp"
-#include "submit_checks.hpp"
 #include "web.hpp"
 
 namespace tube::server {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
-
-namespace {
-
-json parse_or_null(const std::optional<std::string>& text) {
-  if (!text) return nullptr;
-  try {
-    return json::parse(*text);
-  } catch (...) {
-    return *text;
-  }
-}
-
-// A JSON pointer (RFC 6901) into `doc`, or nullptr.
-const json* at_pointer(const json& doc, const std::string& ptr) {
-  try {
-    const json::json_pointer p(ptr);
-    return doc.contains(p) ? &doc.at(p) : nullptr;
-  } catch (...) {
-    return nullptr;
-  }
-}
-
-std::vector<std::string> split_commas(const std::string& s) {
-  std::vector<std::string> out;
-  std::string cur;
-  std::istringstream in(s);
-  while (std::getline(in, cur, ',')) {
-    cur.erase(0, cur.find_first_not_of(" \t"));
-    cur.erase(cur.find_last_not_of(" \t") + 1);
-    out.push_back(cur);
-  }
-  if (!s.empty() && s.back() == ',') out.push_back("");
-  return out;
-}
-
-bool is_json_media_type(const std::string& ct) {
-  std::string t = ct.substr(0, ct.find(';'));
-  t.erase(t.find_last_not_of(" \t") + 1);
-  std::transform(t.begin(), t.end(), t.begin(), [](unsigned char c) { return std::tolower(c); });
-  return t == "application/json" || (t.rfind("application/", 0) == 0 && t.size() > 5 &&
-                                      t.compare(t.size() - 5, 5, "+json") == 0);
-}
-
-// Query parameters a route does not take are an error, not silently ignored: a
-// typo such as `?stat=running` would otherwise list every run. A parameter given
-// twice is one too (only one value would count).
-void check_params(const httplib::Request& req, const std::vector<std::string>& known) {
-  std::set<std::string> seen;
-  for (const auto& [name, value] : req.params) {
-    if (std::find(known.begin(), known.end(), name) == known.end())
-      throw HttpError(400, "unknown query parameter '" + name + "'; " + req.path + " takes " +
-                               (known.empty() ? std::string("none") : json(known).dump()));
-    if (!seen.insert(name).second) throw HttpError(400, "the query parameter '" + name + "' is given twice");
-  }
-}
-
-// POST /runs?dry_run=1: check and estimate, queue nothing. Any other query
-// parameter, or another value, is a 400 (a typo must not queue a run).
-bool dry_run_param(const httplib::Request& req) {
-  check_params(req, {"dry_run"});
-  if (!req.has_param("dry_run")) return false;
-  const std::string value = req.get_param_value("dry_run");
-  if (value == "1" || value == "true") return true;
-  if (value != "0" && value != "false")
-    throw HttpError(400, "dry_run must be 1, true, 0 or false (got '" + value + "')");
-  return false;
-}
-
-void send_json(httplib::Response& res, int status, const json& j) {
-  res.status = status;
-  res.set_content(j.dump(), "application/json");
-}
-
-}  // namespace
-
-std::vector<std::string> split_row(const std::string& data) {
-  std::vector<std::string> out;
-  if (data.size() < 2) return out;
-  std::size_t start = 1;
-  const std::size_t end = data.size() - 1;  // the ']'
-  while (start <= end) {
-    std::size_t comma = data.find(',', start);
-    if (comma == std::string::npos || comma > end) comma = end;
-    out.push_back(data.substr(start, comma - start));
-    start = comma + 1;
-    if (comma == end) break;
-  }
-  return out;
-}
-
-std::vector<std::string> contract_columns(const std::string& kind) {
-  std::vector<std::string> c = {"step", "time", "kinetic_energy", "contacts", "bonds_broken_fraction",
-                                "clusters_broken_fraction", "fragments"};
-  std::vector<std::string> extra;
-  if (kind == "radial") extra = {"plate_displacement", "plate_force"};
-  if (kind == "deposition") extra = {"packing_height", "number_density", "void_ratio", "void_ratio_star"};
-  if (kind == "oedometer")
-    extra = {"axial_strain", "axial_stress", "bottom_stress", "sample_height", "void_ratio", "void_ratio_star",
-             "inertial_number"};
-  c.insert(c.end(), extra.begin(), extra.end());
-  return c;
-}
 
 HttpApi::HttpApi(Store& store, Executor& exec, EventHub& hub, Metrics& counters, const ServerConfig& cfg,
                  EngineInfo engine)
@@ -323,51 +213,44 @@ std::string HttpApi::read_body(Ctx& c) {
   return body;
 }
 
-RunRecord HttpApi::visible_run(Ctx& c, const std::string& id) {
-  std::optional<RunRecord> r;
-  if (looks_like_run_id(id)) r = store_.get_run(id);
-  // Someone else's run is as absent as a run that never was: ids do not leak.
-  if (!r || !c.caller.may_see(r->owner)) throw HttpError(404, "no run with id '" + id + "'");
-  return *r;
+void HttpApi::event_stream(Ctx& c, StreamPart first, StreamPart next) {
+  if (!hub_.acquire(cfg_.max_sse))
+    throw HttpError(503, "too many event streams are open (" + std::to_string(cfg_.max_sse) +
+                             ", --max-sse): try again later")
+        .header("Retry-After", "5");
+  using clock = std::chrono::steady_clock;
+  struct Stream {
+    bool started = false;
+    clock::time_point last_write;
+  };
+  auto st = std::make_shared<Stream>();
+  const auto heartbeat = std::chrono::duration<double>(cfg_.heartbeat);
+  c.res.set_header("Cache-Control", "no-cache");
+  c.res.set_header("X-Accel-Buffering", "no");
+  c.res.set_chunked_content_provider(
+      "text/event-stream",
+      [this, st, heartbeat, first = std::move(first), next = std::move(next)](std::size_t,
+                                                                              httplib::DataSink& sink) {
+        bool end = false;
+        std::string out;
+        if (!st->started) {
+          st->started = true;
+          out = first(&end);
+        } else {
+          out = next(&end);
+          if (out.empty() && clock::now() - st->last_write >= heartbeat) out = ": heartbeat\n\n";
+        }
+        if (!out.empty()) {
+          st->last_write = clock::now();
+          if (!sink.write(out.data(), out.size())) return false;
+        }
+        if (end || hub_.stopping()) sink.done();
+        return true;
+      },
+      [this](bool) { hub_.release(); });
 }
 
-json HttpApi::run_json(const RunRecord& r, bool with_spec) {
-  const std::string self = "/runs/" + r.id;
-  json j = {{"id", r.id},
-            {"name", r.name},
-            {"kind", r.kind},
-            {"owner", r.owner},
-            {"state", r.state},
-            {"progress", r.progress},
-            {"progress_detail", parse_or_null(r.progress_detail)},
-            {"created_at", r.created_at},
-            {"started_at", r.started_at ? json(*r.started_at) : json(nullptr)},
-            {"finished_at", r.finished_at ? json(*r.finished_at) : json(nullptr)},
-            {"threads", r.threads},
-            {"attempts", r.attempts},
-            {"summary", parse_or_null(r.summary)},
-            {"error", r.error ? json(*r.error) : json(nullptr)},
-            {"exit_status", r.exit_status ? json(*r.exit_status) : json(nullptr)},
-            {"history_columns", json::parse(r.history_columns)},
-            {"links",
-             {{"self", self},
-              {"history", self + "/history"},
-              {"events", self + "/events"},
-              {"result", self + "/result.h5"},
-              {"xdmf", self + "/result.xdmf"},
-              {"log", self + "/log"}}}};
-  if (r.sample_run) j["sample_run"] = *r.sample_run;
-  // Launchers: what started its last attempt (null: nothing yet), its Slurm job,
-  // and why a queued run waits (Slurm's reason: Priority, Resources, ...).
-  j["launcher"] = r.launcher ? json(*r.launcher) : json(nullptr);
-  j["slurm_job_id"] = r.slurm_job_id ? json(*r.slurm_job_id) : json(nullptr);
-  j["queue_reason"] = r.state == "queued" && r.queue_reason ? json(*r.queue_reason) : json(nullptr);
-  if (r.campaign) j["campaign"] = campaign_of_run(*r.campaign, r.campaign_member);
-  if (with_spec) j["spec"] = json::parse(r.spec);
-  return j;
-}
-
-void HttpApi::health(Ctx& c) { send_json(c.res, 200, {{"status", "ok"}}); }
+void HttpApi::health(Ctx& c) { send_json(c.res, 200, json{{"status", "ok"}}); }
 
 void HttpApi::service_info(Ctx& c) {
   json kinds = run_kinds();
@@ -412,476 +295,6 @@ void HttpApi::schema(Ctx& c) {
     json kinds = run_kinds();
     throw HttpError(404, "no run kind '" + kind + "'; the kinds are " + kinds.dump());
   }
-}
-
-void HttpApi::submit(Ctx& c) {
-  const bool dry_run = dry_run_param(c.req);  // before the body: a bad query is 400 whatever the body
-  const std::string body = read_body(c);
-  const std::string ct = c.req.get_header_value("Content-Type");
-  if (!is_json_media_type(ct))
-    throw HttpError(415, "a run spec must be sent as application/json (got " +
-                             (ct.empty() ? std::string("no Content-Type") : "'" + ct + "'") + ")");
-  json doc;
-  try {
-    doc = json::parse(body);
-  } catch (const json::parse_error& e) {
-    throw HttpError(400, std::string("the body is not JSON: ") + e.what());
-  }
-  if (dry_run) {
-    json answer;
-    prepare_run(doc, c.caller, "", &answer);
-    send_json(c.res, 200, answer);
-    return;
-  }
-  RunRecord rec = prepare_run(doc, c.caller);
-  if (store_.count_unfinished(rec.owner) >= cfg_.max_queued_per_user)
-    throw HttpError(429, "'" + rec.owner + "' has " + std::to_string(cfg_.max_queued_per_user) +
-                             " runs queued or running already (--max-queued-per-user): wait for one to finish")
-        .header("Retry-After", "60");
-  check_disk_quota(rec.owner);
-  try {
-    store_.insert_run(rec);
-  } catch (const SampleGone& e) {
-    throw HttpError(422, "the spec is not valid",
-                    json::array({{{"pointer", "/oedometer/sample/run"}, {"message", e.what()}}}));
-  }
-  hub_.publish(rec.id, "state", json({{"id", rec.id}, {"state", rec.state}}).dump());  // for GET /events
-  exec_.notify();
-  c.res.set_header("Location", "/runs/" + rec.id);
-  send_json(c.res, 201, run_json(rec));
-}
-
-RunRecord HttpApi::prepare_run(const json& doc, const Caller& caller, const std::string& pending_sample,
-                               json* dry_run) {
-  // A path on the server's disk is not the user's to name: samples come from runs.
-  if (at_pointer(doc, "/oedometer/sample/file"))
-    throw HttpError(422, "the spec is not valid",
-                    json::array({{{"pointer", "/oedometer/sample/file"},
-                                  {"message", "file paths are not accepted by the server: give {\"run\": "
-                                              "\"<id of a succeeded deposition run>\" instead"}}}));
-  RunSpec spec;
-  try {
-    spec = parse_spec(doc);
-  } catch (const SpecError& e) {
-    if (e.syntax()) throw HttpError(400, std::string("the body is not JSON: ") + e.what());
-    throw HttpError(422, "the spec is not valid: " + std::to_string(e.issues().size()) + " problem(s)",
-                    issues_to_json(e.issues()));
-  }
-  auto limit_error = [](const std::string& ptr, const std::string& msg) {
-    return HttpError(422, "the spec exceeds a limit of this server", json::array({{{"pointer", ptr}, {"message", msg}}}));
-  };
-  // Limits of this server (422: the spec is valid but too big to run here).
-  const json& res = spec.resolved;
-  for (const char* ptr : {"/deposition/clusters", "/oedometer/sample/deposition/clusters"}) {
-    const json* n = at_pointer(res, ptr);
-    if (n && n->is_number() && n->get<double>() > cfg_.max_shells)
-      throw limit_error(ptr, "at most " + std::to_string(cfg_.max_shells) + " shells on this server (--max-shells); got " +
-                                 n->dump());
-  }
-  if (spec.kind == "scene") {
-    if (static_cast<int>(spec.scene.shells.size()) > cfg_.max_shells)
-      throw limit_error("/shells", "at most " + std::to_string(cfg_.max_shells) + " shells on this server (--max-shells)");
-    if (static_cast<int>(spec.scene.bodies.size()) > cfg_.max_bodies)
-      throw limit_error("/bodies", "at most " + std::to_string(cfg_.max_bodies) + " bodies on this server (--max-bodies)");
-  }
-
-  RunRecord rec;
-  rec.id = new_run_id();
-  rec.owner = caller.owner;
-  rec.kind = spec.kind;
-  rec.name = spec.name;
-  rec.spec = res.dump();
-  json engine_spec = res;
-  json check_spec = res;  // what the engine's check at submit reads (a sample by its file)
-  json sample_summary;  // the sample run's, for the checks and the estimate
-  std::string sample_file, sample_name;  // its result.h5, and what to call it in messages
-  if (spec.kind == "oedometer" && spec.oedometer.source == OedometerSpec::Source::run) {
-    const std::string sid = spec.oedometer.sample_run;
-    const std::string ptr = "/oedometer/sample/run";
-    // A pending sample is a deposition stored together with this run: it has not run
-    // yet, and this one waits in the queue until it has succeeded.
-    if (pending_sample.empty() || sid != pending_sample) {
-      std::optional<RunRecord> s;
-      if (looks_like_run_id(sid)) s = store_.get_run(sid);
-      if (!s || !caller.may_see(s->owner))
-        throw HttpError(422, "the spec is not valid", json::array({{{"pointer", ptr}, {"message", "no run with id '" + sid + "'"}}}));
-      if (s->kind != "deposition")
-        throw HttpError(422, "the spec is not valid",
-                        json::array({{{"pointer", ptr}, {"message", "run " + sid + " is a " + s->kind + " run, not a deposition"}}}));
-      const fs::path file = fs::absolute(fs::path(exec_.run_dir(sid)) / "result.h5");
-      if (s->state != "succeeded" || !fs::exists(file))
-        throw HttpError(422, "the spec is not valid",
-                        json::array({{{"pointer", ptr},
-                                      {"message", "deposition run " + sid + " has not succeeded (state: " + s->state + ")"}}}));
-      sample_summary = parse_or_null(s->summary);
-      if (json issues = sample_run_issues(spec, sid, json::parse(s->spec), sample_summary); !issues.empty())
-        throw HttpError(422, "the spec is not valid: " + std::to_string(issues.size()) + " problem(s)", issues);
-      // The engine's check at submit reads the file; its messages name the run.
-      check_spec["oedometer"]["sample"] = {{"file", file.string()}};
-      if (spec.oedometer.accept_unsettled) check_spec["oedometer"]["sample"]["accept_unsettled"] = true;
-      sample_file = file.string();
-      sample_name = "deposition run " + sid;
-    }
-    // The engine reads it by id too (dem run --runs-dir): its result.h5 keeps the
-    // spec as the user wrote it, with no server path in it.
-    rec.sample_run = sid;
-  }
-  // The engine's own checks: what only building the scene finds (engine_check.hpp).
-  const EngineCheck check = engine_validate(engine_.path, (fs::path(cfg_.data_dir) / "tmp").string(), check_spec.dump(),
-                                            30, sample_file, sample_name);
-  if (check.ran && !check.valid)
-    throw HttpError(422, "the spec is not valid: " + std::to_string(check.errors.size()) + " problem(s)", check.errors);
-  if (!check.ran) std::cerr << "dem-server: a submitted " << spec.kind << " spec was not checked by the engine: " << check.note << "\n";
-  if (dry_run) {
-    ListQuery done;
-    done.state = "succeeded";
-    done.limit = 200;
-    *dry_run = {{"dry_run", true},
-                {"kind", spec.kind},
-                {"spec", res},
-                {"estimate", estimate_cost(spec, sample_summary, store_.list_runs(done), check.bodies)}};
-    (*dry_run)["bodies"] = (*dry_run)["estimate"]["bodies"];
-  }
-  rec.engine_spec = engine_spec.dump();
-  const int per_run = std::max(1, cfg_.max_threads / std::max(1, cfg_.workers));
-  rec.threads = spec.threads > 0 ? std::min(spec.threads, cfg_.max_threads) : per_run;
-  rec.created_at = now_rfc3339();
-  return rec;
-}
-
-void HttpApi::check_disk_quota(const std::string& owner) {
-  if (cfg_.max_disk_per_user == 0) return;
-  // 507, not 429: waiting does not help, only deleting runs does (the quota is the
-  // user's share of the server's storage).
-  const std::uint64_t used = owner_disk_bytes(store_, exec_.runs_root(), owner);
-  if (used >= cfg_.max_disk_per_user)
-    throw HttpError(507, "the runs of '" + owner + "' hold " + human_bytes(used) + " of files, at or over " +
-                             "this server's quota of " + human_bytes(cfg_.max_disk_per_user) +
-                             " per user (--max-disk-per-user): delete finished runs (DELETE /runs/{id}) "
-                             "to submit new ones");
-}
-
-void HttpApi::list(Ctx& c) {
-  check_params(c.req, {"state", "kind", "limit", "page_token"});
-  ListQuery q;
-  if (!c.caller.admin) q.owner = c.caller.owner;
-  if (c.req.has_param("state")) {
-    const std::string s = c.req.get_param_value("state");
-    if (!is_state(s))
-      throw HttpError(400, "unknown state '" + s + "' (queued, running, succeeded, failed, canceled)");
-    q.state = s;
-  }
-  if (c.req.has_param("kind")) {
-    const std::string k = c.req.get_param_value("kind");
-    const auto kinds = run_kinds();
-    if (std::find(kinds.begin(), kinds.end(), k) == kinds.end())
-      throw HttpError(400, "unknown kind '" + k + "'; the kinds are " + json(kinds).dump());
-    q.kind = k;
-  }
-  if (c.req.has_param("limit")) {
-    const std::string l = c.req.get_param_value("limit");
-    char* end = nullptr;
-    const long v = std::strtol(l.c_str(), &end, 10);
-    if (l.empty() || *end || v < 1 || v > 1000)
-      throw HttpError(400, "limit must be a whole number from 1 to 1000 (got '" + l + "')");
-    q.limit = static_cast<int>(v);
-  }
-  if (c.req.has_param("page_token")) {
-    const std::string t = c.req.get_param_value("page_token");
-    char* end = nullptr;
-    const long long v = std::strtoll(t.c_str(), &end, 10);
-    if (t.empty() || *end || v < 1) throw HttpError(400, "page_token '" + t + "' is not one this server gave");
-    q.before_seq = v;
-  }
-  auto rows = store_.list_runs(q);
-  json out = {{"runs", json::array()}, {"next_page_token", nullptr}};
-  const bool more = static_cast<int>(rows.size()) > q.limit;
-  if (more) rows.resize(static_cast<std::size_t>(q.limit));
-  for (const auto& r : rows) out["runs"].push_back(run_json(r, false));
-  if (more) out["next_page_token"] = std::to_string(rows.back().seq);
-  send_json(c.res, 200, out);
-}
-
-void HttpApi::get_run(Ctx& c) { send_json(c.res, 200, run_json(visible_run(c, c.match[1]))); }
-
-void HttpApi::delete_run(Ctx& c) {
-  const RunRecord r = visible_run(c, c.match[1]);
-  if (!is_final_state(r.state))
-    throw HttpError(409, "run " + r.id + " is " + r.state + ": cancel it first, only finished runs can be deleted");
-  // A deposition stays while oedometers name it as their sample: their specs say
-  // `sample.run` = this id, and what they measured is only checkable (or rerun)
-  // with it. Deleting the oedometers first frees it.
-  auto refuse_dependants = [&] {
-    std::vector<std::string> mine;
-    std::size_t others = 0;
-    for (const auto& [dep, owner] : store_.dependants(r.id)) {
-      if (c.caller.may_see(owner)) mine.push_back(dep);
-      else ++others;
-    }
-    if (mine.empty() && others == 0) return;
-    std::string names;
-    for (std::size_t k = 0; k < mine.size(); ++k) names += (k ? ", " : "") + mine[k];
-    const std::size_t n = mine.size() + others;
-    throw HttpError(409, "run " + r.id + " is the sample of " + std::to_string(n) + " oedometer run" +
-                             (n == 1 ? "" : "s") + (names.empty() ? "" : ": " + names) +
-                             (others ? (names.empty() ? " " : " and ") + std::to_string(others) + " of other users"
-                                     : std::string()) +
-                             "; delete " + (n == 1 ? "it" : "them") + " first");
-  };
-  if (r.kind == "deposition") refuse_dependants();
-  // The row first: a crash between the two leaves an orphan folder, never a run
-  // whose files are gone. The store refuses again if an oedometer on it came in
-  // since the check above.
-  if (!store_.delete_run(r.id)) {
-    refuse_dependants();
-    throw HttpError(404, "no run with id '" + r.id + "'");
-  }
-  std::error_code ec;
-  fs::remove_all(exec_.run_dir(r.id), ec);
-  c.res.status = 204;
-}
-
-void HttpApi::cancel(Ctx& c) {
-  const RunRecord r = visible_run(c, c.match[1]);
-  switch (exec_.cancel(r.id)) {
-    case CancelResult::not_found: throw HttpError(404, "no run with id '" + r.id + "'");
-    case CancelResult::already_finished: {
-      const auto now = store_.get_run(r.id);
-      throw HttpError(409, "run " + r.id + " has finished already (" + (now ? now->state : r.state) + ")");
-    }
-    case CancelResult::canceled: send_json(c.res, 200, run_json(*store_.get_run(r.id))); return;
-    case CancelResult::canceling: {
-      // The child has been sent SIGTERM; the state becomes canceled when it is gone.
-      json j = run_json(*store_.get_run(r.id));
-      j["cancel_requested"] = true;
-      send_json(c.res, 202, j);
-      return;
-    }
-  }
-}
-
-void HttpApi::history(Ctx& c) {
-  check_params(c.req, {"columns", "format", "units"});
-  const RunRecord r = visible_run(c, c.match[1]);
-  std::vector<std::string> cols = json::parse(r.history_columns).get<std::vector<std::string>>();
-  const bool known = !cols.empty();
-  if (!known) cols = contract_columns(r.kind);
-  std::string format = c.req.has_param("format") ? c.req.get_param_value("format") : "json";
-  if (format != "json" && format != "csv")
-    throw HttpError(400, "format must be json or csv (got '" + format + "')");
-  // CSV headers carry each column's unit, "axial_stress [Pa]" (schemas/quantities.json);
-  // units=none gives the bare names of older servers, for scripts that match them.
-  const std::string units = c.req.has_param("units") ? c.req.get_param_value("units") : "header";
-  if (units != "header" && units != "none")
-    throw HttpError(400, "units must be header or none (got '" + units + "')");
-  std::vector<std::size_t> pick;
-  std::vector<std::string> names;
-  if (c.req.has_param("columns") && !c.req.get_param_value("columns").empty()) {
-    std::vector<std::string> unknown;
-    for (const std::string& name : split_commas(c.req.get_param_value("columns"))) {
-      const auto it = std::find(cols.begin(), cols.end(), name);
-      if (it == cols.end()) {
-        unknown.push_back(name);
-        continue;
-      }
-      pick.push_back(static_cast<std::size_t>(it - cols.begin()));
-      names.push_back(name);
-    }
-    if (!unknown.empty())
-      throw HttpError(400, "unknown history column(s) " + json(unknown).dump() + " for this " + r.kind +
-                               " run; its columns are " + json(cols).dump());
-  } else {
-    for (std::size_t k = 0; k < cols.size(); ++k) pick.push_back(k);
-    names = cols;
-  }
-  std::string out;
-  const bool all = names == cols;
-  if (format == "json") {
-    json unit_list = json::array();
-    for (const std::string& n : names) {
-      const Quantity* q = history_quantity(n);
-      unit_list.push_back(q && q->unit ? json(q->unit) : json(nullptr));
-    }
-    out = "{\"columns\":" + json(names).dump() + ",\"units\":" + unit_list.dump() + ",\"rows\":[";
-    bool first = true;
-    store_.for_each_history_row(r.id, [&](const std::string& data) {
-      if (!first) out += ',';
-      first = false;
-      if (all && known) {
-        out += data;  // stored as the JSON array of every column already
-        return;
-      }
-      const auto v = split_row(data);
-      out += '[';
-      for (std::size_t k = 0; k < pick.size(); ++k) {
-        if (k) out += ',';
-        out += pick[k] < v.size() ? v[pick[k]] : "null";
-      }
-      out += ']';
-    });
-    out += "]}";
-    c.res.set_content(out, "application/json");
-  } else {
-    for (std::size_t k = 0; k < names.size(); ++k) {
-      out += (k ? "," : "") + names[k];
-      const Quantity* q = history_quantity(names[k]);
-      if (units == "header" && q && q->unit) out += std::string(" [") + q->unit + "]";
-    }
-    out += "\n";
-    store_.for_each_history_row(r.id, [&](const std::string& data) {
-      const auto v = split_row(data);
-      for (std::size_t k = 0; k < pick.size(); ++k) {
-        if (k) out += ',';
-        if (pick[k] < v.size() && v[pick[k]] != "null") out += v[pick[k]];
-      }
-      out += '\n';
-    });
-    c.res.set_header("Content-Disposition", "inline; filename=\"" + r.id + "-history.csv\"");
-    c.res.set_content(out, "text/csv; charset=utf-8");
-  }
-}
-
-void HttpApi::event_stream(Ctx& c, StreamPart first, StreamPart next) {
-  if (!hub_.acquire(cfg_.max_sse))
-    throw HttpError(503, "too many event streams are open (" + std::to_string(cfg_.max_sse) +
-                             ", --max-sse): try again later")
-        .header("Retry-After", "5");
-  using clock = std::chrono::steady_clock;
-  struct Stream {
-    bool started = false;
-    clock::time_point last_write;
-  };
-  auto st = std::make_shared<Stream>();
-  const auto heartbeat = std::chrono::duration<double>(cfg_.heartbeat);
-  c.res.set_header("Cache-Control", "no-cache");
-  c.res.set_header("X-Accel-Buffering", "no");
-  c.res.set_chunked_content_provider(
-      "text/event-stream",
-      [this, st, heartbeat, first = std::move(first), next = std::move(next)](std::size_t,
-                                                                              httplib::DataSink& sink) {
-        bool end = false;
-        std::string out;
-        if (!st->started) {
-          st->started = true;
-          out = first(&end);
-        } else {
-          out = next(&end);
-          if (out.empty() && clock::now() - st->last_write >= heartbeat) out = ": heartbeat\n\n";
-        }
-        if (!out.empty()) {
-          st->last_write = clock::now();
-          if (!sink.write(out.data(), out.size())) return false;
-        }
-        if (end || hub_.stopping()) sink.done();
-        return true;
-      },
-      [this](bool) { hub_.release(); });
-}
-
-void HttpApi::events(Ctx& c) {
-  const RunRecord r = visible_run(c, c.match[1]);
-  struct Cursor {
-    std::uint64_t seq = 0;
-    std::chrono::steady_clock::time_point last_check = std::chrono::steady_clock::now();
-  };
-  auto cur = std::make_shared<Cursor>();
-  cur->seq = hub_.current_seq();  // before the store is read: nothing is missed
-  const std::string id = r.id;
-  auto state_event = [](const RunRecord& rr) {
-    json j = {{"id", rr.id}, {"state", rr.state}, {"progress", rr.progress}};
-    if (rr.error) j["error"] = *rr.error;
-    return "event: state\ndata: " + j.dump() + "\n\n";
-  };
-  event_stream(
-      c,
-      [this, id, state_event](bool* end) -> std::string {
-        const auto now = store_.get_run(id);
-        if (!now) {
-          *end = true;
-          return {};
-        }
-        std::string first = "retry: 3000\n\n";
-        if (now->progress_detail) first += "event: progress\ndata: " + *now->progress_detail + "\n\n";
-        first += state_event(*now);  // last: a final state ends the stream
-        *end = is_final_state(now->state);
-        return first;
-      },
-      [this, cur, id, state_event](bool* end) {
-        std::string out;
-        for (const HubMessage& m : hub_.wait(id, cur->seq, std::chrono::milliseconds(500))) {
-          cur->seq = m.seq;
-          out += "id: " + std::to_string(m.seq) + "\nevent: " + m.event + "\ndata: " + m.data + "\n\n";
-          *end = *end || m.final;
-        }
-        // Safety net: a state reached while the hub did not see it (deleted run,
-        // or a message dropped past kKeep) is read from the store now and then.
-        if (!*end && std::chrono::steady_clock::now() - cur->last_check > std::chrono::seconds(5)) {
-          cur->last_check = std::chrono::steady_clock::now();
-          const auto now = store_.get_run(id);
-          if (!now || is_final_state(now->state)) {
-            if (now) out += state_event(*now);
-            *end = true;
-          }
-        }
-        return out;
-      });
-}
-
-void HttpApi::result(Ctx& c) {
-  const RunRecord r = visible_run(c, c.match[1]);
-  const fs::path file = fs::path(exec_.run_dir(r.id)) / "result.h5";
-  if (r.state != "succeeded" || !fs::exists(file))
-    throw HttpError(404, "run " + r.id + " has no result file" +
-                             (r.state == "succeeded" ? std::string(" (it is missing from the data folder)")
-                                                     : " yet: it is " + r.state));
-  auto in = std::make_shared<std::ifstream>(file, std::ios::binary);
-  if (!*in) throw HttpError(500, "cannot open the result file of run " + r.id);
-  const std::size_t size = fs::file_size(file);
-  c.res.set_header("Content-Disposition", "attachment; filename=\"" + r.id + ".h5\"");
-  c.res.set_content_provider(size, "application/x-hdf5",
-                             [in](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
-                               std::vector<char> buf(std::min<std::size_t>(length, 1 << 16));
-                               in->seekg(static_cast<std::streamoff>(offset));
-                               in->read(buf.data(), static_cast<std::streamsize>(buf.size()));
-                               const auto got = static_cast<std::size_t>(in->gcount());
-                               if (got == 0) return false;
-                               return sink.write(buf.data(), got);
-                             });
-}
-
-// result.xdmf (engine/io/xdmf.hpp) names its HDF5 file `result.h5`, as it lies
-// in the run folder; this route serves it for the name GET .../result.h5 suggests
-// (Content-Disposition "<id>.h5"), so that the two downloads open together.
-void HttpApi::result_xdmf(Ctx& c) {
-  const RunRecord r = visible_run(c, c.match[1]);
-  const fs::path file = fs::path(exec_.run_dir(r.id)) / "result.xdmf";
-  if (r.state != "succeeded" || !fs::exists(file))
-    throw HttpError(404, "run " + r.id + " has no XDMF file" +
-                             (r.state == "succeeded"
-                                  ? std::string(" (missing from the data folder, or the run predates result.xdmf)")
-                                  : " yet: it is " + r.state));
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw HttpError(500, "cannot open the XDMF file of run " + r.id);
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  const std::string from = ">result.h5:/", to = ">" + r.id + ".h5:/";
-  std::string out;
-  out.reserve(text.size() + text.size() / 8);
-  for (std::size_t at = 0;;) {
-    const std::size_t hit = text.find(from, at);
-    out.append(text, at, hit == std::string::npos ? std::string::npos : hit - at);
-    if (hit == std::string::npos) break;
-    out += to;
-    at = hit + from.size();
-  }
-  c.res.set_header("Content-Disposition", "attachment; filename=\"" + r.id + ".xdmf\"");
-  c.res.set_content(out, "application/xml");
-}
-
-void HttpApi::log(Ctx& c) {
-  const RunRecord r = visible_run(c, c.match[1]);
-  std::ifstream in(fs::path(exec_.run_dir(r.id)) / "log", std::ios::binary);
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  c.res.set_content(text, "text/plain; charset=utf-8");
 }
 
 }  // namespace tube::server

@@ -4,6 +4,10 @@
 // HTTP method, so that an unknown path is a 404 and a known path with another
 // method a 405 with its Allow header, both as problem+json, and every request goes
 // through the same authentication, body limit and error mapping.
+//
+// The class in three files: http_api.cpp (the route table, dispatch, bodies, event
+// streams, the service routes), http_api_runs.cpp (submit and admission, list, get,
+// cancel, delete), http_api_outputs.cpp (history, events, result files, log).
 #pragma once
 
 #include <functional>
@@ -115,11 +119,5 @@ class HttpApi {
   AuthThrottle throttle_;
   std::vector<Route> routes_;
 };
-
-// Splits a stored history row ("[1,0.5,null]") into its value texts.
-std::vector<std::string> split_row(const std::string& data);
-
-// The contract history columns of DESIGN.md section 7 for a run kind.
-std::vector<std::string> contract_columns(const std::string& kind);
 
 }  // namespace tube::server

@@ -1,11 +1,11 @@
-// The campaign statistics on their own (server/campaigns.hpp): the moments of a
+// The campaign statistics on their own (server/campaign_math.hpp): the moments of a
 // sample and the resampling of a curve on a grid, against values worked out by hand.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <limits>
 
-#include "campaigns.hpp"
+#include "campaign_math.hpp"
 
 using tube::server::describe;
 using tube::server::resample;
