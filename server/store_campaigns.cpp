@@ -1,6 +1,7 @@
 // The campaign part of the run store (store.hpp; the schema is
 // schemas/migrations/003_campaigns.sql): a campaign and its members are written in
-// one transaction, so a crash leaves the whole campaign queued or nothing of it.
+// one transaction, so a crash leaves the whole campaign queued or nothing of it. The
+// reads (the GET routes) go through the pool of read-only connections, as the runs' do.
 #include <string>
 
 #include "store.hpp"
@@ -64,8 +65,8 @@ bool Store::insert_campaign(CampaignRecord& c, std::vector<RunRecord>& members, 
 }
 
 std::optional<CampaignRecord> Store::get_campaign(const std::string& id) {
-  std::lock_guard lock(mutex_);
-  Stmt s(db_, (std::string("SELECT ") + kCampaignColumns + " FROM campaigns WHERE id = ?").c_str());
+  auto rd = reader();
+  Stmt s(rd.db(), (std::string("SELECT ") + kCampaignColumns + " FROM campaigns WHERE id = ?").c_str());
   s.bind(1, id);
   if (!s.step()) return std::nullopt;
   return read_campaign(s);
@@ -73,8 +74,8 @@ std::optional<CampaignRecord> Store::get_campaign(const std::string& id) {
 
 std::vector<CampaignRecord> Store::list_campaigns(const std::optional<std::string>& owner, int limit,
                                                   std::optional<std::int64_t> before_seq) {
-  std::lock_guard lock(mutex_);
-  Stmt s(db_, (std::string("SELECT ") + kCampaignColumns +
+  auto rd = reader();
+  Stmt s(rd.db(), (std::string("SELECT ") + kCampaignColumns +
                " FROM campaigns WHERE (?1 IS NULL OR owner = ?1) AND (?2 IS NULL OR seq < ?2) "
                "ORDER BY seq DESC LIMIT ?3")
                   .c_str());
@@ -87,8 +88,8 @@ std::vector<CampaignRecord> Store::list_campaigns(const std::optional<std::strin
 }
 
 std::vector<RunRecord> Store::campaign_runs(const std::string& campaign_id) {
-  std::lock_guard lock(mutex_);
-  Stmt s(db_, (std::string("SELECT ") + run_columns() + " FROM runs WHERE campaign = ? ORDER BY seq").c_str());
+  auto rd = reader();
+  Stmt s(rd.db(), (std::string("SELECT ") + run_columns() + " FROM runs WHERE campaign = ? ORDER BY seq").c_str());
   s.bind(1, campaign_id);
   std::vector<RunRecord> out;
   while (s.step()) out.push_back(read_run(s));

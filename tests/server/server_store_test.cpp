@@ -208,3 +208,63 @@ TEST(server_store, TokensAreStoredAsHashesOnly) {
   EXPECT_TRUE(s.remove_token("ann"));
   EXPECT_EQ(s.token_count(), 0);
 }
+
+// A campaign and its members as insert_campaign wrote them, read back (through the
+// read-only connections): the record, its members in submission order, the list newest
+// first in pages per owner, and a write seen by the next read.
+TEST(server_store, CampaignsReadBackAsWritten) {
+  StoreDir sd;
+  Store& s = sd.store;
+  std::vector<CampaignRecord> made;
+  for (int k = 0; k < 3; ++k) {
+    CampaignRecord c;
+    c.id = new_run_id();
+    c.owner = k == 1 ? "bob" : "ann";
+    c.name = "sweep " + std::to_string(k);
+    c.request = R"({"base":{"kind":"radial"},"seeds":2})";
+    c.parameters = "[]";
+    c.seeds = "[1,2]";
+    c.kinds = R"({"base":"radial"})";
+    c.created_at = now_rfc3339();
+    std::vector<RunRecord> members = {make_run(c.owner), make_run(c.owner)};
+    for (std::size_t m = 0; m < members.size(); ++m) {
+      members[m].campaign = c.id;
+      members[m].campaign_member = R"({"stage":"base","index":)" + std::to_string(m) + "}";
+    }
+    ASSERT_TRUE(s.insert_campaign(c, members, 100));
+    made.push_back(c);
+  }
+  const auto got = s.get_campaign(made[0].id);
+  ASSERT_TRUE(got);
+  EXPECT_EQ(got->seq, made[0].seq);
+  EXPECT_EQ(got->owner, "ann");
+  EXPECT_EQ(got->name, "sweep 0");
+  EXPECT_EQ(got->request, made[0].request);
+  EXPECT_EQ(got->seeds, "[1,2]");
+  EXPECT_EQ(got->kinds, made[0].kinds);
+  EXPECT_FALSE(got->canceled_at);
+  EXPECT_FALSE(s.get_campaign(new_run_id()));
+
+  const auto runs = s.campaign_runs(made[0].id);
+  ASSERT_EQ(runs.size(), 2u);
+  for (std::size_t m = 0; m < runs.size(); ++m) {
+    EXPECT_EQ(runs[m].campaign, made[0].id);
+    EXPECT_EQ(runs[m].campaign_member, R"({"stage":"base","index":)" + std::to_string(m) + "}");
+    EXPECT_EQ(runs[m].state, "queued");
+  }
+
+  const auto all = s.list_campaigns(std::nullopt, 10, std::nullopt);
+  ASSERT_EQ(all.size(), 3u);
+  EXPECT_EQ(all[0].id, made[2].id);
+  EXPECT_EQ(all[2].id, made[0].id);
+  // One more than the limit: there is a next page.
+  const auto first = s.list_campaigns(std::string("ann"), 1, std::nullopt);
+  ASSERT_EQ(first.size(), 2u);
+  EXPECT_EQ(first[0].id, made[2].id);
+  const auto next = s.list_campaigns(std::string("ann"), 1, first[0].seq);
+  ASSERT_EQ(next.size(), 1u);
+  EXPECT_EQ(next[0].id, made[0].id);
+
+  s.mark_campaign_canceled(made[0].id, "2026-01-01T00:00:00Z");
+  EXPECT_EQ(s.get_campaign(made[0].id)->canceled_at, "2026-01-01T00:00:00Z");
+}
