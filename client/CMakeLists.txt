@@ -11,6 +11,7 @@ pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 add_library(tube_client STATIC
   args.cpp
   campaign_commands.cpp
+  command_util.cpp
   commands.cpp
   format.cpp
   http_transport.cpp

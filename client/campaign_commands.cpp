@@ -1,13 +1,10 @@
 #include "campaign_commands.hpp"
 
 #include <algorithm>
-#include <cerrno>
 #include <cstdio>
-#include <cstring>
-#include <fstream>
-#include <iterator>
 #include <sstream>
 
+#include "command_util.hpp"
 #include "format.hpp"
 #include "problem.hpp"
 #include "progress.hpp"
@@ -21,19 +18,7 @@ using nlohmann::json;
 constexpr int kMaxConsecutiveFailures = 5;
 constexpr double kPollS = 1.0;
 
-bool ok(int status) { return status >= 200 && status < 300; }
-
 std::string campaign_path(const std::string& id) { return "/campaigns/" + url_encode(id); }
-
-int report(const HttpResponse& r, Io& io, const std::string& what) {
-  io.err << "demctl: " << what << ": " << describe_problem(r.status, r.body);
-  return exit_code_for_status(r.status);
-}
-
-int unexpected(const HttpResponse& r, Io& io, const std::string& what) {
-  io.err << "demctl: " << what << ": the server's answer (HTTP " << r.status << ") is not the expected JSON\n";
-  return kExitServer;
-}
 
 std::string text_of(const json& j, const char* key) {
   if (!j.is_object() || !j.contains(key) || j[key].is_null()) return "-";
@@ -80,20 +65,6 @@ std::vector<std::string> parse_names(const std::string& list, const std::string&
   }
   if (out.empty()) throw UsageError(option + " needs at least one name");
   return out;
-}
-
-int read_file(const std::string& file, Io& io, std::string& text) {
-  if (file == "-") {
-    text.assign(std::istreambuf_iterator<char>(io.in), {});
-    return kExitOk;
-  }
-  std::ifstream f(file, std::ios::binary);
-  if (!f) {
-    io.err << "demctl: cannot read " << file << ": " << std::strerror(errno) << "\n";
-    return kExitUsage;
-  }
-  text.assign(std::istreambuf_iterator<char>(f), {});
-  return kExitOk;
 }
 
 // Follows a campaign to its end by polling it (one request a second: it survives a
@@ -148,15 +119,7 @@ int follow(const std::string& id, Transport& t, Io& io) {
 int submit(const Args& a, Transport& t, Io& io) {
   const std::string& file = a.positional[0];
   std::string text;
-  if (const int rc = read_file(file, io, text); rc != kExitOk) return rc;
-  try {
-    [[maybe_unused]] const json parsed = json::parse(text);
-  } catch (const json::parse_error& e) {
-    std::string what = e.what();
-    if (const auto p = what.find("] "); p != std::string::npos) what = what.substr(p + 2);
-    io.err << "demctl: " << (file == "-" ? "stdin" : file) << " is not JSON: " << what << "\n";
-    return kExitInvalidSpec;
-  }
+  if (const int rc = read_json_file(file, io, text); rc != kExitOk) return rc;
   const HttpResponse r = t.send({"POST", "/campaigns", text, "application/json"});
   if (!ok(r.status)) return report(r, io, "campaign submit " + file);
   const json j = json::parse(r.body, nullptr, false);
@@ -233,9 +196,7 @@ int run_campaign_command(const Args& a, Transport& t, Io& io) {
   const std::string id = a.positional.empty() ? "" : a.positional[0];
   if (c == "campaign submit") return submit(a, t, io);
   if (c == "campaign list") {
-    std::string query;
-    for (const auto& [option, param] : {std::pair<const char*, const char*>{"--limit", "limit"}, {"--page-token", "page_token"}})
-      if (const auto v = a.value(option)) query += (query.empty() ? "?" : "&") + std::string(param) + "=" + url_encode(*v);
+    const std::string query = query_of(a, {{"--limit", "limit"}, {"--page-token", "page_token"}});
     const HttpResponse r = t.send({"GET", "/campaigns" + query, "", ""});
     if (!ok(r.status)) return report(r, io, "campaign list");
     const json j = json::parse(r.body, nullptr, false);
@@ -254,7 +215,8 @@ int run_campaign_command(const Args& a, Transport& t, Io& io) {
     std::string query = a.flag("--csv") ? "?format=csv" : "?format=json";
     if (const auto cols = a.value("--columns")) {
       std::string joined;
-      for (const auto& n : parse_names(*cols, "--columns")) joined += (joined.empty() ? "" : ",") + url_encode(n);
+      for (const auto& n : parse_names(*cols, "--columns"))
+        joined.append(joined.empty() ? "" : ",").append(url_encode(n));  // appends: GCC 12's false -Wrestrict
       query += "&columns=" + joined;
     }
     return get_and_print(campaign_path(id) + "/table" + query, c + " " + id, false, t, io);

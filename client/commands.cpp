@@ -10,12 +10,12 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
-#include <iterator>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <thread>
 
 #include "campaign_commands.hpp"
+#include "command_util.hpp"
 #include "format.hpp"
 #include "problem.hpp"
 #include "progress.hpp"
@@ -31,23 +31,9 @@ constexpr int kEventReadTimeoutS = 30;  // silence on the event stream before re
 constexpr double kRetryDelayS = 1.0;     // between polls and event-stream reconnects
 constexpr double kMaxBackoffS = 10.0;    // the longest wait between tries while the server is away
 
-bool ok(int status) { return status >= 200 && status < 300; }
-
 HttpRequest get(std::string path) { return {"GET", std::move(path), "", ""}; }
 
 std::string run_path(const std::string& id) { return "/runs/" + url_encode(id); }
-
-// Prints the server's error for a failed request and returns its exit code.
-int report(const HttpResponse& r, Io& io, const std::string& what) {
-  io.err << "demctl: " << what << ": " << describe_problem(r.status, r.body);
-  return exit_code_for_status(r.status);
-}
-
-// A 2xx answer that should have been JSON and is not: the server is not what we expect.
-int unexpected(const HttpResponse& r, Io& io, const std::string& what) {
-  io.err << "demctl: " << what << ": the server's answer (HTTP " << r.status << ") is not the expected JSON\n";
-  return kExitServer;
-}
 
 void print_body(const std::string& body, std::ostream& out) {
   out << body;
@@ -241,26 +227,7 @@ class Follower {
 int submit(const Args& a, Transport& t, Io& io) {
   const std::string& file = a.positional[0];
   std::string text;
-  if (file == "-") {
-    text.assign(std::istreambuf_iterator<char>(io.in), {});
-  } else {
-    std::ifstream f(file, std::ios::binary);
-    if (!f) {
-      io.err << "demctl: cannot read " << file << ": " << std::strerror(errno) << "\n";
-      return kExitUsage;
-    }
-    text.assign(std::istreambuf_iterator<char>(f), {});
-  }
-  // Not JSON: said here, with the file name and where, instead of the server's
-  // anonymous 400. The bytes sent are the file's own (the server parses them again).
-  try {
-    [[maybe_unused]] const json parsed = json::parse(text);
-  } catch (const json::parse_error& e) {
-    std::string what = e.what();
-    if (const auto p = what.find("] "); p != std::string::npos) what = what.substr(p + 2);
-    io.err << "demctl: " << (file == "-" ? "stdin" : file) << " is not JSON: " << what << "\n";
-    return kExitInvalidSpec;
-  }
+  if (const int rc = read_json_file(file, io, text); rc != kExitOk) return rc;
   const HttpResponse r = t.send({"POST", "/runs", text, "application/json"});
   if (!ok(r.status)) return report(r, io, "submit " + file);
   const json j = json::parse(r.body, nullptr, false);
@@ -279,12 +246,8 @@ int submit(const Args& a, Transport& t, Io& io) {
 }
 
 int list(const Args& a, Transport& t, Io& io) {
-  std::string query;
-  for (const auto& [option, param] : {std::pair<const char*, const char*>{"--state", "state"},
-                                      {"--kind", "kind"},
-                                      {"--limit", "limit"},
-                                      {"--page-token", "page_token"}})
-    if (const auto v = a.value(option)) query += (query.empty() ? "?" : "&") + std::string(param) + "=" + url_encode(*v);
+  const std::string query =
+      query_of(a, {{"--state", "state"}, {"--kind", "kind"}, {"--limit", "limit"}, {"--page-token", "page_token"}});
   const HttpResponse r = t.send(get("/runs" + query));
   if (!ok(r.status)) return report(r, io, "list");
   const json j = json::parse(r.body, nullptr, false);
