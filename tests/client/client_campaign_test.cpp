@@ -3,8 +3,6 @@
 // table and the exit codes.
 #include <gtest/gtest.h>
 
-#include <sstream>
-
 #include "campaign_commands.hpp"
 #include "commands.hpp"
 #include "fake_transport.hpp"
@@ -14,35 +12,15 @@ namespace tube::client {
 namespace {
 
 using nlohmann::json;
-using testing::FakeTransport;
+using testing::Outcome;
 using testing::Scripted;
-
-struct Outcome {
-  int rc = -1;
-  std::string out, err;
-};
 
 Args parse(std::vector<std::string> argv) {
   return parse_args(argv, [](const char*) -> const char* { return nullptr; });
 }
 
-class ClientCampaign : public ::testing::Test {
+class ClientCampaign : public testing::CommandTest {
  protected:
-  Outcome run(std::vector<std::string> argv, const std::string& stdin_text = "") {
-    std::istringstream in(stdin_text);
-    std::ostringstream out, err;
-    Io io{in, out, err, false, [this](double s) { slept += s; }};
-    Outcome r;
-    try {
-      r.rc = run_command(parse(argv), server, io);
-    } catch (const TransportError& e) {
-      r.rc = kExitServer;
-      err << e.what();
-    }
-    r.out = out.str();
-    r.err = err.str();
-    return r;
-  }
   static std::string campaign(const std::string& state, int finished, double progress, int failed = 0) {
     json k = {{"id", "k1"},
               {"state", state},
@@ -55,8 +33,6 @@ class ClientCampaign : public ::testing::Test {
                 {{"id", "r2"}, {"stage", "base"}, {"state", finished == 2 ? "succeeded" : "queued"}, {"error", nullptr}}}}};
     return k.dump();
   }
-  FakeTransport server;
-  double slept = 0;
 };
 
 TEST(ClientCampaignArgs, TwoWordCommands) {

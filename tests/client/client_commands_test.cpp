@@ -4,7 +4,6 @@
 
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 
 #include "commands.hpp"
 #include "fake_transport.hpp"
@@ -14,55 +13,10 @@ namespace tube::client {
 namespace {
 
 namespace fs = std::filesystem;
-using testing::FakeTransport;
+using testing::Outcome;
 using testing::Scripted;
 
-struct Outcome {
-  int rc = -1;
-  std::string out, err;
-};
-
-class ClientCommands : public ::testing::Test {
- protected:
-  Outcome run(std::vector<std::string> argv, const std::string& stdin_text = "") {
-    std::istringstream in(stdin_text);
-    std::ostringstream out, err;
-    Io io{in, out, err, false, [this](double s) { slept += s; }};
-    Outcome r;
-    try {
-      r.rc = run_command(parse_args(argv, [](const char*) -> const char* { return nullptr; }), server, io);
-    } catch (const TransportError& e) {  // demctl_main's mapping
-      r.rc = kExitServer;
-      err << e.what();
-    } catch (const UsageError& e) {
-      r.rc = kExitUsage;
-      err << e.what();
-    }
-    r.out = out.str();
-    r.err = err.str();
-    return r;
-  }
-
-  fs::path temp(const std::string& name, const std::string& text) {
-    const fs::path p = dir / name;
-    std::ofstream(p) << text;
-    return p;
-  }
-
-  void SetUp() override {
-    dir = fs::temp_directory_path() / ("client_commands_" + std::to_string(::getpid()));
-    fs::create_directories(dir);
-  }
-  void TearDown() override { fs::remove_all(dir); }
-
-  static Scripted events(std::vector<std::string> chunks) {
-    return Scripted{{200, "", "text/event-stream", ""}, std::move(chunks), false};
-  }
-
-  FakeTransport server;
-  fs::path dir;
-  double slept = 0;
-};
+class ClientCommands : public testing::CommandTest {};
 
 TEST_F(ClientCommands, SubmitSendsTheFileAndPrintsTheId) {
   const std::string spec = R"({"kind": "radial"})";
@@ -281,7 +235,7 @@ TEST_F(ClientCommands, DownloadIsAtomic) {
   server.on("GET /runs/r2/result.h5", 409, R"({"title":"Conflict","status":409,"detail":"run r2 is running"})");
   const fs::path out2 = dir / "r2.h5";
   EXPECT_EQ(run({"download", "r2", "-o", out2.string()}).rc, kExitConflict);
-  EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator()), 1);
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir.path()), fs::directory_iterator()), 1);
 }
 
 TEST_F(ClientCommands, DownloadXdmfRenamesItsReferencesToTheFileWritten) {

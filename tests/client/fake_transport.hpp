@@ -1,12 +1,22 @@
 #pragma once
-// A scripted server for the client tests: answers by "METHOD path" in order, records
-// every request, and streams bodies in the chunks given.
+// The client tests' fixtures: a scripted server (answers by "METHOD path" in order,
+// records every request, streams bodies in the chunks given), and whole demctl commands
+// run against it.
+
+#include <gtest/gtest.h>
 
 #include <deque>
+#include <filesystem>
+#include <fstream>
 #include <map>
+#include <sstream>
 #include <string>
 #include <vector>
 
+#include "args.hpp"
+#include "commands.hpp"
+#include "problem.hpp"
+#include "temp_dir.hpp"
 #include "transport.hpp"
 
 namespace tube::client::testing {
@@ -58,6 +68,53 @@ class FakeTransport : public Transport {
   }
 
   std::map<std::string, std::deque<Scripted>> script_;
+};
+
+// A command's exit code and what it printed.
+struct Outcome {
+  int rc = -1;
+  std::string out, err;
+};
+
+// Runs demctl commands whole against `server`; the files they read and write go in `dir`.
+class CommandTest : public ::testing::Test {
+ protected:
+  // `argv` without the program name; `stdin_text` is what `-` reads. TransportError and
+  // UsageError become their exit codes, as in demctl_main.
+  Outcome run(std::vector<std::string> argv, const std::string& stdin_text = "") {
+    std::istringstream in(stdin_text);
+    std::ostringstream out, err;
+    Io io{in, out, err, false, [this](double s) { slept += s; }};
+    Outcome r;
+    try {
+      r.rc = run_command(parse_args(argv, [](const char*) -> const char* { return nullptr; }), server, io);
+    } catch (const TransportError& e) {
+      r.rc = kExitServer;
+      err << e.what();
+    } catch (const UsageError& e) {
+      r.rc = kExitUsage;
+      err << e.what();
+    }
+    r.out = out.str();
+    r.err = err.str();
+    return r;
+  }
+
+  // The file `name` in `dir`, holding `text`.
+  std::filesystem::path temp(const std::string& name, const std::string& text) {
+    const std::filesystem::path p = dir / name;
+    std::ofstream(p) << text;
+    return p;
+  }
+
+  // An event stream's 200 answer, its body in these chunks.
+  static Scripted events(std::vector<std::string> chunks) {
+    return Scripted{{200, "", "text/event-stream", ""}, std::move(chunks), false};
+  }
+
+  FakeTransport server;
+  tube::test::TempDir dir{"tube-client-test"};
+  double slept = 0;  // what the command slept (Io::sleep), in seconds
 };
 
 }  // namespace tube::client::testing
