@@ -56,15 +56,30 @@ start_server() {
 }
 submit() { curl -sS -X POST -H 'Content-Type: application/json' --data @"$spec" "$url/runs" | jq -r .id; }
 state() { curl -sS "$url/runs/$1" | jq -r .state; }
-wait_final() {
-  local end=$(($(date +%s) + 600)) s
+# wait_for SECONDS PAUSE COMMAND...: runs COMMAND every PAUSE seconds until it succeeds
+# (status 0) or SECONDS have passed (status 1).
+wait_for() {
+  local end=$(($(date +%s) + $1)) pause="$2"
+  shift 2
   while [ "$(date +%s)" -lt "$end" ]; do
-    s=$(state "$1")
-    case "$s" in succeeded | failed | canceled) echo "$s"; return ;; esac
-    sleep 0.1
+    "$@" && return 0
+    sleep "$pause"
   done
-  echo timeout
+  return 1
 }
+# The predicates wait_for polls; each leaves what it read in a variable for the report.
+is_final() {
+  run_state=$(state "$1")
+  case "$run_state" in succeeded | failed | canceled) return 0 ;; esac
+  return 1
+}
+has_rows() { [ "$(curl -sS "$url/runs/$1/history?columns=step" | jq '.rows | length')" -gt 0 ]; }
+all_in_slurm() {
+  jobs=$(curl -sS "$url/runs?state=queued&limit=1000" | jq '[.runs[] | select(.slurm_job_id != null)] | length')
+  [ "$jobs" -ge "$1" ]
+}
+drained() { [ "$(curl -sS "$url/service-info" | jq '.runs.queued + .runs.running')" -eq 0 ]; }
+wait_final() { if wait_for 600 0.1 is_final "$1"; then echo "$run_state"; else echo timeout; fi; }
 # Median and range of the numbers on stdin.
 stats() { sort -g | awk '{ v[NR] = $1 } END { m = (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2;
   printf "median %.3f s (min %.3f, max %.3f, %d runs)\n", m, v[1], v[NR], NR }'; }
@@ -73,15 +88,10 @@ ms_stats() { sort -g | awk '{ v[NR] = $1 * 1000 } END { m = (NR % 2) ? v[(NR + 1
   p = v[int(0.95 * NR + 0.999)]; printf "median %.1f ms, p95 %.1f ms (%d requests)", m, p, NR }'; }
 
 first_row_latency() {
-  local id t0 t1 rows end
+  local id t0 t1
   t0=$(now)
   id=$(submit)
-  end=$(($(date +%s) + 300))
-  while [ "$(date +%s)" -lt "$end" ]; do
-    rows=$(curl -sS "$url/runs/$id/history?columns=step" | jq '.rows | length')
-    [ "$rows" -gt 0 ] && break
-    sleep 0.01
-  done
+  wait_for 300 0.01 has_rows "$id" || true
   t1=$(now)
   [ "$(wait_final "$id")" = succeeded ] || { echo "run $id did not succeed" >&2; exit 1; }
   calc "$t1 - $t0" %.3f
@@ -118,12 +128,7 @@ queue)
   t1=$(now)
   echo "submitted $n runs in $(calc "$t1 - $t0" %.1f) s"
   # Until every run has its job.
-  end=$(($(date +%s) + 300))
-  while [ "$(date +%s)" -lt "$end" ]; do
-    jobs=$(curl -sS "$url/runs?state=queued&limit=1000" | jq '[.runs[] | select(.slurm_job_id != null)] | length')
-    [ "$jobs" -ge "$n" ] && break
-    sleep 0.5
-  done
+  wait_for 300 0.5 all_in_slurm "$n" || true
   t2=$(now)
   echo "all $jobs in Slurm after $(calc "$t2 - $t0" %.1f) s; squeue: $(squeue -h -t PENDING | wc -l) pending"
   echo "reasons: $(curl -sS "$url/runs?state=queued&limit=1000" | jq -r '[.runs[].queue_reason] | group_by(.) | map("\(.[0]) x\(length)") | join(", ")')"
@@ -141,12 +146,7 @@ queue)
   echo "GET /runs/{id}: $(ms_stats <"$work/run.txt")"
   scontrol update nodename=tube1 state=resume
   t3=$(now)
-  end=$(($(date +%s) + 1800))
-  while [ "$(date +%s)" -lt "$end" ]; do
-    left=$(curl -sS "$url/service-info" | jq '.runs.queued + .runs.running')
-    [ "$left" -eq 0 ] && break
-    sleep 1
-  done
+  wait_for 1800 1 drained || true
   t4=$(now)
   ok=$(curl -sS "$url/service-info" | jq .runs.succeeded)
   echo "slurm: $ok of $n succeeded, drained in $(calc "$t4 - $t3" %.1f) s after the node resumed; server CPU $(calc "($(cpu_ticks "$pid") - $c1) / $hz" %.1f) s, VmRSS $(rss_kb "$pid") kB"
@@ -155,12 +155,7 @@ queue)
   t5=$(now)
   for _ in $(seq "$n"); do submit >/dev/null; done
   echo "local: submitted $n runs in $(calc "$(now) - $t5" %.1f) s"
-  end=$(($(date +%s) + 1800))
-  while [ "$(date +%s)" -lt "$end" ]; do
-    left=$(curl -sS "$url/service-info" | jq '.runs.queued + .runs.running')
-    [ "$left" -eq 0 ] && break
-    sleep 1
-  done
+  wait_for 1800 1 drained || true
   t6=$(now)
   ok=$(curl -sS "$url/service-info" | jq .runs.succeeded)
   echo "local (--workers 2): $ok of $n succeeded in $(calc "$t6 - $t5" %.1f) s from the first submit; server CPU $(calc "$(cpu_ticks "$lpid") / $hz" %.1f) s, VmRSS $(rss_kb "$lpid") kB"
