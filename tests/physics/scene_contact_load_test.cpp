@@ -17,6 +17,8 @@ namespace tube {
 namespace {
 
 const auto* kSerial = ::testing::AddGlobalTestEnvironment(new phys::SerialScenes);
+using ContactSamples = phys::PhysicsTest;  // fails a test whose World reported a problem
+using ContactLoad = phys::PhysicsTest;
 
 constexpr double kKn = 5.5e6;   // N/m
 constexpr double kRho = 2000;   // kg/m^3
@@ -27,8 +29,8 @@ constexpr double kDelta = 2e-5; // imposed overlap (m)
 
 // A rounded box at the origin and a sphere whose centre is kRb + kRs - kDelta
 // from the core point `core` along `dir` (unit): the overlap is kDelta.
-std::unique_ptr<World> sphere_on_box(const Vec3& core, const Vec3& dir) {
-  auto w = std::make_unique<World>(phys::base_settings(kKn, 1e-7));
+std::unique_ptr<phys::TestWorld> sphere_on_box(const Vec3& core, const Vec3& dir) {
+  auto w = std::make_unique<phys::TestWorld>(phys::base_settings(kKn, 1e-7));
   const int box = w->add_shape(make_box(Vec3::Constant(2 * (kH + kRb)), kRb));
   const int ball = w->add_shape(make_sphere(kRs));
   phys::add_free_body(*w, box, kRho, Vec3::Zero());
@@ -47,26 +49,25 @@ void expect_one(const World& w, ContactSample::Kind kind) {
   EXPECT_DOUBLE_EQ(s[0].rounding, kRb);
   EXPECT_NEAR(s[0].normal_force, kKn * kDelta, 1e-12 * kKn);
   EXPECT_EQ(s[0].tangential_force, 0.0);
-  phys::expect_clean(w);
 }
 
-TEST(ContactSamples, SphereOnAFaceIsOneVertexFaceContact) {
+TEST_F(ContactSamples, SphereOnAFaceIsOneVertexFaceContact) {
   const auto w = sphere_on_box(Vec3(0.3 * kH, -0.2 * kH, kH), Vec3::UnitZ());
   expect_one(*w, ContactSample::Kind::vertex_face);
 }
 
-TEST(ContactSamples, SphereOnAnEdgeIsOneVertexEdgeContact) {
+TEST_F(ContactSamples, SphereOnAnEdgeIsOneVertexEdgeContact) {
   const auto w = sphere_on_box(Vec3(0.1 * kH, kH, kH), Vec3(0, 1, 1));
   expect_one(*w, ContactSample::Kind::vertex_edge);
 }
 
-TEST(ContactSamples, SphereOnACornerIsOneVertexVertexContact) {
+TEST_F(ContactSamples, SphereOnACornerIsOneVertexVertexContact) {
   const auto w = sphere_on_box(Vec3(kH, kH, kH), Vec3(1, 1, 1));
   expect_one(*w, ContactSample::Kind::vertex_vertex);
 }
 
-TEST(ContactSamples, ApartGivesNone) {
-  auto w = std::make_unique<World>(phys::base_settings(kKn, 1e-7));
+TEST_F(ContactSamples, ApartGivesNone) {
+  auto w = std::make_unique<phys::TestWorld>(phys::base_settings(kKn, 1e-7));
   const int ball = w->add_shape(make_sphere(kRs));
   phys::add_free_body(*w, ball, kRho, Vec3::Zero());
   phys::add_free_body(*w, ball, kRho, Vec3(2 * kRs + 1e-6, 0, 0));
@@ -76,8 +77,8 @@ TEST(ContactSamples, ApartGivesNone) {
 
 // Two spheres touching each other (one vertex-vertex contact, counted once
 // although each vertex lists the other) and the first also a floor.
-TEST(ContactLoad, ReportCountsPairsKindsAndWalls) {
-  auto w = std::make_unique<World>(phys::base_settings(kKn, 1e-7));
+TEST_F(ContactLoad, ReportCountsPairsKindsAndWalls) {
+  auto w = std::make_unique<phys::TestWorld>(phys::base_settings(kKn, 1e-7));
   const int ball = w->add_shape(make_sphere(kRs));
   phys::add_free_body(*w, ball, kRho, Vec3(0, 0, kRs - kDelta));                       // on the floor
   phys::add_free_body(*w, ball, kRho, Vec3(2 * kRs - 3 * kDelta, 0, kRs - kDelta));  // beside it
@@ -100,7 +101,6 @@ TEST(ContactLoad, ReportCountsPairsKindsAndWalls) {
   EXPECT_EQ(r["body_pairs"]["between_shells"]["pairs"], 1);
   EXPECT_EQ(r["body_pairs"]["inside_one_shell"]["pairs"], 0);
   EXPECT_EQ(r["bonds"]["intact"], 0);
-  phys::expect_clean(*w);
 }
 
 }  // namespace
