@@ -393,6 +393,12 @@ def main(argv):
         w.append("\nStresses are means over eps_a ± %g (a 203-shell curve is a series of force-chain "
                  "collapses).\n" % WINDOW)
         w.append("### Against the paper\n")
+        # Only finished members: a running one's early rows would bias the statistics.
+        running_members = [r["name"] for r in oeds if r["running"]]
+        oeds_all, oeds = oeds, [r for r in oeds if not r["running"]]
+        if running_members:
+            w.append("Finished members only (%d); still running, not counted: %s.\n" % (
+                len(oeds), ", ".join(running_members)))
         w.append("| quantity | ensemble (mean ± sd) | paper |")
         w.append("|---|---|---|")
         for x in STRAINS:
@@ -410,6 +416,7 @@ def main(argv):
         w.append("| max \\|e* - Eq. 3.3\\| with the measured d | %s | |" % pm([r["eq33_dev_measured_d"] for r in oeds], 3))
         w.append("| max \\|e* - Eq. 3.3\\| with d = 2 eps_a | %s | |" % pm([r["eq33_dev_linear_d"] for r in oeds], 3))
         w.append("")
+        oeds = oeds_all  # the figures draw every member, running ones too
         MPa = 1e-6
         curve_figure(os.path.join(out, "fig7_stress_strain.svg"), oeds, "stress", "axial stress (MPa)",
                      "Fig. 7: axial stress, sample 6 ensemble (0.05 m/s)", scale=MPa, logy=True,
