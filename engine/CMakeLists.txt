@@ -9,6 +9,7 @@ function(tube_library name)
     file(GLOB s CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${d}/*.cpp)
     list(APPEND srcs ${s})
   endforeach()
+  list(FILTER srcs EXCLUDE REGEX "/spec/run_kinds\\.cpp$")
   if(NOT srcs)
     return()
   endif()
@@ -17,15 +18,20 @@ function(tube_library name)
   target_link_libraries(${name} PUBLIC Eigen3::Eigen ${ARG_DEPS})
 endfunction()
 
+# The run-kind table (spec/run_kinds.hpp): plain data, no JSON, so that the
+# physics core's observers, the spec library and the server share it.
+add_library(tube_run_kinds STATIC ${CMAKE_CURRENT_SOURCE_DIR}/spec/run_kinds.cpp)
+target_include_directories(tube_run_kinds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
 # Shapes and exact mass properties.
 tube_library(tube_geometry DIRS geometry)
 # Pure feature distance kernels.
 tube_library(tube_collision DIRS collision)
 # Bodies, laws, neighbour lists, the World step, walls, observers.
 tube_library(tube_core DIRS body law world loading observe
-             DEPS tube_geometry tube_collision tube_quantities OpenMP::OpenMP_CXX)
+             DEPS tube_geometry tube_collision tube_quantities tube_run_kinds OpenMP::OpenMP_CXX)
 # Run specs parsed and validated against schemas/ (valijson).
-tube_library(tube_spec DIRS spec DEPS tube_geometry nlohmann_json::nlohmann_json tube_schemas)
+tube_library(tube_spec DIRS spec DEPS tube_geometry tube_run_kinds nlohmann_json::nlohmann_json tube_schemas)
 # NDJSON sink, HDF5 result files.
 tube_library(tube_io DIRS io DEPS nlohmann_json::nlohmann_json ${HDF5_C_LIBRARIES})
 if(TARGET tube_io)

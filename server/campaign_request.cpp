@@ -93,10 +93,10 @@ Plan parse_request(const json& doc, std::size_t max_members) {
       p.then = doc["then"];
       // The second stage runs on the first stage's result: today an oedometer on a
       // deposition (a later kind that reads a run's result joins here).
-      if (p.then_kind != "oedometer")
+      if (!takes_sample(p.then_kind))
         errors.push_back(error("/then/kind", "must be \"oedometer\": the second stage runs on each first-stage "
                                              "member's result, and the oedometer is the kind that reads one"));
-      else if (!p.base_kind.empty() && p.base_kind != "deposition")
+      else if (!p.base_kind.empty() && !makes_sample(p.base_kind))
         errors.push_back(error("/base/kind", "must be \"deposition\" with then: each oedometer of the second stage "
                                              "compresses the sample its first-stage member deposited"));
       // The sample is set by the campaign; only whether an unsettled one is accepted

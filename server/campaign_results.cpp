@@ -226,7 +226,7 @@ ojson history_json(const CampaignRecord& c, const std::vector<RunRecord>& member
     curves.push_back(std::move(cv));
   }
   if (have.empty())
-    for (const auto& col : contract_columns(kind)) have.insert(col);
+    for (const auto& col : kind_columns(kind)) have.insert(col);
   for (const std::string& name : {xname, column})
     if (!have.count(name))
       throw HttpError(400, "unknown history column '" + name + "' for the " + stage + " stage (" + kind +

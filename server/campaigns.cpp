@@ -15,6 +15,7 @@
 #include "http_request.hpp"
 #include "ids.hpp"
 #include "problem.hpp"
+#include "spec/run_kinds.hpp"
 
 namespace tube::server {
 
@@ -223,7 +224,7 @@ void Service::remove(const CampaignRecord& c, httplib::Response& res) {
                                "): cancel it first, only a finished campaign can be deleted");
   }
   for (const RunRecord& r : members)
-    if (r.kind == "deposition" && store.sample_in_use(r.id))
+    if (makes_sample(r.kind) && store.sample_in_use(r.id))
       throw HttpError(409, "member " + r.id + " is the sample of a queued or running run outside the campaign");
   // The rows first: a crash between the two leaves orphan folders, never a run whose
   // files are gone.

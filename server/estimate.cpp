@@ -31,7 +31,7 @@ double fallback_rate(const std::string& phase) {
 // The phase a finished run measured, or "" when it mixes phases (an inline
 // oedometer deposits and compresses in one clock).
 std::string phase_of(const RunRecord& r) {
-  if (r.kind == "oedometer") return r.sample_run ? "compression" : "";
+  if (is_kind(r.kind, RunKind::oedometer)) return r.sample_run ? "compression" : "";
   return r.kind;
 }
 
@@ -79,11 +79,14 @@ double median(std::vector<double> v) {
 
 long long estimated_bodies(const RunSpec& spec, const json& sample_summary) {
   const long long sectors = spec.shell.sectors;
-  if (spec.kind == "scene")
-    return static_cast<long long>(spec.scene.bodies.size()) +
-           static_cast<long long>(spec.scene.shells.size()) * sectors;
-  if (spec.kind == "radial") return sectors;
-  if (spec.kind == "deposition") return spec.deposition.clusters * sectors;
+  switch (spec.kind) {
+    case RunKind::scene:
+      return static_cast<long long>(spec.scene.bodies.size()) +
+             static_cast<long long>(spec.scene.shells.size()) * sectors;
+    case RunKind::radial: return sectors;
+    case RunKind::deposition: return spec.deposition.clusters * sectors;
+    case RunKind::oedometer: break;
+  }
   if (spec.oedometer.source == OedometerSpec::Source::deposition) return spec.oedometer.deposition.clusters * sectors;
   if (sample_summary.is_object()) {
     for (const char* k : {"sectors", "bodies"})
@@ -100,21 +103,21 @@ json estimate_cost(const RunSpec& spec, const json& sample_summary, const std::v
     double time;  // simulated s
   };
   std::vector<Phase> phases;
-  if (spec.kind == "scene") {
-    phases.push_back({"scene", spec.scene.duration});
-  } else if (spec.kind == "radial") {
+  if (spec.kind == RunKind::scene) {
+    phases.push_back({kind_name(RunKind::scene), spec.scene.duration});
+  } else if (spec.kind == RunKind::radial) {
     // The plates touch the skin at the start. Without max_displacement the run ends
     // once the shell is broken and unloaded: the default run travels 0.55 mm
     // (3 x its displacement at the peak), scaled with the shell, 0.065 R_ext.
     const double travel = spec.radial.max_displacement.value_or(0.065 * spec.shell.outer_radius);
-    phases.push_back({"radial", travel / spec.radial.plate_velocity});
-  } else if (spec.kind == "deposition") {
-    phases.push_back({"deposition", deposition_time(spec, spec.deposition)});
+    phases.push_back({kind_name(RunKind::radial), travel / spec.radial.plate_velocity});
+  } else if (spec.kind == RunKind::deposition) {
+    phases.push_back({kind_name(RunKind::deposition), deposition_time(spec, spec.deposition)});
   } else {
     const OedometerSpec& o = spec.oedometer;
     double h0 = 0;
     if (o.source == OedometerSpec::Source::deposition) {
-      phases.push_back({"deposition", deposition_time(spec, o.deposition)});
+      phases.push_back({kind_name(RunKind::deposition), deposition_time(spec, o.deposition)});
       h0 = sample_height(spec, o.deposition.clusters, o.deposition.mould_diameter);
     } else if (sample_summary.is_object() && sample_summary.contains("initial_height") &&
                sample_summary["initial_height"].is_number()) {

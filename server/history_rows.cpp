@@ -1,5 +1,7 @@
 #include "history_rows.hpp"
 
+#include "spec/run_kinds.hpp"
+
 namespace tube::server {
 
 std::vector<std::string> split_row(const std::string& data) {
@@ -17,17 +19,11 @@ std::vector<std::string> split_row(const std::string& data) {
   return out;
 }
 
-std::vector<std::string> contract_columns(const std::string& kind) {
-  std::vector<std::string> c = {"step", "time", "kinetic_energy", "contacts", "bonds_broken_fraction",
-                                "clusters_broken_fraction", "fragments"};
-  std::vector<std::string> extra;
-  if (kind == "radial") extra = {"plate_displacement", "plate_force"};
-  if (kind == "deposition") extra = {"packing_height", "number_density", "void_ratio", "void_ratio_star"};
-  if (kind == "oedometer")
-    extra = {"axial_strain", "axial_stress", "bottom_stress", "sample_height", "void_ratio", "void_ratio_star",
-             "inertial_number"};
-  c.insert(c.end(), extra.begin(), extra.end());
-  return c;
+std::vector<std::string> kind_columns(const std::string& kind) {
+  const RunKindInfo* k = find_run_kind(kind);
+  if (k != nullptr) return history_columns(k->id);
+  const std::span<const std::string> common = common_history_columns();
+  return {common.begin(), common.end()};
 }
 
 }  // namespace tube::server

@@ -10,7 +10,9 @@ namespace tube::server {
 // Splits a stored history row ("[1,0.5,null]") into its value texts.
 std::vector<std::string> split_row(const std::string& data);
 
-// The contract history columns of DESIGN.md section 7 for a run kind.
-std::vector<std::string> contract_columns(const std::string& kind);
+// The history columns the engine writes for a run kind (spec/run_kinds.hpp), before
+// a run has any: a scene's wall and body columns come with its first row. The
+// common columns for a kind this engine does not know.
+std::vector<std::string> kind_columns(const std::string& kind);
 
 }  // namespace tube::server

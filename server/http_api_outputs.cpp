@@ -25,7 +25,7 @@ void HttpApi::history(Ctx& c) {
   const RunRecord r = visible_run(c, c.match[1]);
   std::vector<std::string> cols = json::parse(r.history_columns).get<std::vector<std::string>>();
   const bool known = !cols.empty();
-  if (!known) cols = contract_columns(r.kind);
+  if (!known) cols = kind_columns(r.kind);
   std::string format = c.req.has_param("format") ? c.req.get_param_value("format") : "json";
   if (format != "json" && format != "csv")
     throw HttpError(400, "format must be json or csv (got '" + format + "')");

@@ -160,7 +160,7 @@ RunRecord HttpApi::prepare_run(const json& doc, const Caller& caller, const std:
       throw limit_error(ptr, "at most " + std::to_string(cfg_.max_shells) + " shells on this server (--max-shells); got " +
                                  n->dump());
   }
-  if (spec.kind == "scene") {
+  if (spec.kind == RunKind::scene) {
     if (static_cast<int>(spec.scene.shells.size()) > cfg_.max_shells)
       throw limit_error("/shells", "at most " + std::to_string(cfg_.max_shells) + " shells on this server (--max-shells)");
     if (static_cast<int>(spec.scene.bodies.size()) > cfg_.max_bodies)
@@ -170,14 +170,14 @@ RunRecord HttpApi::prepare_run(const json& doc, const Caller& caller, const std:
   RunRecord rec;
   rec.id = new_run_id();
   rec.owner = caller.owner;
-  rec.kind = spec.kind;
+  rec.kind = kind_name(spec.kind);
   rec.name = spec.name;
   rec.spec = res.dump();
   json engine_spec = res;
   json check_spec = res;  // what the engine's check at submit reads (a sample by its file)
   json sample_summary;  // the sample run's, for the checks and the estimate
   std::string sample_file, sample_name;  // its result.h5, and what to call it in messages
-  if (spec.kind == "oedometer" && spec.oedometer.source == OedometerSpec::Source::run) {
+  if (spec.kind == RunKind::oedometer && spec.oedometer.source == OedometerSpec::Source::run) {
     const std::string sid = spec.oedometer.sample_run;
     const std::string ptr = "/oedometer/sample/run";
     // A pending sample is a deposition stored together with this run: it has not run
@@ -187,7 +187,7 @@ RunRecord HttpApi::prepare_run(const json& doc, const Caller& caller, const std:
       if (looks_like_run_id(sid)) s = store_.get_run(sid);
       if (!s || !caller.may_see(s->owner))
         throw HttpError(422, "the spec is not valid", json::array({{{"pointer", ptr}, {"message", "no run with id '" + sid + "'"}}}));
-      if (s->kind != "deposition")
+      if (!makes_sample(s->kind))
         throw HttpError(422, "the spec is not valid",
                         json::array({{{"pointer", ptr}, {"message", "run " + sid + " is a " + s->kind + " run, not a deposition"}}}));
       const fs::path file = fs::absolute(fs::path(exec_.run_dir(sid)) / "result.h5");
@@ -213,13 +213,13 @@ RunRecord HttpApi::prepare_run(const json& doc, const Caller& caller, const std:
                                             30, sample_file, sample_name);
   if (check.ran && !check.valid)
     throw HttpError(422, "the spec is not valid: " + std::to_string(check.errors.size()) + " problem(s)", check.errors);
-  if (!check.ran) std::cerr << "dem-server: a submitted " << spec.kind << " spec was not checked by the engine: " << check.note << "\n";
+  if (!check.ran) std::cerr << "dem-server: a submitted " << kind_name(spec.kind) << " spec was not checked by the engine: " << check.note << "\n";
   if (dry_run) {
     ListQuery done;
     done.state = "succeeded";
     done.limit = 200;
     *dry_run = {{"dry_run", true},
-                {"kind", spec.kind},
+                {"kind", kind_name(spec.kind)},
                 {"spec", res},
                 {"estimate", estimate_cost(spec, sample_summary, store_.list_runs(done), check.bodies)}};
     (*dry_run)["bodies"] = (*dry_run)["estimate"]["bodies"];
@@ -297,7 +297,7 @@ void HttpApi::delete_run(Ctx& c) {
                                      : std::string()) +
                              "; delete " + (n == 1 ? "it" : "them") + " first");
   };
-  if (r.kind == "deposition") refuse_dependants();
+  if (makes_sample(r.kind)) refuse_dependants();
   // The row first: a crash between the two leaves an orphan folder, never a run
   // whose files are gone. The store refuses again if an oedometer on it came in
   // since the check above.

@@ -2,10 +2,9 @@
 
 namespace tube {
 
-void add_common_columns(std::vector<std::string>& names, std::vector<std::string>& units) {
-  for (const char* name : {"step", "time", "kinetic_energy", "contacts", "bonds_broken_fraction",
-                           "clusters_broken_fraction", "fragments"}) {
-    names.emplace_back(name);
+void add_columns(RunKind kind, std::vector<std::string>& names, std::vector<std::string>& units) {
+  for (const std::string& name : history_columns(kind)) {
+    names.push_back(name);
     units.push_back(history_unit(name));  // schemas/quantities.json
   }
 }
@@ -24,7 +23,7 @@ void add_common_values(const World& world, std::vector<double>& r) {
 
 SceneHistory::SceneHistory(const World& world, std::vector<int> driven_bodies)
     : driven_(std::move(driven_bodies)) {
-  add_common_columns(names_, units_);
+  add_columns(RunKind::scene, names_, units_);
   auto add = [&](std::string name) {
     units_.push_back(history_unit(name));
     names_.push_back(std::move(name));

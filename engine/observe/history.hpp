@@ -6,16 +6,20 @@
 #include <vector>
 
 #include "quantities.hpp"  // history_unit(): every column's unit, schemas/quantities.json
+#include "spec/run_kinds.hpp"
 #include "world/world.hpp"
 
 namespace tube {
 
-// The columns of every run: step, time, kinetic_energy (J), contacts (active),
-// bonds_broken_fraction (broken / all bonds, 0 without bonds),
-// clusters_broken_fraction (clusters with a broken interface / all clusters),
-// fragments (connected components of the intact-bond graph, unbonded bodies
-// counting one each).
-void add_common_columns(std::vector<std::string>& names, std::vector<std::string>& units);
+// The columns of a kind as spec/run_kinds.hpp lists them (the common ones, then the
+// kind's own), with their units; the kind's driver writes its values in that order.
+void add_columns(RunKind kind, std::vector<std::string>& names, std::vector<std::string>& units);
+
+// The values of the columns every run writes first (common_history_columns()):
+// step, time, kinetic_energy (J), contacts (active), bonds_broken_fraction (broken
+// / all bonds, 0 without bonds), clusters_broken_fraction (clusters with a broken
+// interface / all clusters), fragments (connected components of the intact-bond
+// graph, unbonded bodies counting one each).
 void add_common_values(const World& world, std::vector<double>& row);
 
 class SceneHistory {

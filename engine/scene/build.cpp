@@ -21,10 +21,12 @@ WorldSettings world_settings(const RunSpec& spec) {
   w.max_overlap_fraction = spec.contact.max_overlap;
   if (spec.contact.neighbor_skin) w.neighbor_skin = *spec.contact.neighbor_skin;
   w.numerical_damping = spec.time.numerical_damping;
-  w.gravity = spec.kind == "radial"       ? spec.radial.gravity
-              : spec.kind == "deposition" ? spec.deposition.gravity
-              : spec.kind == "oedometer"  ? spec.oedometer.gravity
-                                          : spec.scene.gravity;
+  switch (spec.kind) {
+    case RunKind::radial: w.gravity = spec.radial.gravity; break;
+    case RunKind::deposition: w.gravity = spec.deposition.gravity; break;
+    case RunKind::oedometer: w.gravity = spec.oedometer.gravity; break;
+    case RunKind::scene: w.gravity = spec.scene.gravity; break;
+  }
   w.kI = spec.bond.kI;
   w.kII = spec.bond.kII;
   w.q = spec.bond.q;
@@ -62,7 +64,7 @@ namespace {
 // Where a body comes from in the spec: /bodies/i, or /shells/k for a sector of
 // the k-th shell (sectors follow the bodies), or /radial for the radial run.
 std::string body_pointer(const RunSpec& spec, int b) {
-  if (spec.kind == "radial") return "/radial";
+  if (spec.kind == RunKind::radial) return "/radial";
   const int nb = static_cast<int>(spec.scene.bodies.size());
   if (b < nb) return "/bodies/" + std::to_string(b) + "/position";
   return "/shells/" + std::to_string((b - nb) / std::max(1, spec.shell.sectors)) + "/position";
@@ -97,7 +99,7 @@ void check_initial_overlaps(const RunSpec& spec, World& w, std::vector<SpecIssue
     }
   }
   if (reported > 20) {
-    issues.push_back({spec.kind == "radial" ? "/radial" : "/bodies",
+    issues.push_back({spec.kind == RunKind::radial ? "/radial" : "/bodies",
                       std::to_string(reported) + " overlapping pairs in all (20 listed)"});
   }
 }

@@ -13,8 +13,7 @@
 
 #include "io/ndjson.hpp"
 #include "scene/build.hpp"
-#include "scene/radial.hpp"
-#include "scene/sample.hpp"
+#include "scene/build_run.hpp"
 #include "scene/run.hpp"
 #include "spec/parse.hpp"
 #include "spec/spec_error.hpp"
@@ -165,7 +164,7 @@ int dem_main(int argc, char** argv) {
 
   // The job service names a deposition by its run id (it is what the user wrote, and
   // what result.h5 keeps as the spec); the file is found in its run folders.
-  if (spec.kind == "oedometer" && spec.oedometer.source == OedometerSpec::Source::run && !runs_dir.empty()) {
+  if (spec.kind == RunKind::oedometer && spec.oedometer.source == OedometerSpec::Source::run && !runs_dir.empty()) {
     const std::string& id = spec.oedometer.sample_run;
     const bool plain = !id.empty() && id.size() <= 128 && id.find_first_not_of(
         "0123456789abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ_-") == std::string::npos;
@@ -179,15 +178,9 @@ int dem_main(int argc, char** argv) {
   if (cmd == "validate") {
     try {
       // Build what is cheap to build (not an inline deposition: that is a run).
-      const bool inline_sample = spec.kind == "oedometer" &&
-                                 spec.oedometer.source != OedometerSpec::Source::file;
-      if (!inline_sample) {
+      if (cheap_to_build(spec)) {
         std::ostringstream quiet;
-        const BuiltScene scene = spec.kind == "scene"    ? build_scene(spec)
-                                 : spec.kind == "radial" ? std::move(build_radial(spec).scene)
-                                 : spec.kind == "deposition"
-                                     ? std::move(build_deposition(spec).scene)
-                                     : std::move(build_oedometer(spec, quiet).scene);
+        const BuiltScene scene = std::move(build_run(spec, quiet).scene);
         std::cerr << "dem: valid; " << scene.world->body_count() << " bodies, time step "
                   << (spec.time.adaptive ? "adaptive (the fixed bound for any contacts: " : "")
                   << scene.world->settings().dt << " s"

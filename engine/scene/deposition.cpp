@@ -52,12 +52,7 @@ class DepositionDriver : public RunDriver {
  public:
   DepositionDriver(const RunSpec& spec, const DepositionSpec& d, const World& w)
       : spec_(spec), d_(d), vol_(w, d.mould_diameter, spec.shell) {
-    add_common_columns(names_, units_);
-    for (const char* n : {"packing_height", "number_density", "void_ratio", "void_ratio_star",
-                          "plate_height", "plate_stress"}) {
-      names_.emplace_back(n);
-      units_.push_back(history_unit(n));  // schemas/quantities.json
-    }
+    add_columns(RunKind::deposition, names_, units_);
     double cluster_mass = 0;
     for (int b = 0; b < w.body_count(); ++b) cluster_mass += w.mass(b);
     cluster_mass /= std::max(1, w.cluster_count());

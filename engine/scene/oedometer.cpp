@@ -27,13 +27,7 @@ class OedometerDriver : public RunDriver {
   OedometerDriver(const RunSpec& spec, const World& w, double mould_diameter,
                   nlohmann::json deposition)
       : spec_(spec), vol_(w, mould_diameter, spec.shell), deposition_(std::move(deposition)) {
-    add_common_columns(names_, units_);
-    for (const char* n : {"axial_strain", "axial_stress", "bottom_stress", "sample_height", "void_ratio",
-                          "void_ratio_star", "inertial_number", "void_ratio_star_eq33",
-                          "void_ratio_star_eq33_paper_d"}) {
-      names_.emplace_back(n);
-      units_.push_back(history_unit(n));  // schemas/quantities.json
-    }
+    add_columns(RunKind::oedometer, names_, units_);
     h0_ = height(w);
     e0_ = vol_.e(h0_);
     E0_ = vol_.cluster_void_ratio();
@@ -170,7 +164,7 @@ LoadedSample load_sample(const RunSpec& spec, const std::string& path, World& w)
         {at, by_run ? "the result file of " + name + " cannot be read" : std::string(e.what())}});
   }
   const RootInfo root = file->root();
-  if (root.kind != "deposition") {
+  if (!is_kind(root.kind, RunKind::deposition)) {
     throw SpecError(std::vector<SpecIssue>{
         {at, name + " is the result of a '" + root.kind + "' run, not of a deposition"}});
   }

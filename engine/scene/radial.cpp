@@ -21,11 +21,7 @@ class RadialDriver : public RunDriver {
  public:
   RadialDriver(const RunSpec& spec, const World& w, std::vector<int> shell)
       : spec_(spec), shell_(std::move(shell)), z0_(w.walls()[kUpper].point.z()) {
-    add_common_columns(names_, units_);
-    for (const char* n : {"plate_displacement", "plate_force", "bottom_plate_force"}) {
-      names_.emplace_back(n);
-      units_.push_back(history_unit(n));  // schemas/quantities.json
-    }
+    add_columns(RunKind::radial, names_, units_);
     // Without max_displacement: the run ends once the shell has broken, the
     // upper plate has carried no force and no interface has broken over this
     // much further travel (m); and in any case at the shell's inner diameter.

@@ -16,13 +16,11 @@
 #include "io/result_file.hpp"
 #include "io/xdmf.hpp"
 #include "scene/build.hpp"
+#include "scene/build_run.hpp"
 #include "scene/contact_load.hpp"
 #include "scene/driver.hpp"
 #include "scene/loop_checkpoint.hpp"
-#include "scene/radial.hpp"
 #include "scene/records.hpp"
-#include "scene/sample.hpp"
-#include "scene/scene_driver.hpp"
 #include "spec/spec_error.hpp"
 
 #ifndef TUBE_VERSION
@@ -101,22 +99,9 @@ std::string failure_message(const World& w) {
 }  // namespace
 
 nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
-  BuiltScene scene;
-  std::unique_ptr<RunDriver> driver;
-  if (spec.kind == "scene") {
-    scene = build_scene(spec);
-    driver = make_scene_driver(spec, *scene.world, scene.driven_bodies);
-  } else if (spec.kind == "radial") {
-    RadialScene r = build_radial(spec);
-    scene = std::move(r.scene);
-    driver = std::move(r.driver);
-  } else if (spec.kind == "deposition" || spec.kind == "oedometer") {
-    SampleScene r = spec.kind == "deposition" ? build_deposition(spec) : build_oedometer(spec, *opt.log);
-    scene = std::move(r.scene);
-    driver = std::move(r.driver);
-  } else {
-    throw RunFailed("run kind '" + spec.kind + "' is not available in this engine version");
-  }
+  BuiltRun built = build_run(spec, *opt.log);
+  BuiltScene& scene = built.scene;
+  RunDriver* driver = built.driver.get();
   World& w = *scene.world;
   if (opt.parallel_min > 0) w.settings().parallel_min = opt.parallel_min;
   const double dt = w.settings().dt;
@@ -319,7 +304,7 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
   const double steps = static_cast<double>(std::max<std::int64_t>(1, w.step_count()));
 
   nlohmann::json summary = {
-      {"kind", spec.kind},
+      {"kind", kind_name(spec.kind)},
       {"bodies", w.body_count()},
       {"bonds", w.bonds().size()},
       {"steps", w.step_count()},
@@ -345,7 +330,7 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
 
   RootInfo root;
   root.run_id = opt.run_id;
-  root.kind = spec.kind;
+  root.kind = kind_name(spec.kind);
   root.engine_version = engine_version();
   root.spec = spec.resolved;
   // A result.xdmf of an earlier run in this folder would describe the wrong file.

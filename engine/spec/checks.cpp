@@ -13,6 +13,7 @@
 
 #include "geometry/shape.hpp"
 #include "spec/parse_steps.hpp"
+#include "spec/run_kinds.hpp"
 #include "spec/schema_store.hpp"
 
 namespace tube::spec_detail {
@@ -83,6 +84,12 @@ class SemanticChecks {
     if (!obj.is_object()) return nullptr;
     const auto it = obj.find(key);
     return it == obj.end() ? nullptr : &*it;
+  }
+
+  // The document's run kind, or nullptr when "kind" is missing or names none.
+  const RunKindInfo* kind_of_doc() const {
+    const json* kind = child(doc_, "kind");
+    return kind && kind->is_string() ? find_run_kind(kind->get<std::string>()) : nullptr;
   }
 
   // The numbers of an array of exactly n finite numbers.
@@ -312,18 +319,25 @@ class SemanticChecks {
   // A preset sets mould_diameter and clusters: giving them too is ambiguous
   // (looked up in the document as given: the defaults fill both keys).
   void check_deposition() {
-    const json* kind = child(doc_, "kind");
-    if (!kind || !kind->is_string()) return;
+    const RunKindInfo* kind = kind_of_doc();
+    if (!kind) return;
     const json* group = nullptr;
     std::string at;
-    if (*kind == "deposition") {
-      group = child(doc_, "deposition");
-      at = "/deposition";
-    } else if (*kind == "oedometer") {
-      const json* o = child(doc_, "oedometer");
-      const json* sample = o ? child(*o, "sample") : nullptr;
-      group = sample ? child(*sample, "deposition") : nullptr;
-      at = "/oedometer/sample/deposition";
+    switch (kind->id) {
+      case RunKind::deposition:
+        group = child(doc_, "deposition");
+        at = "/deposition";
+        break;
+      case RunKind::oedometer: {
+        const json* o = child(doc_, "oedometer");
+        const json* sample = o ? child(*o, "sample") : nullptr;
+        group = sample ? child(*sample, "deposition") : nullptr;
+        at = "/oedometer/sample/deposition";
+        break;
+      }
+      case RunKind::radial:
+      case RunKind::scene:
+        return;
     }
     const json* preset = group ? child(*group, "preset") : nullptr;
     if (!preset || !preset->is_number_integer()) return;
@@ -342,9 +356,9 @@ class SemanticChecks {
   }
 
   void check_radial() {
-    const json* kind = child(doc_, "kind");
+    const RunKindInfo* kind = kind_of_doc();
     const json* radial = child(doc_, "radial");
-    if (!kind || *kind != "radial" || !radial) return;
+    if (!kind || kind->id != RunKind::radial || !radial) return;
     const json* shell = child(doc_, "shell");
     const json* sectors = shell ? child(*shell, "sectors") : nullptr;
     const json* orientation = child(*radial, "orientation");

@@ -78,7 +78,7 @@ WallSpec to_wall(const json& w) {
 
 // Keys shared by every kind: run identity and the physics settings.
 void fill_common(const json& r, RunSpec& spec) {
-  spec.kind = r.at("kind").get<std::string>();
+  spec.kind = find_run_kind(r.at("kind").get<std::string>())->id;  // checked_kind() found it
   spec.name = r.at("name").get<std::string>();
   spec.seed = r.at("seed").get<std::uint64_t>();
   if (const auto it = r.find("threads"); it != r.end()) spec.threads = it->get<int>();
@@ -224,25 +224,32 @@ void fill_oedometer(const json& r, RunSpec& spec) {
 double default_history_every(const json& r) {
   // Deposition and oedometer: their length is not known before they run; a row
   // every millisecond (an oedometer to 60 % takes ~1.2 s at 0.05 m/s on sample 6).
-  if (r.at("kind") == "deposition" || r.at("kind") == "oedometer") return 1e-3;
-  if (r.at("kind") == "radial") {
-    const json& p = r.at("radial");
-    const double travel = p.contains("max_displacement")
-                              ? p.at("max_displacement").get<double>() / 1000
-                              : 2 * r.at("shell").at("inner_radius").get<double>() / 10000;
-    return travel / p.at("plate_velocity").get<double>();
+  switch (find_run_kind(r.at("kind").get<std::string>())->id) {
+    case RunKind::deposition:
+    case RunKind::oedometer:
+      return 1e-3;
+    case RunKind::radial: {
+      const json& p = r.at("radial");
+      const double travel = p.contains("max_displacement")
+                                ? p.at("max_displacement").get<double>() / 1000
+                                : 2 * r.at("shell").at("inner_radius").get<double>() / 10000;
+      return travel / p.at("plate_velocity").get<double>();
+    }
+    case RunKind::scene:
+      break;
   }
   return r.at("duration").get<double>() / 1000;
 }
 
 RunSpec fill_run_spec(const json& resolved) {
-  const std::string kind = resolved.at("kind").get<std::string>();
   RunSpec spec;
   fill_common(resolved, spec);
-  if (kind == "scene") fill_scene(resolved, spec);
-  if (kind == "radial") fill_radial(resolved, spec);
-  if (kind == "deposition") fill_deposition(resolved, spec);
-  if (kind == "oedometer") fill_oedometer(resolved, spec);
+  switch (spec.kind) {
+    case RunKind::scene: fill_scene(resolved, spec); break;
+    case RunKind::radial: fill_radial(resolved, spec); break;
+    case RunKind::deposition: fill_deposition(resolved, spec); break;
+    case RunKind::oedometer: fill_oedometer(resolved, spec); break;
+  }
   return spec;
 }
 

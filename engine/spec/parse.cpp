@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "spec/parse_steps.hpp"
+#include "spec/run_kinds.hpp"
 #include "spec/schema_store.hpp"
 #include "spec/schema_validate.hpp"
 
@@ -18,7 +19,7 @@ using spec_detail::kPresets;
 
 std::string join_kinds(bool available_only) {
   std::string out;
-  for (const auto& k : spec_detail::known_kinds()) {
+  for (const RunKindInfo& k : run_kind_table()) {
     if (available_only && !k.available) continue;
     if (!out.empty()) out += ", ";
     out += k.name;
@@ -42,9 +43,8 @@ std::string checked_kind(const json& doc) {
     fail("/kind", "must be a string, one of " + join_kinds(false));
   }
   const std::string kind = it->get<std::string>();
-  for (const auto& k : spec_detail::known_kinds()) {
-    if (kind != k.name) continue;
-    if (!k.available) {
+  if (const RunKindInfo* k = find_run_kind(kind)) {
+    if (!k->available) {
       fail("/kind", "kind '" + kind + "' is not available yet in this engine version (available: " +
                         join_kinds(true) + ")");
     }
@@ -156,7 +156,7 @@ const std::string& schema_text(const std::string& kind) {
 
 std::vector<std::string> run_kinds() {
   std::vector<std::string> out;
-  for (const auto& k : spec_detail::known_kinds()) {
+  for (const RunKindInfo& k : run_kind_table()) {
     if (k.available) out.emplace_back(k.name);
   }
   return out;

@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "embedded_schemas.hpp"
+#include "spec/run_kinds.hpp"
 
 namespace tube::spec_detail {
 
@@ -87,9 +88,9 @@ const Store& store() {
   // Built once, on first use (thread-safe static initialisation); read-only after.
   static const Store s = [] {
     Store out;
-    for (const KindInfo& k : known_kinds()) {
+    for (const RunKindInfo& k : run_kind_table()) {
       if (!k.available) continue;
-      const ordered_json doc = bundle(std::string(k.name) + ".schema.json");
+      const ordered_json doc = bundle(k.name + ".schema.json");
       KindSchema ks;
       ks.text = doc.dump(2) + "\n";
       ks.doc = json::parse(ks.text);
@@ -110,16 +111,6 @@ const json* default_of(const json& root, const json& node) {
 }
 
 }  // namespace
-
-const std::vector<KindInfo>& known_kinds() {
-  static const std::vector<KindInfo> kinds = {
-      {"deposition", true},
-      {"oedometer", true},
-      {"radial", true},
-      {"scene", true},
-  };
-  return kinds;
-}
 
 const KindSchema* find_kind_schema(const std::string& kind) {
   const auto& kinds = store().kinds;

@@ -19,14 +19,6 @@
 
 namespace tube::spec_detail {
 
-// Every run kind of the contract (DESIGN.md section 4), in alphabetical order.
-// `available` is false for kinds this engine version cannot parse yet.
-struct KindInfo {
-  const char* name;
-  bool available;
-};
-const std::vector<KindInfo>& known_kinds();
-
 // A kind's bundled schema: its text (served as is) and the parsed document.
 struct KindSchema {
   std::string text;

@@ -21,6 +21,7 @@
 #include <valijson/validation_results.hpp>
 #include <valijson/validator.hpp>
 
+#include "spec/run_kinds.hpp"
 #include "spec/schema_store.hpp"
 
 namespace tube::spec_detail {
@@ -38,7 +39,7 @@ const valijson::Schema& compiled_schema(const std::string& kind) {
   using Map = std::map<std::string, std::unique_ptr<valijson::Schema>>;
   static const Map compiled = [] {
     Map out;
-    for (const KindInfo& k : known_kinds()) {
+    for (const RunKindInfo& k : run_kind_table()) {
       const KindSchema* ks = find_kind_schema(k.name);
       if (ks == nullptr) continue;
       auto schema = std::make_unique<valijson::Schema>();
@@ -47,7 +48,7 @@ const valijson::Schema& compiled_schema(const std::string& kind) {
       try {
         parser.populateSchema(adapter, *schema);
       } catch (const std::exception& e) {
-        throw std::logic_error(std::string("schema of kind '") + k.name +
+        throw std::logic_error("schema of kind '" + k.name +
                                "' cannot be compiled: " + e.what());
       }
       out.emplace(k.name, std::move(schema));

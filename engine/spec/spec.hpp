@@ -12,6 +12,7 @@
 
 #include "core/types.hpp"
 #include "geometry/shape.hpp"
+#include "spec/run_kinds.hpp"
 
 namespace tube {
 
@@ -151,7 +152,7 @@ struct OedometerSpec {
 };
 
 struct RunSpec {
-  std::string kind;   // "scene", "radial", "deposition", "oedometer"
+  RunKind kind = RunKind::scene;  // spec/run_kinds.hpp; kind_name(kind) is the spec's "kind"
   std::string name;
   std::uint64_t seed = 42;
   int threads = 0;    // 0 = let the CLI/OMP decide
@@ -161,10 +162,10 @@ struct RunSpec {
   OutputSettings output;
   ShellGeometry shell;
   double shell_density = 2000;  // kg/m^3
-  SceneSpec scene;    // kind "scene"
-  RadialSpec radial;  // kind "radial"
-  DepositionSpec deposition;  // kind "deposition"
-  OedometerSpec oedometer;    // kind "oedometer"
+  SceneSpec scene;            // RunKind::scene
+  RadialSpec radial;          // RunKind::radial
+  DepositionSpec deposition;  // RunKind::deposition
+  OedometerSpec oedometer;    // RunKind::oedometer
   nlohmann::json resolved;  // the spec with every default applied (what `dem validate` prints)
 };
 

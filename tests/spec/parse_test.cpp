@@ -60,7 +60,7 @@ TEST(SpecParse, MinimalSceneGetsEveryDefault) {
   EXPECT_EQ(r["bodies"], json::array());
   EXPECT_EQ(r["walls"], json::array());
 
-  EXPECT_EQ(spec.kind, "scene");
+  EXPECT_EQ(spec.kind, RunKind::scene);
   EXPECT_EQ(spec.seed, 42u);
   EXPECT_EQ(spec.threads, 0);
   EXPECT_DOUBLE_EQ(spec.scene.duration, 0.5);

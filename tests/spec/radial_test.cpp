@@ -55,7 +55,7 @@ TEST(SpecRadial, KindAloneIsACompleteSpec) {
   // 2 x 6.1 mm / 10000 / 0.01 m/s = 1.22e-4 s.
   EXPECT_NEAR(r["output"]["history_every"].get<double>(), 1.22e-4, 1e-18);
 
-  EXPECT_EQ(spec.kind, "radial");
+  EXPECT_EQ(spec.kind, RunKind::radial);
   EXPECT_EQ(spec.radial.plate_velocity, 0.01);
   EXPECT_EQ(spec.radial.orientation, "cut_under_plates");
   EXPECT_EQ(spec.radial.orientation_angle, 0);
@@ -248,7 +248,7 @@ TEST(SpecRadial, ServedSchema) {
 
 TEST(SpecRadial, DefaultExample) {
   const RunSpec spec = parse_spec(read_file(kExamples / "radial_default.json"));
-  EXPECT_EQ(spec.kind, "radial");
+  EXPECT_EQ(spec.kind, RunKind::radial);
   EXPECT_FALSE(spec.name.empty());
   EXPECT_EQ(spec.radial.orientation, "cut_under_plates");
   EXPECT_EQ(spec.radial.plate_velocity, 0.01);
