@@ -26,7 +26,7 @@ add_library(tube_server STATIC
   ids.cpp metrics.cpp problem.cpp retention.cpp
   sha256.cpp sqlite.cpp sse.cpp store.cpp store_campaigns.cpp web.cpp ${TUBE_EMBEDDED_CPP}
   command.cpp ingest.cpp launcher.cpp local_launcher.cpp slurm_launcher.cpp
-  engine_check.cpp estimate.cpp submit_checks.cpp)
+  engine_check.cpp estimate.cpp submit_checks.cpp run_kinds_json.cpp)
 target_include_directories(tube_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(tube_server PRIVATE TUBE_SERVER_VERSION="${PROJECT_VERSION}")
 target_link_libraries(tube_server PUBLIC tube_spec tube_io tube_quantities PkgConfig::HTTPLIB SQLite::SQLite3 OpenSSL::SSL Threads::Threads

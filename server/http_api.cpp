@@ -15,6 +15,7 @@
 #include "http_request.hpp"
 #include "problem.hpp"
 #include "quantities.hpp"
+#include "run_kinds_json.hpp"
 #include "retention.hpp"
 #include "web.hpp"
 
@@ -36,6 +37,7 @@ HttpApi::HttpApi(Store& store, Executor& exec, EventHub& hub, Metrics& counters,
   route("GET", "/openapi.json", [this](Ctx& c) { openapi(c); });
   route("GET", "/schemas/([^/]+)", [this](Ctx& c) { schema(c); });
   route("GET", "/quantities", [](Ctx& c) { c.res.set_content(quantities_json(), "application/json"); });
+  route("GET", "/run-kinds", [](Ctx& c) { c.res.set_content(run_kinds_json(), "application/json"); });
   route("POST", "/runs", [this](Ctx& c) { submit(c); });
   route("GET", "/runs", [this](Ctx& c) { list(c); });
   route("GET", id, [this](Ctx& c) { get_run(c); });

@@ -10,7 +10,7 @@ import { duration, fill, fmt, h, when } from './dom.js';
 import { campaignPage, campaignsPage } from './campaigns.js';
 import { schemaForm } from './form.js';
 import { RunPlots } from './plots.js';
-import { loadQuantities, summaryQuantity } from './quantities.js';
+import { kindColumns, loadQuantities, loadRunKinds, summaryQuantity } from './quantities.js';
 
 const view = document.getElementById('view');
 const banner = document.getElementById('banner');
@@ -459,6 +459,7 @@ function runPage(id) {
       h('details', { class: 'log-box', open: '' }, h('summary', {}, 'Log ', h('span', { class: 'muted small' }, '(last 40 lines)')), logBox),
       h('details', { class: 'spec-box' }, h('summary', {}, 'Spec (with every default applied)'), specBox)));
   let quantities = null;
+  let runKinds = null;
 
   function renderHead() {
     const actions = [];
@@ -518,8 +519,9 @@ function runPage(id) {
     try {
       do {
         historyAgain = false;
-        const have = run.history_columns || [];
-        const want = plots.columns().filter((c) => have.includes(c));
+        // The run's columns once it has a row, before that its kind's (the engine's table).
+        const have = run.history_columns?.length ? run.history_columns : kindColumns(runKinds, run.kind);
+        const want = plots.columns(have);
         const p = want.length ? `?columns=${want.join(',')}` : '';
         const hist = await getJson(`/runs/${id}/history${p}`, { signal: abort.signal });
         plots.update(hist, run);
@@ -572,7 +574,7 @@ function runPage(id) {
   }
   (async () => {
     try {
-      quantities = await loadQuantities();
+      [quantities, runKinds] = await Promise.all([loadQuantities(), loadRunKinds()]);
       await refreshRun();
     } catch (e) {
       fill(head, h('h1', {}, id), h('p', { class: 'error' }, problemText(e)));

@@ -40,58 +40,57 @@ function lab(q, column, text) {
   return text + unitSuffix(historyQuantity(q, column)?.unit);
 }
 
-// What each kind plots: the history columns it needs, and its charts built from the
-// columns (col(name) -> array, index-aligned with the rows). Values are plotted in
-// the CSV's SI units (schemas/quantities.json), never rescaled, so an axis says what
-// the CSV says. `q` is the contract (GET /quantities).
+// What each kind plots: its charts, each axis and series naming the history column
+// it shows (and a map of its values, when it shows them transformed). The columns
+// are the engine's (GET /run-kinds lists them per kind, GET /runs/{id} per run):
+// the page fetches those its charts name, and a series marked optional is drawn
+// only when the run has its column. Values are plotted in the CSV's SI units
+// (schemas/quantities.json), never rescaled, so an axis says what the CSV says.
+// `q` is the contract (GET /quantities).
 export function plotSpecs(kind, run, q) {
   if (kind === 'radial')
     return {
-      columns: ['plate_displacement', 'plate_force', 'bottom_plate_force'],
       charts: [
         {
           id: 'force-displacement',
           title: 'Plate force vs plate displacement (cf. paper Fig. 4)',
-          x: { label: lab(q, 'plate_displacement', 'plate displacement'), data: (c) => c('plate_displacement') },
+          x: { label: lab(q, 'plate_displacement', 'plate displacement'), column: 'plate_displacement' },
           y: [{ label: lab(q, 'plate_force', 'force') }],
           series: [
-            { label: lab(q, 'plate_force', 'upper plate force'), data: (c) => c('plate_force') },
-            { label: lab(q, 'bottom_plate_force', 'lower plate force'), data: (c) => c('bottom_plate_force'), dash: [6, 4], optional: 'bottom_plate_force' },
+            { label: lab(q, 'plate_force', 'upper plate force'), column: 'plate_force' },
+            { label: lab(q, 'bottom_plate_force', 'lower plate force'), column: 'bottom_plate_force', dash: [6, 4], optional: true },
           ],
         },
       ],
     };
   if (kind === 'deposition')
     return {
-      columns: ['time', 'kinetic_energy', 'packing_height'],
       charts: [
         {
           id: 'kinetic-energy',
           title: 'Kinetic energy vs time',
-          x: { label: lab(q, 'time', 'time'), data: (c) => c('time') },
+          x: { label: lab(q, 'time', 'time'), column: 'time' },
           y: [{ label: lab(q, 'kinetic_energy', 'kinetic energy'), log: true }],
-          series: [{ label: lab(q, 'kinetic_energy', 'kinetic energy'), data: (c) => c('kinetic_energy').map((v) => (v > 0 ? v : null)) }],
+          series: [{ label: lab(q, 'kinetic_energy', 'kinetic energy'), column: 'kinetic_energy', map: (v) => (v > 0 ? v : null) }],
         },
         {
           id: 'packing-height',
           title: 'Packing height vs time',
-          x: { label: lab(q, 'time', 'time'), data: (c) => c('time') },
+          x: { label: lab(q, 'time', 'time'), column: 'time' },
           y: [{ label: lab(q, 'packing_height', 'packing height') }],
-          series: [{ label: lab(q, 'packing_height', 'packing height'), data: (c) => c('packing_height') }],
+          series: [{ label: lab(q, 'packing_height', 'packing height'), column: 'packing_height' }],
         },
       ],
     };
   if (kind === 'oedometer') {
     return {
-      columns: ['axial_strain', 'axial_stress', 'clusters_broken_fraction', 'void_ratio', 'void_ratio_star',
-        'void_ratio_star_eq33_paper_d', 'void_ratio_star_eq33'],
       charts: [
         {
           id: 'stress-strain',
           title: 'Axial stress vs axial strain (cf. paper Fig. 7)',
-          x: { label: lab(q, 'axial_strain', 'axial strain ε_a = ln(h0/h)'), data: (c) => c('axial_strain') },
+          x: { label: lab(q, 'axial_strain', 'axial strain ε_a = ln(h0/h)'), column: 'axial_strain' },
           y: [{ label: lab(q, 'axial_stress', 'axial stress σ_a') }],
-          series: [{ label: lab(q, 'axial_stress', 'σ_a'), data: (c) => c('axial_stress') }],
+          series: [{ label: lab(q, 'axial_stress', 'σ_a'), column: 'axial_stress' }],
         },
         {
           id: 'broken-fraction',
@@ -102,13 +101,14 @@ export function plotSpecs(kind, run, q) {
             (Number.isFinite(r.summary?.breakage_rate)
               ? ` This run: slope ${fmt(r.summary.breakage_rate, 3)} on [0.15, 0.40].`
               : ''),
-          x: { label: lab(q, 'axial_strain', 'axial strain ε_a'), data: (c) => c('axial_strain') },
+          x: { label: lab(q, 'axial_strain', 'axial strain ε_a'), column: 'axial_strain' },
           y: [{ label: lab(q, 'clusters_broken_fraction', 'broken clusters N_broken/N'), range: [0, 1] }],
           series: [
-            { label: 'd = N_broken/N (simulated)', data: (c) => c('clusters_broken_fraction') },
+            { label: 'd = N_broken/N (simulated)', column: 'clusters_broken_fraction' },
             {
               label: 'paper: d = 2 ε_a (rate 2)',
-              data: (c) => c('axial_strain').map((e) => (e === null ? null : Math.min(1, 2 * e))),
+              column: 'axial_strain',
+              map: (e) => (e === null ? null : Math.min(1, 2 * e)),
               dash: [8, 5],
               color: '#555',
             },
@@ -125,13 +125,13 @@ export function plotSpecs(kind, run, q) {
               'with the paper\u2019s d = 2 \u03b5_a and with the simulated d; E0 = (\u03c0 R_ext\u00b2 L \u2212 V_s)/V_s of the run\u2019s shells ' +
               (E0 === null ? '(the engine reports it once the compression starts).' : `= ${fmt(E0, 4)} (the engine\u2019s).`);
           },
-          x: { label: lab(q, 'axial_strain', 'axial strain ε_a'), data: (c) => c('axial_strain') },
+          x: { label: lab(q, 'axial_strain', 'axial strain ε_a'), column: 'axial_strain' },
           y: [{ label: lab(q, 'void_ratio', 'void ratio') }],
           series: [
-            { label: 'e (simulated, Eq. 3.1)', data: (c) => c('void_ratio') },
-            { label: 'e* (simulated, Eq. 3.2)', data: (c) => c('void_ratio_star') },
-            { label: 'e* Eq. 3.3, d = 2 ε_a', data: (c) => c('void_ratio_star_eq33_paper_d'), dash: [8, 5], optional: 'void_ratio_star_eq33_paper_d' },
-            { label: 'e* Eq. 3.3, simulated d', data: (c) => c('void_ratio_star_eq33'), dash: [2, 4], optional: 'void_ratio_star_eq33' },
+            { label: 'e (simulated, Eq. 3.1)', column: 'void_ratio' },
+            { label: 'e* (simulated, Eq. 3.2)', column: 'void_ratio_star' },
+            { label: 'e* Eq. 3.3, d = 2 ε_a', column: 'void_ratio_star_eq33_paper_d', dash: [8, 5], optional: true },
+            { label: 'e* Eq. 3.3, simulated d', column: 'void_ratio_star_eq33', dash: [2, 4], optional: true },
           ],
         },
       ],
@@ -139,14 +139,13 @@ export function plotSpecs(kind, run, q) {
   }
   // scene: kinetic energy vs time.
   return {
-    columns: ['time', 'kinetic_energy', 'contacts'],
     charts: [
       {
         id: 'kinetic-energy',
         title: 'Kinetic energy vs time',
-        x: { label: lab(q, 'time', 'time'), data: (c) => c('time') },
+        x: { label: lab(q, 'time', 'time'), column: 'time' },
         y: [{ label: lab(q, 'kinetic_energy', 'kinetic energy') }],
-        series: [{ label: lab(q, 'kinetic_energy', 'kinetic energy'), data: (c) => c('kinetic_energy') }],
+        series: [{ label: lab(q, 'kinetic_energy', 'kinetic energy'), column: 'kinetic_energy' }],
       },
     ],
   };
@@ -164,8 +163,11 @@ export class RunPlots {
     this.resize.observe(container);
   }
 
-  columns() {
-    return this.spec.columns;
+  // The columns the charts name that `available` (the run's or its kind's) has.
+  columns(available) {
+    const named = new Set();
+    for (const c of this.spec.charts) for (const a of [c.x, ...c.series]) named.add(a.column);
+    return [...named].filter((c) => available.includes(c));
   }
 
   update(history, run = this.run) {
@@ -181,8 +183,9 @@ export class RunPlots {
     };
     const rows = history.rows.length;
     this.spec.charts.forEach((spec, k) => {
-      const series = spec.series.filter((s) => !s.optional || index.has(s.optional));
-      const data = [spec.x.data(col), ...series.map((s) => s.data(col))];
+      const series = spec.series.filter((s) => !s.optional || index.has(s.column));
+      const values = (a) => (a.map ? col(a.column).map(a.map) : col(a.column));
+      const data = [values(spec.x), ...series.map(values)];
       let chart = this.charts[k];
       if (!chart || chart.series.length !== series.length) {
         chart?.plot.destroy();

@@ -36,3 +36,19 @@ export function summaryQuantity(q, name) {
 export function unitSuffix(unit) {
   return unit ? ` [${unit}]` : '';
 }
+
+let kindsCached = null;
+
+// The run kinds with their history columns and units (GET /run-kinds: the engine's
+// table), fetched once per page load.
+export function loadRunKinds() {
+  if (!kindsCached) kindsCached = getJson('/run-kinds').catch((e) => { kindsCached = null; throw e; });
+  return kindsCached;
+}
+
+// The names of the history columns the engine writes for `kind` (before its
+// spec-dependent ones, a scene's walls and driven bodies); [] for an unknown kind.
+export function kindColumns(runKinds, kind) {
+  const k = runKinds?.run_kinds?.find((x) => x.kind === kind);
+  return k ? k.history_columns.map((c) => c.name) : [];
+}

@@ -280,7 +280,7 @@ TEST(server_api, OpenApiDocumentValidates) {
                         "/runs/{id}/cancel", "/runs/{id}/history", "/runs/{id}/events", "/runs/{id}/result.h5",
                         "/runs/{id}/result.xdmf", "/runs/{id}/log", "/campaigns", "/campaigns/{id}",
                         "/campaigns/{id}/cancel", "/campaigns/{id}/table", "/campaigns/{id}/stats",
-                        "/campaigns/{id}/history"})
+                        "/campaigns/{id}/history", "/quantities", "/run-kinds"})
     EXPECT_TRUE(doc["paths"].contains(p)) << p;
   std::ofstream(dir.path() / "openapi.json") << r->body;
   // The validator comes from the npm registry into the build folder once.

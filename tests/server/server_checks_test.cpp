@@ -193,6 +193,22 @@ TEST(server_checks, HistoryCarriesItsUnits) {
   EXPECT_EQ(q["history"]["axial_stress"]["unit"], "Pa");
   EXPECT_EQ(q["summary"]["peak_force"]["unit"], "N");
   EXPECT_EQ(q["summary"]["dt"]["group"], "internal");
+  // The run-kind table: a radial run's columns are its kind's, with the units above.
+  const json kinds = body_json(c.Get("/run-kinds"));
+  json radial;
+  for (const json& k : kinds["run_kinds"])
+    if (k["kind"] == "radial") radial = k;
+  ASSERT_TRUE(radial.is_object()) << kinds.dump(2);
+  EXPECT_EQ(radial["schema"], "/schemas/radial");
+  EXPECT_EQ(radial["makes_sample"], false);
+  json names = json::array();
+  for (const json& col : radial["history_columns"]) names.push_back(col["name"]);
+  EXPECT_EQ(names, body_json(c.Get(("/runs/" + id).c_str()))["history_columns"]);
+  EXPECT_EQ(radial["history_columns"][8]["name"], "plate_force");
+  EXPECT_EQ(radial["history_columns"][8]["unit"], "N");
+  json all = json::array();
+  for (const json& k : kinds["run_kinds"]) all.push_back(k["kind"]);
+  EXPECT_EQ(all, body_json(c.Get("/service-info"))["run_kinds"]);
 }
 
 }  // namespace
