@@ -1,7 +1,7 @@
 #include "web.hpp"
 
 // Before httplib.h: it brings <resolv.h>, whose `_res` macro breaks Eigen (io/ uses it).
-#include "io/fragments.hpp"
+#include "io/recorded_breakage.hpp"
 #include "io/hdf5.hpp"
 #include "io/result_file.hpp"
 
@@ -199,49 +199,6 @@ std::string snapshot_list(const fs::path& file) {
   });
 }
 
-// Fragment label and broken-cluster flag of each body: as recorded in the state
-// (result.h5 since the XDMF change), else labelled here by the engine's own rule
-// (io/fragments.hpp) from the recorded bonds, so older files read the same.
-struct Breakage {
-  std::vector<std::int64_t> fragment;
-  std::vector<std::int8_t> broken;
-  int clusters = 0, clusters_broken = 0;
-};
-
-Breakage breakage(const Snapshot& s, const BondTable& bonds) {
-  const std::size_t n = s.position.size();
-  Breakage b;
-  if (bonds.body_a.empty()) {
-    // No bonds recorded (a run of rigid or loose bodies): a cluster is one piece,
-    // numbered as fragment_labels would, in order of its lowest body.
-    std::map<std::int64_t, std::int64_t> label;
-    b.fragment.resize(n);
-    std::int64_t next = 0;
-    for (std::size_t k = 0; k < n; ++k) {
-      b.fragment[k] = s.cluster[k] >= 0 ? label.emplace(s.cluster[k], next).first->second : next;
-      if (b.fragment[k] == next) ++next;
-    }
-    b.broken.assign(n, 0);
-  } else if (s.fragment && s.broken) {
-    b.fragment = *s.fragment;
-    b.broken = *s.broken;
-  } else {
-    const std::vector<std::int8_t> intact =
-        s.bond_state ? *s.bond_state : std::vector<std::int8_t>(bonds.body_a.size(), 1);
-    b.fragment = fragment_labels(n, bonds.body_a, bonds.body_b, intact);
-    b.broken = broken_flags(s.cluster, bonds.body_a, bonds.body_b, intact);
-  }
-  std::map<std::int64_t, bool> cluster_broken;
-  for (std::size_t k = 0; k < n; ++k) {
-    if (s.cluster[k] < 0) continue;
-    bool& br = cluster_broken[s.cluster[k]];
-    br = br || b.broken[k] != 0;
-  }
-  b.clusters = static_cast<int>(cluster_broken.size());
-  for (const auto& [c, br] : cluster_broken) b.clusters_broken += br ? 1 : 0;
-  return b;
-}
-
 std::string snapshot_json(const fs::path& file, const std::string& which, const std::string& run_id) {
   return with_result(file, [&](const ResultReader& reader) {
     Snapshot s;
@@ -263,7 +220,8 @@ std::string snapshot_json(const fs::path& file, const std::string& which, const 
       s = reader.snapshot(k);
       index = k;
     }
-    const Breakage b = breakage(s, reader.bonds());
+    // The engine's labels as recorded with the state (io/recorded_breakage.hpp).
+    const RecordedBreakage b = recorded_breakage(s, reader.bonds());
     std::string out;
     out.reserve(s.position.size() * 120 + 256);
     out += "{\"index\":" + index.dump() + ",\"time\":";

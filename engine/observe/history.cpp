@@ -1,5 +1,7 @@
 #include "observe/history.hpp"
 
+#include "observe/breakage.hpp"
+
 namespace tube {
 
 void add_columns(RunKind kind, std::vector<std::string>& names, std::vector<std::string>& units) {
@@ -14,10 +16,8 @@ void add_common_values(const World& world, std::vector<double>& r) {
   r.push_back(world.time());
   r.push_back(world.kinetic_energy());
   r.push_back(static_cast<double>(world.stats().active_contacts));
-  const double nb = static_cast<double>(world.bonds().size());
-  r.push_back(nb > 0 ? static_cast<double>(world.broken_bonds()) / nb : 0.0);
-  const int nc = world.cluster_count();
-  r.push_back(nc > 0 ? static_cast<double>(world.broken_clusters()) / nc : 0.0);
+  r.push_back(bonds_broken_fraction(world));
+  r.push_back(clusters_broken_fraction(world));
   r.push_back(static_cast<double>(world.fragment_count()));
 }
 

@@ -1,5 +1,7 @@
 #include "observe/void_ratios.hpp"
 
+#include "observe/breakage.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -19,9 +21,7 @@ SampleVolumes::SampleVolumes(const World& w, double mould_diameter, const ShellG
 double SampleVolumes::area() const { return M_PI * mould_radius * mould_radius; }
 
 double SampleVolumes::hollow(const World& w) const {
-  std::vector<std::uint8_t> broken(cluster_solid.size(), 0);
-  for (const BondInterface& f : w.interfaces())
-    if (!f.intact && w.cluster(f.a) >= 0) broken[w.cluster(f.a)] = 1;
+  const std::vector<std::uint8_t> broken = broken_cluster_flags(w);
   double v = 0;
   for (size_t c = 0; c < cluster_solid.size(); ++c)
     if (!broken[c]) v += envelope - cluster_solid[c];
