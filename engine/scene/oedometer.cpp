@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "io/result_file.hpp"
+#include "observe/breakage.hpp"
 #include "observe/fit.hpp"
 #include "observe/history.hpp"
 #include "observe/void_ratios.hpp"
@@ -53,17 +54,14 @@ class OedometerDriver : public RunDriver {
     const double rate = spec_.oedometer.plate_velocity / h;
     r.push_back(p > 0 ? rate * 0.02 * std::sqrt(spec_.shell_density / p)
                       : std::numeric_limits<double>::quiet_NaN());
-    const double d = w.cluster_count() > 0 ? static_cast<double>(w.broken_clusters()) / w.cluster_count() : 0.0;
-    r.push_back(eq33_void_ratio_star(vol_.e(h), d, E0_));
+    r.push_back(eq33_void_ratio_star(vol_.e(h), clusters_broken_fraction(w), E0_));
     r.push_back(eq33_void_ratio_star(vol_.e(h), std::min(1.0, 2 * strain(w)), E0_));  // the paper's d
     return r;
   }
   void observe(const World& w) override {
     if (w.step_count() % 50 != 0) return;
     const double eps = strain(w);
-    const double d = w.cluster_count() > 0
-                         ? static_cast<double>(w.broken_clusters()) / w.cluster_count()
-                         : 0.0;
+    const double d = clusters_broken_fraction(w);
     curve_.push_back({eps, d});
     // Eq. 3.3 of the paper from the measured d, against the simulated e*.
     const double h = height(w);
@@ -92,15 +90,11 @@ class OedometerDriver : public RunDriver {
     s["final_stress"] = stress(w);
     s["final_bottom_stress"] = -w.walls()[kBottom].force.z() / vol_.area();
     s["breakage_rate"] = breakage_rate();
-    s["clusters_broken_fraction"] =
-        w.cluster_count() > 0 ? static_cast<double>(w.broken_clusters()) / w.cluster_count() : 0.0;
-    s["bonds_broken_fraction"] =
-        w.bonds().empty() ? 0.0 : static_cast<double>(w.broken_bonds()) / w.bonds().size();
+    const double d = clusters_broken_fraction(w);
+    s["clusters_broken_fraction"] = d;
+    s["bonds_broken_fraction"] = bonds_broken_fraction(w);
     s["void_ratio"] = vol_.e(h);
     s["void_ratio_star"] = vol_.e_star(w, h);
-    const double d = w.cluster_count() > 0
-                         ? static_cast<double>(w.broken_clusters()) / w.cluster_count()
-                         : 0.0;
     const double e = (1 + e0_) / std::exp(strain(w)) - 1;
     s["void_ratio_star_eq33"] = eq33_void_ratio_star(e, d, E0_);
     s["max_deviation_e_star_eq33"] = max_dev_eq33_;
