@@ -39,6 +39,7 @@ PAPER_N_FIG5 = 157840      # section 3.1: n at mu ~ 0.08 for 333 clusters (the e
 PAPER_MU = 0.08
 PAPER_STRESS_60 = 18.17e6  # Pa, Fig. 6b
 E_AT_60 = 0.94             # the paper's sample-6 e at eps_a = 0.6: (1 + 2.538) / e^0.6 - 1
+E1_AT_60 = 0.879           # sample 1's (1926 shells, e0 = 2.423: the 18.17 MPa's own sample) e at 0.6
 STRAINS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6)
 WINDOW = 0.01              # stresses are means over eps_a +- WINDOW (the curve is a series of collapses)
 
@@ -272,11 +273,12 @@ def oedometer_row(run, deps_by_name):
     row["e0"] = e0
     for x in STRAINS:
         row["stress_%g" % x] = window_mean(c["stress"], x) if eps_max and eps_max >= x + WINDOW else None
-    # the stress at e = 0.94 (the paper's e at 60 %)
-    e_cross = next((x for x, e in c["e"] if e <= E_AT_60), None)
-    row["eps_e094"] = e_cross
-    row["stress_e094"] = (window_mean(c["stress"], e_cross)
-                          if e_cross is not None and eps_max >= e_cross + WINDOW else None)
+    # the stress at e = 0.94 (sample 6's e at 60 %) and at e = 0.879 (sample 1's)
+    for key, e_target in (("e094", E_AT_60), ("e0879", E1_AT_60)):
+        e_cross = next((x for x, e in c["e"] if e <= e_target), None)
+        row["eps_" + key] = e_cross
+        row["stress_" + key] = (window_mean(c["stress"], e_cross)
+                                if e_cross is not None and eps_max >= e_cross + WINDOW else None)
     fit = s6.linfit([(x, d) for x, d in c["d"] if 0.15 <= x <= 0.40]) if eps_max and eps_max >= 0.40 else None
     row["rate"] = fit[0] if fit else None
     row["rate_r2"] = fit[2] if fit else None
@@ -393,23 +395,29 @@ def main(argv):
         w.append("\nStresses are means over eps_a ± %g (a 203-shell curve is a series of force-chain "
                  "collapses).\n" % WINDOW)
         w.append("### Against the paper\n")
-        # Only finished members: a running one's early rows would bias the statistics.
+        # A value at a fixed strain or density is final once a member has passed
+        # it (plus the window), so running members count there; quantities over
+        # the whole run (rate, medians, deviations) count finished members only.
         running_members = [r["name"] for r in oeds if r["running"]]
         oeds_all, oeds = oeds, [r for r in oeds if not r["running"]]
         if running_members:
-            w.append("Finished members only (%d); still running, not counted: %s.\n" % (
-                len(oeds), ", ".join(running_members)))
+            w.append("Values at a fixed strain or void ratio: every member past it (n in brackets), "
+                     "running ones too (the value no longer changes). The rate on [0.15, 0.40] and d at 0.5 and 0.6 are final past them too. Quantities over the whole run: "
+                     "finished members only (%d); still running: %s.\n" % (
+                         len(oeds), ", ".join(running_members)))
         w.append("| quantity | ensemble (mean ± sd) | paper |")
         w.append("|---|---|---|")
         for x in STRAINS:
             w.append("| axial stress at eps_a = %g (MPa) | %s | %s |" % (
-                x, pm([_mpa(r["stress_%g" % x]) for r in oeds], 3),
+                x, pm([_mpa(r["stress_%g" % x]) for r in oeds_all], 3),
                 "18.17 (Fig. 6b, 1926 shells)" if x == 0.6 else "curve not digitised"))
-        w.append("| axial stress at e = 0.94 (MPa) | %s | 18.17 (e at 60 %% for e0 = 2.538) |" % pm([_mpa(r["stress_e094"]) for r in oeds], 3))
-        w.append("| eps_a where e = 0.94 | %s | 0.60 |" % pm([r["eps_e094"] for r in oeds], 3))
-        w.append("| breakage rate on [0.15, 0.40] | %s | 2 |" % pm([r["rate"] for r in oeds], 3))
-        w.append("| broken-cluster fraction d at eps_a = 0.5 | %s | 1 (\"once all the initial bonds are broken, eps_a >= 50 %%\") |" % pm([r["d_50"] for r in oeds], 3))
-        w.append("| d at eps_a = 0.6 | %s | 1 (\"all grains are crushed\", Fig. 6b) |" % pm([r["d_60"] for r in oeds], 3))
+        w.append("| axial stress at e = 0.94 (MPa) | %s | 18.17 (sample 6's e at 60 %%: e0 = 2.538) |" % pm([_mpa(r["stress_e094"]) for r in oeds_all], 3))
+        w.append("| eps_a where e = 0.94 | %s | 0.60 |" % pm([r["eps_e094"] for r in oeds_all], 3))
+        w.append("| axial stress at e = 0.879 (MPa) | %s | 18.17 (sample 1's e at 60 %%: e0 = 2.423, the 18.17 MPa's own sample) |" % pm([_mpa(r["stress_e0879"]) for r in oeds_all], 3))
+        w.append("| eps_a where e = 0.879 | %s | 0.60 (sample 1) |" % pm([r["eps_e0879"] for r in oeds_all], 3))
+        w.append("| breakage rate on [0.15, 0.40] | %s | 2 |" % pm([r["rate"] for r in oeds_all], 3))
+        w.append("| broken-cluster fraction d at eps_a = 0.5 | %s | 1 (\"once all the initial bonds are broken, eps_a >= 50 %%\") |" % pm([r["d_50"] for r in oeds_all], 3))
+        w.append("| d at eps_a = 0.6 | %s | 1 (\"all grains are crushed\", Fig. 6b) |" % pm([r["d_60"] for r in oeds_all], 3))
         w.append("| inertial number, median over the run | %s | of the order of 1e-4 |" % pm([r["I_median"] for r in oeds], 3))
         w.append("| inertial number, median past eps_a = 0.2 | %s | |" % pm([r["I_median_late"] for r in oeds], 3))
         w.append("| fraction of rows with I > 1e-3 | %s | |" % pm([r["I_frac_above_1e3"] for r in oeds], 3))
