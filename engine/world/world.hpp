@@ -372,7 +372,33 @@ class World {
  private:
   void update_features();                 // world positions of vertices, normals
   bool neighbor_list_stale() const;
+  // The rebuild, a pipeline of the stages below (world/neighbor_list.cpp).
   void rebuild_neighbor_list();
+  // Data handed between the stages (world/listing.hpp).
+  struct Relisting;  // which bodies are listed anew, and the others' motions
+  struct Capsules;   // every body's core capsule in the world frame
+  struct Listing;    // body pairs and their contacts, in pair order
+  double list_skin();                            // skin_, chosen at the first rebuild
+  Relisting select_relisted(double skin);        // consumes relist_bodies_
+  Capsules world_capsules() const;
+  // Body pairs with a body listed anew, from the pair cache (rebuilt when stale).
+  std::vector<std::array<int, 2>> broad_phase(const Relisting& relisted, const Capsules& caps,
+                                              double skin);
+  // Vertex and edge contacts of those pairs (world/narrow_phase.cpp).
+  Listing narrow_phase(const std::vector<std::array<int, 2>>& pairs, const Relisting& relisted,
+                       const Capsules& caps, double skin) const;
+  std::vector<WallContact> list_wall_contacts(const Relisting& relisted, double skin) const;
+  // The kept listings and the fresh ones in pair order, the contact history
+  // carried over (world/contact_history.cpp); expected/found: active contacts
+  // of the old list, and of those the ones carried on.
+  Listing merge_listing(const Listing& fresh, const Relisting& relisted, bool sleep_ok,
+                        std::int64_t* expected, std::int64_t* found) const;
+  void carry_wall_history(std::vector<WallContact>* fresh, std::int64_t* expected,
+                          std::int64_t* found) const;
+  // The new lists in place, with zeroed per-contact results.
+  void install_listing(Listing&& list, std::vector<WallContact>&& walls, bool sleep_ok);
+  void index_pair_lists();                       // body -> pairs, body -> wall contacts (CSR)
+  void commit_references(Relisting&& relisted);  // x_ref_, q_ref_, motion_, wall_ref_, stats_
   // The body-pair cache from a grid search (see pair_cache_).
   void build_pair_cache(double skin);
   void compute_contact_forces();
