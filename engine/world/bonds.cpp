@@ -41,14 +41,16 @@ int World::add_interface(int a, int b, double fI_star, double fII_star, double r
   // The vertex pairs whose spheres touch at the current positions.
   update_body_features(a);
   update_body_features(b);
-  const double rsum = radius_[a] + radius_[b];
+  const double rsum = model_.radius[a] + model_.radius[b];
   const double tol = rel_tol * rsum;
-  const int na = static_cast<int>(shapes_[shape_[a]].vertices.size());
-  const int nb = static_cast<int>(shapes_[shape_[b]].vertices.size());
+  const int na = static_cast<int>(model_.shapes[model_.shape[a]].vertices.size());
+  const int nb = static_cast<int>(model_.shapes[model_.shape[b]].vertices.size());
   std::vector<std::pair<int, int>> pairs;
   for (int i = 0; i < na; ++i)
     for (int j = 0; j < nb; ++j)
-      if (std::abs((wv_[voff_[b] + j] - wv_[voff_[a] + i]).norm() - rsum) <= tol) pairs.emplace_back(i, j);
+      if (std::abs((scratch_.wv[model_.voff[b] + j] - scratch_.wv[model_.voff[a] + i]).norm() -
+                   rsum) <= tol)
+        pairs.emplace_back(i, j);
   if (pairs.empty()) return -1;
   return add_interface_at(a, b, pairs, fI_star, fII_star);
 }
@@ -63,117 +65,120 @@ int World::add_interface_at(int a, int b, const std::vector<std::pair<int, int>>
   if (vertex_pairs.empty()) throw std::invalid_argument("add_interface: no vertex pairs");
   const bool swap = a > b;
   if (swap) std::swap(a, b);
-  for (const BondInterface& f : ifaces_)
+  for (const BondInterface& f : bond_set_.ifaces)
     if (f.a == a && f.b == b) throw std::invalid_argument("add_interface: bodies already bonded");
-  const int na = static_cast<int>(shapes_[shape_[a]].vertices.size());
-  const int nb = static_cast<int>(shapes_[shape_[b]].vertices.size());
+  const int na = static_cast<int>(model_.shapes[model_.shape[a]].vertices.size());
+  const int nb = static_cast<int>(model_.shapes[model_.shape[b]].vertices.size());
   BondInterface f;
   f.a = a;
   f.b = b;
-  f.bond0 = static_cast<int>(bonds_.size());
+  f.bond0 = static_cast<int>(bond_set_.bonds.size());
   f.fI_star = fI_star;
   f.fII_star = fII_star;
-  const int id = static_cast<int>(ifaces_.size());
+  const int id = static_cast<int>(bond_set_.ifaces.size());
   for (auto [i, j] : vertex_pairs) {
     if (swap) std::swap(i, j);
     if (i < 0 || i >= na || j < 0 || j >= nb) {
-      bonds_.resize(f.bond0);  // nothing half-made stays
+      bond_set_.bonds.resize(f.bond0);  // nothing half-made stays
       throw std::invalid_argument("add_interface: vertex index out of range");
     }
     Bond bond;
-    bond.va = voff_[a] + i;
-    bond.vb = voff_[b] + j;
+    bond.va = model_.voff[a] + i;
+    bond.vb = model_.voff[b] + j;
     bond.iface = id;
-    bonds_.push_back(bond);
+    bond_set_.bonds.push_back(bond);
   }
-  f.bond1 = static_cast<int>(bonds_.size());
-  ifaces_.push_back(f);
-  bonds_indexed_ = false;
-  x_ref_.clear();  // the pair leaves the contact search
-  forces_ready_ = false;
+  f.bond1 = static_cast<int>(bond_set_.bonds.size());
+  bond_set_.ifaces.push_back(f);
+  bond_set_.indexed = false;
+  cache_.x_ref.clear();  // the pair leaves the contact search
+  scratch_.forces_ready = false;
   return id;
 }
 
 void World::set_cluster(int body, int cluster, int member) {
-  cluster_.at(body) = cluster;
-  member_.at(body) = member;
-  nclusters_ = std::max(nclusters_, cluster + 1);
+  model_.cluster.at(body) = cluster;
+  model_.member.at(body) = member;
+  model_.nclusters = std::max(model_.nclusters, cluster + 1);
 }
 
 void World::index_bonds() {
   const int n = body_count();
-  const int nb = static_cast<int>(bonds_.size());
-  bf_.assign(nb, Vec3::Zero());
-  bta_.assign(nb, Vec3::Zero());
-  btb_.assign(nb, Vec3::Zero());
-  body_bstart_.assign(n + 1, 0);
-  for (const Bond& bd : bonds_) {
-    ++body_bstart_[ifaces_[bd.iface].a + 1];
-    ++body_bstart_[ifaces_[bd.iface].b + 1];
+  const int nb = static_cast<int>(bond_set_.bonds.size());
+  bond_set_.bf.assign(nb, Vec3::Zero());
+  bond_set_.bta.assign(nb, Vec3::Zero());
+  bond_set_.btb.assign(nb, Vec3::Zero());
+  bond_set_.body_bstart.assign(n + 1, 0);
+  for (const Bond& bd : bond_set_.bonds) {
+    ++bond_set_.body_bstart[bond_set_.ifaces[bd.iface].a + 1];
+    ++bond_set_.body_bstart[bond_set_.ifaces[bd.iface].b + 1];
   }
-  for (int b = 0; b < n; ++b) body_bstart_[b + 1] += body_bstart_[b];
-  body_bentries_.resize(body_bstart_[n]);
+  for (int b = 0; b < n; ++b) bond_set_.body_bstart[b + 1] += bond_set_.body_bstart[b];
+  bond_set_.body_bentries.resize(bond_set_.body_bstart[n]);
   {
-    std::vector<int> fill(body_bstart_.begin(), body_bstart_.end() - 1);
+    std::vector<int> fill(bond_set_.body_bstart.begin(), bond_set_.body_bstart.end() - 1);
     for (int k = 0; k < nb; ++k) {
-      const BondInterface& f = ifaces_[bonds_[k].iface];
-      body_bentries_[fill[f.a]++] = 2 * k;
-      body_bentries_[fill[f.b]++] = 2 * k + 1;
+      const BondInterface& f = bond_set_.ifaces[bond_set_.bonds[k].iface];
+      bond_set_.body_bentries[fill[f.a]++] = 2 * k;
+      bond_set_.body_bentries[fill[f.b]++] = 2 * k + 1;
     }
   }
-  partner_start_.assign(n + 1, 0);
-  for (const BondInterface& f : ifaces_) ++partner_start_[f.a + 1];
-  for (int b = 0; b < n; ++b) partner_start_[b + 1] += partner_start_[b];
-  partner_iface_.resize(partner_start_[n]);
+  bond_set_.partner_start.assign(n + 1, 0);
+  for (const BondInterface& f : bond_set_.ifaces) ++bond_set_.partner_start[f.a + 1];
+  for (int b = 0; b < n; ++b) bond_set_.partner_start[b + 1] += bond_set_.partner_start[b];
+  bond_set_.partner_iface.resize(bond_set_.partner_start[n]);
   {
-    std::vector<int> fill(partner_start_.begin(), partner_start_.end() - 1);
-    for (size_t k = 0; k < ifaces_.size(); ++k) partner_iface_[fill[ifaces_[k].a]++] = static_cast<int>(k);
+    std::vector<int> fill(bond_set_.partner_start.begin(), bond_set_.partner_start.end() - 1);
+    for (size_t k = 0; k < bond_set_.ifaces.size(); ++k)
+      bond_set_.partner_iface[fill[bond_set_.ifaces[k].a]++] = static_cast<int>(k);
   }
-  bonds_indexed_ = true;
+  bond_set_.indexed = true;
 }
 
 bool World::bonded(int i, int j) const {
-  for (int k = partner_start_[i]; k < partner_start_[i + 1]; ++k) {
-    const BondInterface& f = ifaces_[partner_iface_[k]];
+  for (int k = bond_set_.partner_start[i]; k < bond_set_.partner_start[i + 1]; ++k) {
+    const BondInterface& f = bond_set_.ifaces[bond_set_.partner_iface[k]];
     if (f.b == j) return f.intact != 0;
   }
   return false;
 }
 
 void World::compute_bond_forces() {
-  const int ni = static_cast<int>(ifaces_.size());
+  const int ni = static_cast<int>(bond_set_.ifaces.size());
   if (ni == 0) return;
   const double kI = settings_.kI, kII = settings_.kII, q = settings_.q, dt = spring_dt_;
   const double two_zeta = 2 * settings_.normal_damping;
   // One task per interface: its bodies' state is read once for its bonds.
 #pragma omp parallel for schedule(static) if (4 * ni >= settings_.parallel_min)
   for (int i = 0; i < ni; ++i) {
-    const BondInterface& f = ifaces_[i];
+    const BondInterface& f = bond_set_.ifaces[i];
     if (!f.intact || same_group(f.a, f.b)) {  // broken, or inside one rigid body
       for (int k = f.bond0; k < f.bond1; ++k) {
-        bf_[k].setZero();
-        bta_[k].setZero();
-        btb_[k].setZero();
+        bond_set_.bf[k].setZero();
+        bond_set_.bta[k].setZero();
+        bond_set_.btb[k].setZero();
       }
       continue;
     }
     const int a = f.a, b = f.b;
-    const double ra = radius_[a], rsum = radius_[a] + radius_[b];
-    const Vec3 xa = x_[a], xb = x_[b], va = v_[a], vb = v_[b], wa = omega_[a], wb = omega_[b];
+    const double ra = model_.radius[a], rsum = model_.radius[a] + model_.radius[b];
+    const Vec3 xa = state_.x[a], xb = state_.x[b], va = state_.v[a], vb = state_.v[b],
+               wa = state_.omega[a], wb = state_.omega[b];
     double cn = 0;
     if (two_zeta > 0) {
-      const double imass = inv_mass_[a] + inv_mass_[b];
-      cn = two_zeta * std::sqrt(kI * (imass > 0 ? 1.0 / imass : std::min(mass_[a], mass_[b])));
+      const double imass = model_.inv_mass[a] + model_.inv_mass[b];
+      cn = two_zeta *
+           std::sqrt(kI * (imass > 0 ? 1.0 / imass : std::min(model_.mass[a], model_.mass[b])));
     }
     const double inv_fI = 1.0 / f.fI_star, inv_fII = 1.0 / f.fII_star;
     for (int k = f.bond0; k < f.bond1; ++k) {
-      Bond& bd = bonds_[k];
-      const Vec3 d = wv_[bd.vb] - wv_[bd.va];
+      Bond& bd = bond_set_.bonds[k];
+      const Vec3 d = scratch_.wv[bd.vb] - scratch_.wv[bd.va];
       const double dist = d.norm();
       const Vec3 n = d * (1.0 / dist);  // dist > 0: a zero distance makes it non-finite, caught below
       const double delta_I = rsum - dist;  // m, > 0 in compression
       // Contact point: middle of the gap (or overlap) between the two spheres.
-      const Vec3 pc = wv_[bd.va] + (ra - 0.5 * delta_I) * n;
+      const Vec3 pc = scratch_.wv[bd.va] + (ra - 0.5 * delta_I) * n;
       const Vec3 aa = pc - xa, ab = pc - xb;
       const Vec3 vrel = (vb + wb.cross(ab)) - (va + wa.cross(aa));
       const double vn = vrel.dot(n);
@@ -191,22 +196,22 @@ void World::compute_bond_forces() {
       // Eq. 2.2: the yield function; NaN (a broken state) counts as failed.
       const double s2 = bd.fII.squaredNorm() * (inv_fII * inv_fII);  // (|f_II| / f_II*)^2
       bd.phi = -bd.fI * inv_fI + (q == 2 ? s2 : std::pow(s2, 0.5 * q)) - 1;
-      bf_[k] = force;
-      bta_[k] = aa.cross(-force);
-      btb_[k] = ab.cross(force);
+      bond_set_.bf[k] = force;
+      bond_set_.bta[k] = aa.cross(-force);
+      bond_set_.btb[k] = ab.cross(force);
     }
   }
 }
 
 void World::apply_bond_breaks() {
   if (!settings_.bonds_breakable) return;
-  for (size_t i = 0; i < ifaces_.size(); ++i) {
-    BondInterface& f = ifaces_[i];
+  for (size_t i = 0; i < bond_set_.ifaces.size(); ++i) {
+    BondInterface& f = bond_set_.ifaces[i];
     if (!f.intact) continue;
     int worst = -1;
     double phi_max = -std::numeric_limits<double>::infinity();
     for (int k = f.bond0; k < f.bond1; ++k) {
-      const double phi = bonds_[k].phi;
+      const double phi = bond_set_.bonds[k].phi;
       if (!(phi < 0) && (worst < 0 || !(phi <= phi_max))) {  // NaN: failed
         worst = k;
         phi_max = phi;
@@ -214,21 +219,21 @@ void World::apply_bond_breaks() {
     }
     if (worst < 0) continue;
     f.intact = 0;
-    const Bond& bd = bonds_[worst];
-    breaks_.push_back({step_, time_, static_cast<std::int32_t>(i), worst, bd.fI / f.fI_star,
-                       bd.fII.norm() / f.fII_star});
-    for (int k = f.bond0; k < f.bond1; ++k) bonds_[k].fII.setZero();
-    broken_bonds_ += f.bond1 - f.bond0;
-    relist_ = true;  // the pair becomes an ordinary frictional contact
-    relist_bodies_.push_back(f.a);
-    relist_bodies_.push_back(f.b);
+    const Bond& bd = bond_set_.bonds[worst];
+    bond_set_.breaks.push_back({state_.step, state_.time, static_cast<std::int32_t>(i), worst,
+                                bd.fI / f.fI_star, bd.fII.norm() / f.fII_star});
+    for (int k = f.bond0; k < f.bond1; ++k) bond_set_.bonds[k].fII.setZero();
+    bond_set_.broken_bonds += f.bond1 - f.bond0;
+    cache_.relist = true;  // the pair becomes an ordinary frictional contact
+    cache_.relist_bodies.push_back(f.a);
+    cache_.relist_bodies.push_back(f.b);
   }
 }
 
 int World::broken_clusters() const {
-  std::vector<std::uint8_t> broken(nclusters_, 0);
-  for (const BondInterface& f : ifaces_)
-    if (!f.intact && cluster_[f.a] >= 0) broken[cluster_[f.a]] = 1;
+  std::vector<std::uint8_t> broken(model_.nclusters, 0);
+  for (const BondInterface& f : bond_set_.ifaces)
+    if (!f.intact && model_.cluster[f.a] >= 0) broken[model_.cluster[f.a]] = 1;
   return static_cast<int>(std::count(broken.begin(), broken.end(), 1));
 }
 
@@ -240,7 +245,7 @@ std::vector<int> World::bonded_roots(bool rigid_too) const {
     while (parent[x] != x) x = parent[x] = parent[parent[x]];
     return x;
   };
-  for (const BondInterface& f : ifaces_) {
+  for (const BondInterface& f : bond_set_.ifaces) {
     if (!f.intact || (!rigid_too && same_group(f.a, f.b))) continue;
     const int ra = find(f.a), rb = find(f.b);
     if (ra != rb) parent[std::max(ra, rb)] = std::min(ra, rb);  // root = lowest body
@@ -299,11 +304,11 @@ TimeStepEstimate World::time_step_estimate() const {
   auto find = [&](int x) { return root[x]; };
   std::map<int, std::vector<int>> members;  // root -> bodies, ascending
   for (int b = 0; b < n; ++b)
-    if (!driven_[b]) members[find(b)].push_back(b);
+    if (!model_.driven[b]) members[find(b)].push_back(b);
   std::vector<std::vector<int>> iface_of(n);
-  for (size_t k = 0; k < ifaces_.size(); ++k)
-    if (ifaces_[k].intact && !same_group(ifaces_[k].a, ifaces_[k].b))
-      iface_of[find(ifaces_[k].a)].push_back(static_cast<int>(k));
+  for (size_t k = 0; k < bond_set_.ifaces.size(); ++k)
+    if (bond_set_.ifaces[k].intact && !same_group(bond_set_.ifaces[k].a, bond_set_.ifaces[k].b))
+      iface_of[find(bond_set_.ifaces[k].a)].push_back(static_cast<int>(k));
 
   // Identical clusters (the shells of a sample) have the same spectrum: cache by
   // a key of their shapes, bonds and relative orientations.
@@ -316,17 +321,18 @@ TimeStepEstimate World::time_step_estimate() const {
     for (int k = 0; k < m; ++k) local[bodies[k]] = k;
     std::ostringstream key;
     key.precision(9);
-    const Quat q0 = q_[bodies[0]];
+    const Quat q0 = state_.q[bodies[0]];
     for (int b : bodies) {
-      const Quat rel = q0.conjugate() * q_[b];
-      key << shape_[b] << ':' << mass_[b] << ':' << rel.w() << ',' << rel.x() << ',' << rel.y()
-          << ',' << rel.z() << ';';
+      const Quat rel = q0.conjugate() * state_.q[b];
+      key << model_.shape[b] << ':' << model_.mass[b] << ':' << rel.w() << ',' << rel.x() << ','
+          << rel.y() << ',' << rel.z() << ';';
     }
     for (int fi : iface_of[root]) {
-      for (int k = ifaces_[fi].bond0; k < ifaces_[fi].bond1; ++k)
-        key << bonds_[k].va - voff_[vbody_[bonds_[k].va]] << '/' << local[vbody_[bonds_[k].va]]
-            << '-' << bonds_[k].vb - voff_[vbody_[bonds_[k].vb]] << '/'
-            << local[vbody_[bonds_[k].vb]] << ' ';
+      for (int k = bond_set_.ifaces[fi].bond0; k < bond_set_.ifaces[fi].bond1; ++k)
+        key << bond_set_.bonds[k].va - model_.voff[model_.vbody[bond_set_.bonds[k].va]] << '/'
+            << local[model_.vbody[bond_set_.bonds[k].va]] << '-'
+            << bond_set_.bonds[k].vb - model_.voff[model_.vbody[bond_set_.bonds[k].vb]] << '/'
+            << local[model_.vbody[bond_set_.bonds[k].vb]] << ' ';
     }
     const auto hit = cache.find(key.str());
     if (hit != cache.end()) {
@@ -337,20 +343,21 @@ TimeStepEstimate World::time_step_estimate() const {
     Eigen::MatrixXd K = Eigen::MatrixXd::Zero(nd, nd), M = Eigen::MatrixXd::Zero(nd, nd);
     for (int k = 0; k < m; ++k) {
       const int b = bodies[k];
-      M.block<3, 3>(6 * k, 6 * k) = mass_[b] * Mat3::Identity();
-      const Mat3 R = q_[b].toRotationMatrix();
-      M.block<3, 3>(6 * k + 3, 6 * k + 3) = R * inertia_[b].asDiagonal() * R.transpose();
+      M.block<3, 3>(6 * k, 6 * k) = model_.mass[b] * Mat3::Identity();
+      const Mat3 R = state_.q[b].toRotationMatrix();
+      M.block<3, 3>(6 * k + 3, 6 * k + 3) = R * model_.inertia[b].asDiagonal() * R.transpose();
     }
     // World vertex positions from the state itself (the feature arrays may not
     // be up to date before the first step).
     auto vertex = [&](int g) {
-      const int b = vbody_[g];
-      return Vec3(x_[b] + q_[b] * shapes_[shape_[b]].vertices[g - voff_[b]]);
+      const int b = model_.vbody[g];
+      return Vec3(state_.x[b] +
+                  state_.q[b] * model_.shapes[model_.shape[b]].vertices[g - model_.voff[b]]);
     };
     for (int fi : iface_of[root]) {
-      const BondInterface& f = ifaces_[fi];
+      const BondInterface& f = bond_set_.ifaces[fi];
       for (int k = f.bond0; k < f.bond1; ++k) {
-        const Bond& bd = bonds_[k];
+        const Bond& bd = bond_set_.bonds[k];
         const Vec3 pa = vertex(bd.va);
         Vec3 d = vertex(bd.vb) - pa;
         const double dist = d.norm();
@@ -367,12 +374,12 @@ TimeStepEstimate World::time_step_estimate() const {
         Eigen::Matrix<double, 3, 6> J[2];
         for (int s = 0; s < 2; ++s) {
           J[s].leftCols<3>() = (s == 0 ? -1.0 : 1.0) * Mat3::Identity();
-          J[s].rightCols<3>() = (s == 0 ? 1.0 : -1.0) * cross_matrix(pc - x_[bodies_of[s]]);
+          J[s].rightCols<3>() = (s == 0 ? 1.0 : -1.0) * cross_matrix(pc - state_.x[bodies_of[s]]);
         }
         for (int s = 0; s < 2; ++s) {
-          if (driven_[bodies_of[s]]) continue;
+          if (model_.driven[bodies_of[s]]) continue;
           for (int t = 0; t < 2; ++t) {
-            if (driven_[bodies_of[t]]) continue;
+            if (model_.driven[bodies_of[t]]) continue;
             const int rs = 6 * local[bodies_of[s]], rt = 6 * local[bodies_of[t]];
             K.block<6, 6>(rs, rt) += J[s].transpose() * Kc * J[t];
           }

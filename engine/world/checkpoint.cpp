@@ -4,61 +4,54 @@
 // that never stopped, so the blob holds every member that can change after
 // setup and can influence a later step or output; what the setup code (the
 // scene builder) recreates identically is structure and is not saved, only
-// verified. One field list (WorldCheckpoint::state) serves both directions, so
-// the writer and the reader cannot drift apart.
+// verified. The World's data is split by writer (world.hpp); each part is saved
+// and read by its own field list below (a `fields` function serves both
+// directions, world/archive.hpp, so the writer and the reader cannot drift
+// apart), and each part's size is pinned next to its list, so a new member
+// fails to compile until it is classified there.
 //
-// Saved (mutable):
-//   settings_ except parallel_min, relist_fraction, contact_sleep and profile
-//                       runs change friction, dt, bonds_breakable... mid-run;
-//                       the four are machine tuning and never change results
-//                       (kept as the loading world has them)
-//   step_, time_, skin_, forces_ready_, spring_dt_, omega_b2_, adaptive_
-//   x_, q_, v_, L_, omega_ (refreshed from L_ each step; imposed for driven
-//                       bodies), force_, torque_ (the first half kick of the next
-//                       step uses them: forces_ready_), fc_, tc_
-//   wv_, ew_, fw_       world features: recomputed before every use today, but
-//                       restored so nothing depends on that
-//   walls_              point, velocity (drivers move walls), force, and
+// Saved, by part:
+//   WorldSettings       except parallel_min, relist_fraction, contact_sleep and
+//                       profile (runs change friction, dt, bonds_breakable...
+//                       mid-run; the four are machine tuning and never change
+//                       results: kept as the loading world has them)
+//   BodyState           all: step, time, x, q, v, L, omega
+//   StepScratch         wv, ew, fw (recomputed before every use today, but
+//                       restored so nothing depends on that), force, torque
+//                       (the next step's first half kick uses them:
+//                       forces_ready), fc, tc; not drift_R (within one step only)
+//   walls               point, velocity (drivers move walls), force, and
 //                       normal/axis/radius (writable through World::wall());
 //                       kind and name are saved and must match
-//   the neighbour list  pairs_ (incl. sep_face/live coherence hints), vcon_
-//                       (incl. the last_face hint), econ_, cand_, wall_contacts_,
-//                       pf_, pta_, ptb_, wf_, wt_, body_pstart_, body_pentries_,
-//                       body_wstart_, x_ref_, q_ref_, wall_ref_, motion_: a
-//                       rebuild at another moment would list other candidates and
+//   ContactCache        skin, the lists with their contact history (ft, active,
+//                       the last_face and sep_face/live hints), the per-contact
+//                       results, the CSR indices, the references x_ref, q_ref,
+//                       wall_ref, motion, and relist/relist_bodies: a rebuild at
+//                       another moment would list other candidates and
 //                       stale-test against other references, so the list is
-//                       restored as it was, contact history (ft, active) included
-//   bonds_ (fII, fI, phi; va/vb/iface must match), ifaces_ (intact, fI_star,
-//                       fII_star; a/b/bond0/bond1 must match), breaks_,
-//                       broken_bonds_, cluster_, member_, nclusters_,
-//                       bonds_indexed_, relist_, relist_bodies_, bf_, bta_, btb_, body_bstart_,
-//                       body_bentries_, partner_start_, partner_iface_
-//   stats_, diag_ (first_what included)
-//
-// Rigid groups (group_of_, grel_*, gstart_, gbody_, g*): saved, tag "groups"
-// (dissolve_rigid_groups changes them during a run).
-// Not saved (structural: read-only after setup, recreated identically by the
-// same builder code, covered by the counts and the structure hash below):
-//   shapes_, shape_rot_mobility_ and shape_capsule_ (from the shapes), shape_,
-//   mass_, inv_mass_,
-//   inertia_, inv_inertia_, driven_, radius_, bound_, voff_, eoff_, foff_,
-//   vbody_, vnbr_start_, vnbr_, edge_, ewl2_, fstart_, fcount_, fidx_, eface_.
-// Not saved (no influence on results):
+//                       restored as it was. Not the derived parts: the contact
+//                       sleep (path, wakes: cleared by load_state, so a resumed
+//                       run starts with every contact awake) and the broad
+//                       phase's pair cache (built again; any cache that holds
+//                       the pairs in reach gives the same list)
+//   BondSet             all (bonds' va/vb/iface and interfaces' a/b/bond0/bond1
+//                       must match this world)
+//   the step's own      spring_dt_, omega_b2_, adaptive_
+//   rigid groups        all (dissolve_rigid_groups changes them during a run)
+//   stats_, diag_       (first_what included)
+// Not saved:
+//   WorldModel          read-only after setup, recreated identically by the
+//                       same builder code: covered by the counts and the
+//                       structure hash below
 //   profile_            wall-clock phase timings of this process
-//   pair_cache_, x_pairs_, pair_skin_   the broad phase's body-pair cache: a
-//                       resumed run builds it again, and any cache that holds
-//                       the pairs in reach gives the same list
-//   path_, vwake_, ewake_, pwake_   contact sleep: cleared by load_state, so a
-//                       resumed run starts with every contact awake
-//   drift_R_            each body's rotation matrix within one step() (scratch)
 //   the thread_local edge-geometry scratch of compute_contact_forces.
 //
 // Blob layout (version kWorldStateVersion; the encoding of world/archive.hpp):
 //   "TUBEWRLD", u32 version,
 //   u64 counts: bodies, shapes, vertices, edges, faces, walls, bonds, interfaces,
 //   u64 structure hash,
-//   tagged groups "settings", "clock", "bodies", "features", "walls", "list",
-//   "bonds", "counters", "end" (each tag a string, checked when read).
+//   tagged parts "settings", "state", "scratch", "walls", "contacts", "bonds",
+//   "step", "groups", "counters", "end" (each tag a string, checked when read).
 #include <cmath>
 #include <cstdint>
 #include <stdexcept>
@@ -70,28 +63,19 @@
 
 namespace tube {
 
-// A new member of these types must be classified above (saved, or structural)
-// before this file compiles again: update the field list, then the size. The
-// sizes are those of GCC/libstdc++ on x86-64, the platform CI builds on.
+// The sizes pinned next to each field list are those of GCC/libstdc++ on
+// x86-64, the platform CI builds on.
 #if defined(__GLIBCXX__) && defined(__x86_64__)
-static_assert(sizeof(World) == 2584, "World changed: classify its new member in checkpoint.cpp");
-static_assert(sizeof(WorldSettings) == 160, "WorldSettings changed: update checkpoint.cpp");
-static_assert(sizeof(Wall) == 168, "Wall changed: update checkpoint.cpp");
-static_assert(sizeof(VertexContact) == 56, "VertexContact changed: update checkpoint.cpp");
-static_assert(sizeof(EdgeContact) == 48, "EdgeContact changed: update checkpoint.cpp");
-static_assert(sizeof(BodyPair) == 32, "BodyPair changed: update checkpoint.cpp");
-static_assert(sizeof(WallContact) == 40, "WallContact changed: update checkpoint.cpp");
-static_assert(sizeof(Bond) == 56, "Bond changed: update checkpoint.cpp");
-static_assert(sizeof(BondInterface) == 40, "BondInterface changed: update checkpoint.cpp");
-static_assert(sizeof(InterfaceBreak) == 40, "InterfaceBreak changed: update checkpoint.cpp");
-static_assert(sizeof(Diagnostics) == 72, "Diagnostics changed: update checkpoint.cpp");
-static_assert(sizeof(StepStats) == 48, "StepStats changed: update checkpoint.cpp");
-static_assert(sizeof(AdaptiveStep) == 40, "AdaptiveStep changed: update checkpoint.cpp");
+#define TUBE_PIN_SIZE(T, n) \
+  static_assert(sizeof(T) == (n), #T " changed: update its field list in checkpoint.cpp")
+#else
+#define TUBE_PIN_SIZE(T, n) static_assert(true)
 #endif
 
 namespace {
 constexpr char kWorldStateMagic[8] = {'T', 'U', 'B', 'E', 'W', 'R', 'L', 'D'};
-constexpr std::uint32_t kWorldStateVersion = 4;  // 2: rigid groups; 3: adaptive time step; 4: partial rebuilds
+// 2: rigid groups; 3: adaptive time step; 4: partial rebuilds; 5: saved by part.
+constexpr std::uint32_t kWorldStateVersion = 5;
 }  // namespace
 
 namespace world_archive {  // found by argument-dependent lookup from Saver and Loader
@@ -136,6 +120,94 @@ void fields(Ar& ar, S& b) {
       ar.io(b.fII_ratio);
 }
 
+// The element types' sizes, pinned as their field lists above are.
+TUBE_PIN_SIZE(VertexContact, 56);
+TUBE_PIN_SIZE(EdgeContact, 48);
+TUBE_PIN_SIZE(BodyPair, 32);
+TUBE_PIN_SIZE(WallContact, 40);
+TUBE_PIN_SIZE(Wall, 168);
+TUBE_PIN_SIZE(Bond, 56);
+TUBE_PIN_SIZE(BondInterface, 40);
+TUBE_PIN_SIZE(InterfaceBreak, 40);
+template <class Ar, Is<EdgeWorld> S>
+void fields(Ar& ar, S& e) {
+  ar.io(e.a0), ar.io(e.d);
+}
+template <class Ar, Is<FaceWorld> S>
+void fields(Ar& ar, S& f) {
+  ar.io(f.n), ar.io(f.d);
+}
+static_assert(sizeof(EdgeWorld) == 6 * sizeof(double) && sizeof(FaceWorld) == 4 * sizeof(double));
+
+// --- the parts of the World, one serialiser each -----------------------------
+
+TUBE_PIN_SIZE(WorldSettings, 160);
+template <class Ar, Is<WorldSettings> S>
+void fields(Ar& ar, S& s) {
+  ar.io(s.kn), ar.io(s.kt), ar.io(s.friction), ar.io(s.wall_friction), ar.io(s.normal_damping);
+  ar.io(s.kI), ar.io(s.kII), ar.io(s.q), ar.io(s.bonds_breakable);
+  ar.io(s.dt), ar.io(s.adaptive_dt_fraction), ar.io(s.numerical_damping), ar.io(s.gravity);
+  ar.io(s.neighbor_skin), ar.io(s.max_overlap_fraction);
+  // s.parallel_min, s.relist_fraction, s.contact_sleep, s.profile: machine tuning, not saved.
+}
+
+TUBE_PIN_SIZE(BodyState, 136);
+template <class Ar, Is<BodyState> S>
+void fields(Ar& ar, S& s) {
+  ar.io(s.step), ar.io(s.time);
+  ar.io(s.x), ar.io(s.q), ar.io(s.v), ar.io(s.L), ar.io(s.omega);
+}
+
+TUBE_PIN_SIZE(StepScratch, 200);
+template <class Ar, Is<StepScratch> S>
+void fields(Ar& ar, S& s) {
+  ar.io(s.wv), ar.io(s.ew), ar.io(s.fw);
+  ar.io(s.force), ar.io(s.torque), ar.io(s.fc), ar.io(s.tc), ar.io(s.forces_ready);
+  // s.drift_R: within one step() only, not saved.
+}
+
+TUBE_PIN_SIZE(ContactCache, 600);
+template <class Ar, Is<ContactCache> S>
+void fields(Ar& ar, S& c) {
+  ar.io(c.skin);
+  ar.io(c.pairs), ar.io(c.vcon), ar.io(c.econ), ar.io(c.cand), ar.io(c.wall_contacts);
+  ar.io(c.pf), ar.io(c.pta), ar.io(c.ptb), ar.io(c.wf), ar.io(c.wt);
+  ar.io(c.body_pstart), ar.io(c.body_pentries), ar.io(c.body_wstart);
+  ar.io(c.x_ref), ar.io(c.q_ref), ar.io(c.wall_ref), ar.io(c.motion);
+  ar.io(c.relist), ar.io(c.relist_bodies);
+  // Derived, not saved: c.path, c.vwake, c.ewake, c.pwake (contact sleep) and
+  // c.pair_cache, c.x_pairs, c.pair_skin (the broad phase's pair cache).
+}
+
+TUBE_PIN_SIZE(BondSet, 256);
+template <class Ar, Is<BondSet> S>
+void fields(Ar& ar, S& b) {
+  ar.io(b.bonds), ar.io(b.ifaces), ar.io(b.breaks), ar.io(b.broken_bonds), ar.io(b.indexed);
+  ar.io(b.bf), ar.io(b.bta), ar.io(b.btb);
+  ar.io(b.body_bstart), ar.io(b.body_bentries), ar.io(b.partner_start), ar.io(b.partner_iface);
+}
+
+TUBE_PIN_SIZE(AdaptiveStep, 40);
+template <class Ar, Is<AdaptiveStep> S>
+void fields(Ar& ar, S& a) {
+  ar.io(a.omega_bonds), ar.io(a.omega_contacts), ar.io(a.omega_new), ar.io(a.dt_stability),
+      ar.io(a.dt_motion);
+}
+
+TUBE_PIN_SIZE(StepStats, 48);
+template <class Ar, Is<StepStats> S>
+void fields(Ar& ar, S& st) {
+  ar.io(st.listed_pairs), ar.io(st.listed_contacts), ar.io(st.active_contacts), ar.io(st.rebuilds),
+      ar.io(st.dt_min), ar.io(st.dt_max);
+}
+
+TUBE_PIN_SIZE(Diagnostics, 72);
+template <class Ar, Is<Diagnostics> S>
+void fields(Ar& ar, S& d) {
+  ar.io(d.non_finite), ar.io(d.excessive_overlaps), ar.io(d.lost_contacts);
+  ar.io(d.first_step), ar.io(d.first_time), ar.io(d.first_what);
+}
+
 }  // namespace world_archive
 
 using world_archive::bad_blob;
@@ -148,18 +220,18 @@ struct WorldCheckpoint {
   // The counts stored in the header, in order.
   static std::vector<std::uint64_t> counts(const World& w) {
     return {static_cast<std::uint64_t>(w.body_count()),
-            static_cast<std::uint64_t>(w.shapes_.size()),
-            w.wv_.size(),
-            w.ew_.size(),
-            w.fw_.size(),
+            static_cast<std::uint64_t>(w.model_.shapes.size()),
+            w.scratch_.wv.size(),
+            w.scratch_.ew.size(),
+            w.scratch_.fw.size(),
             w.walls_.size(),
-            w.bonds_.size(),
-            w.ifaces_.size()};
+            w.bond_set_.bonds.size(),
+            w.bond_set_.ifaces.size()};
   }
 
   static std::uint64_t structure_hash(const World& w) {
     StructureHash h;
-    for (const Shape& s : w.shapes_) {
+    for (const Shape& s : w.model_.shapes) {
       h.add(s.kind);
       h.add(s.radius);
       h.add(s.vertices.size());
@@ -175,82 +247,45 @@ struct WorldCheckpoint {
       h.add(s.principal_inertia);
     }
     for (int b = 0; b < w.body_count(); ++b) {
-      h.add(w.shape_[b]);
-      h.add(w.mass_[b]);
-      h.add(w.driven_[b]);
+      h.add(w.model_.shape[b]);
+      h.add(w.model_.mass[b]);
+      h.add(w.model_.driven[b]);
+      h.add(w.model_.cluster[b]);
+      h.add(w.model_.member[b]);
     }
     for (const Wall& wl : w.walls_) {
       h.add(static_cast<int>(wl.kind));
       h.add(wl.name);
     }
-    for (const Bond& b : w.bonds_) h.add(b.va), h.add(b.vb), h.add(b.iface);
-    for (const BondInterface& f : w.ifaces_) h.add(f.a), h.add(f.b), h.add(f.bond0), h.add(f.bond1);
+    for (const Bond& b : w.bond_set_.bonds) h.add(b.va), h.add(b.vb), h.add(b.iface);
+    for (const BondInterface& f : w.bond_set_.ifaces)
+      h.add(f.a), h.add(f.b), h.add(f.bond0), h.add(f.bond1);
     return h.value();
   }
 
-  // Every saved member, in blob order. W = const World when saving.
+  // Every saved part, in blob order. W = const World when saving.
   template <class Ar, class W>
   static void state(Ar& ar, W& w) {
     ar.tag("settings");
-    auto& s = w.settings_;
-    ar.io(s.kn), ar.io(s.kt), ar.io(s.friction), ar.io(s.wall_friction), ar.io(s.normal_damping);
-    ar.io(s.kI), ar.io(s.kII), ar.io(s.q), ar.io(s.bonds_breakable);
-    ar.io(s.dt), ar.io(s.adaptive_dt_fraction), ar.io(s.numerical_damping), ar.io(s.gravity);
-    ar.io(s.neighbor_skin), ar.io(s.max_overlap_fraction);
-    // s.parallel_min, s.relist_fraction, s.contact_sleep, s.profile: machine tuning, not saved.
-
-    ar.tag("clock");
-    ar.io(w.step_), ar.io(w.time_), ar.io(w.skin_), ar.io(w.forces_ready_), ar.io(w.spring_dt_);
-    ar.io(w.omega_b2_);
-    auto& a = w.adaptive_;
-    ar.io(a.omega_bonds), ar.io(a.omega_contacts), ar.io(a.omega_new), ar.io(a.dt_stability),
-        ar.io(a.dt_motion);
-
-    ar.tag("bodies");
-    ar.io(w.x_), ar.io(w.q_), ar.io(w.v_), ar.io(w.L_), ar.io(w.omega_);
-    ar.io(w.force_), ar.io(w.torque_), ar.io(w.fc_), ar.io(w.tc_);
-
-    ar.tag("features");
-    ar.io(w.wv_);
-    // World's private element types, written here field by field.
-    static_assert(sizeof(EdgeWorld) == 6 * sizeof(double) &&
-                  sizeof(FaceWorld) == 4 * sizeof(double));
-    ar.size(w.ew_);
-    for (auto& e : w.ew_) ar.io(e.a0), ar.io(e.d);
-    ar.size(w.fw_);
-    for (auto& f : w.fw_) ar.io(f.n), ar.io(f.d);
-
+    ar.io(w.settings_);
+    ar.tag("state");
+    ar.io(w.state_);
+    ar.tag("scratch");
+    ar.io(w.scratch_);
     ar.tag("walls");
     ar.io(w.walls_);
-
-    ar.tag("list");
-    ar.io(w.pairs_), ar.io(w.vcon_), ar.io(w.econ_), ar.io(w.cand_), ar.io(w.wall_contacts_);
-    ar.io(w.pf_), ar.io(w.pta_), ar.io(w.ptb_), ar.io(w.wf_), ar.io(w.wt_);
-    ar.io(w.body_pstart_), ar.io(w.body_pentries_), ar.io(w.body_wstart_);
-    ar.io(w.x_ref_), ar.io(w.q_ref_), ar.io(w.wall_ref_), ar.io(w.motion_);
-
+    ar.tag("contacts");
+    ar.io(w.cache_);
     ar.tag("bonds");
-    ar.io(w.bonds_), ar.io(w.ifaces_), ar.io(w.breaks_), ar.io(w.broken_bonds_);
-    ar.io(w.cluster_), ar.io(w.member_), ar.io(w.nclusters_);
-    ar.io(w.bonds_indexed_), ar.io(w.relist_);
-    if (ar.version >= 4) ar.io(w.relist_bodies_);  // version 3: none (a full rebuild)
-    ar.io(w.bf_), ar.io(w.bta_), ar.io(w.btb_);
-    ar.io(w.body_bstart_), ar.io(w.body_bentries_), ar.io(w.partner_start_),
-        ar.io(w.partner_iface_);
-
+    ar.io(w.bond_set_);
+    ar.tag("step");
+    ar.io(w.spring_dt_), ar.io(w.omega_b2_), ar.io(w.adaptive_);
     ar.tag("groups");
     ar.io(w.group_of_), ar.io(w.grel_x_), ar.io(w.grel_q_), ar.io(w.gstart_), ar.io(w.gbody_);
     ar.io(w.gmass_), ar.io(w.ginertia_), ar.io(w.gx_), ar.io(w.gv_), ar.io(w.gL_);
     ar.io(w.gomega_), ar.io(w.gforce_), ar.io(w.gtorque_), ar.io(w.gq_);
-
     ar.tag("counters");
-    auto& st = w.stats_;
-    ar.io(st.listed_pairs), ar.io(st.listed_contacts), ar.io(st.active_contacts),
-        ar.io(st.rebuilds), ar.io(st.dt_min), ar.io(st.dt_max);
-    auto& d = w.diag_;
-    ar.io(d.non_finite), ar.io(d.excessive_overlaps), ar.io(d.lost_contacts);
-    ar.io(d.first_step), ar.io(d.first_time), ar.io(d.first_what);
-
+    ar.io(w.stats_), ar.io(w.diag_);
     ar.tag("end");
   }
 
@@ -258,9 +293,9 @@ struct WorldCheckpoint {
   // Indices are checked because the step trusts them; a failure means a corrupt
   // blob or one from another build.
   static void check(const World& n, const World& w) {
-    const std::size_t nb = static_cast<std::size_t>(w.body_count()), nv = w.wv_.size();
-    const std::size_t ne = w.ew_.size(), nf = w.fw_.size(), nw = w.walls_.size();
-    const std::size_t nbond = w.bonds_.size(), nif = w.ifaces_.size();
+    const std::size_t nb = static_cast<std::size_t>(w.body_count()), nv = w.scratch_.wv.size();
+    const std::size_t ne = w.scratch_.ew.size(), nf = w.scratch_.fw.size(), nw = w.walls_.size();
+    const std::size_t nbond = w.bond_set_.bonds.size(), nif = w.bond_set_.ifaces.size();
     auto require = [](bool ok, const std::string& what) {
       if (!ok) bad_blob("inconsistent state: " + what);
     };
@@ -285,12 +320,13 @@ struct WorldCheckpoint {
     };
 
     require(n.settings_.dt > 0 && std::isfinite(n.settings_.dt), "time step not > 0");
-    for (auto* v : {&n.x_, &n.v_, &n.L_, &n.omega_, &n.force_, &n.torque_, &n.fc_, &n.tc_})
+    for (auto* v : {&n.state_.x, &n.state_.v, &n.state_.L, &n.state_.omega, &n.scratch_.force,
+                    &n.scratch_.torque, &n.scratch_.fc, &n.scratch_.tc})
       sized(v->size(), nb, "a per-body vector");
-    sized(n.q_.size(), nb, "orientations");
-    sized(n.wv_.size(), nv, "vertex positions");
-    sized(n.ew_.size(), ne, "edge features");
-    sized(n.fw_.size(), nf, "face features");
+    sized(n.state_.q.size(), nb, "orientations");
+    sized(n.scratch_.wv.size(), nv, "vertex positions");
+    sized(n.scratch_.ew.size(), ne, "edge features");
+    sized(n.scratch_.fw.size(), nf, "face features");
     sized(n.walls_.size(), nw, "walls");
     sized(n.group_of_.size(), nb, "group memberships");
     sized(n.grel_x_.size(), nb, "group offsets");
@@ -309,79 +345,77 @@ struct WorldCheckpoint {
                   w.walls_[k].name + "' in this world");
 
     // Neighbour list.
-    const std::size_t np = n.pairs_.size(), nvc = n.vcon_.size(), nec = n.econ_.size();
-    const std::size_t nwc = n.wall_contacts_.size(), ncand = n.cand_.size();
-    for (const BodyPair& p : n.pairs_)
+    const std::size_t np = n.cache_.pairs.size(), nvc = n.cache_.vcon.size(),
+                      nec = n.cache_.econ.size();
+    const std::size_t nwc = n.cache_.wall_contacts.size(), ncand = n.cache_.cand.size();
+    for (const BodyPair& p : n.cache_.pairs)
       require(in(p.a, nb) && in(p.b, nb) && p.a < p.b && 0 <= p.v0 && p.v0 <= p.v1 &&
                   static_cast<std::size_t>(p.v1) <= nvc && 0 <= p.e0 && p.e0 <= p.e1 &&
                   static_cast<std::size_t>(p.e1) <= nec && (p.sep_face == -1 || in(p.sep_face, nf)),
               "body pair out of range");
-    for (const VertexContact& c : n.vcon_) {
+    for (const VertexContact& c : n.cache_.vcon) {
       require(in(c.vertex, nv) && in(c.i, nb) && in(c.j, nb) && c.cand >= 0 &&
                   static_cast<std::size_t>(c.cand) + c.nface + c.nedge + c.nvert <= ncand &&
                   static_cast<int>(c.kind) <= 2,
               "vertex contact out of range");
-      const std::int32_t* f = n.cand_.data() + c.cand;
+      const std::int32_t* f = n.cache_.cand.data() + c.cand;
       for (int k = 0; k < c.nface; ++k) require(in(f[k], nf), "candidate face out of range");
       for (int k = c.nface; k < c.nface + c.nedge; ++k)
         require(in(f[k], ne), "candidate edge out of range");
       for (int k = c.nface + c.nedge; k < c.nface + c.nedge + c.nvert; ++k)
         require(in(f[k], nv), "candidate vertex out of range");
     }
-    for (const EdgeContact& c : n.econ_)
+    for (const EdgeContact& c : n.cache_.econ)
       require(in(c.ea, ne) && in(c.eb, ne) && in(c.i, nb) && in(c.j, nb),
               "edge contact out of range");
-    for (const WallContact& c : n.wall_contacts_)
+    for (const WallContact& c : n.cache_.wall_contacts)
       require(in(c.body, nb) && in(c.vertex, nv) && in(c.wall, nw), "wall contact out of range");
-    for (auto* v : {&n.pf_, &n.pta_, &n.ptb_}) sized(v->size(), np, "a per-pair result");
-    sized(n.wf_.size(), nwc, "wall contact forces");
-    sized(n.wt_.size(), nwc, "wall contact torques");
-    csr(n.body_pstart_, n.body_pentries_.size(), "body -> pairs");
-    for (int e : n.body_pentries_)
+    for (auto* v : {&n.cache_.pf, &n.cache_.pta, &n.cache_.ptb})
+      sized(v->size(), np, "a per-pair result");
+    sized(n.cache_.wf.size(), nwc, "wall contact forces");
+    sized(n.cache_.wt.size(), nwc, "wall contact torques");
+    csr(n.cache_.body_pstart, n.cache_.body_pentries.size(), "body -> pairs");
+    for (int e : n.cache_.body_pentries)
       require(e >= 0 && static_cast<std::size_t>(e >> 1) < np, "pair entry out of range");
-    csr(n.body_wstart_, nwc, "body -> wall contacts");
-    empty_or(n.x_ref_.size(), nb, "reference positions");
-    empty_or(n.q_ref_.size(), nb, "reference orientations");
-    empty_or(n.motion_.size(), nb, "motions");
-    if (!n.x_ref_.empty()) {  // a list is in place: the step uses all of it
-      sized(n.q_ref_.size(), nb, "reference orientations");
-      sized(n.wall_ref_.size(), nw, "reference wall points");
-      sized(n.body_pstart_.size(), nb + 1, "body -> pairs");
-      sized(n.body_wstart_.size(), nb + 1, "body -> wall contacts");
+    csr(n.cache_.body_wstart, nwc, "body -> wall contacts");
+    empty_or(n.cache_.x_ref.size(), nb, "reference positions");
+    empty_or(n.cache_.q_ref.size(), nb, "reference orientations");
+    empty_or(n.cache_.motion.size(), nb, "motions");
+    if (!n.cache_.x_ref.empty()) {  // a list is in place: the step uses all of it
+      sized(n.cache_.q_ref.size(), nb, "reference orientations");
+      sized(n.cache_.wall_ref.size(), nw, "reference wall points");
+      sized(n.cache_.body_pstart.size(), nb + 1, "body -> pairs");
+      sized(n.cache_.body_wstart.size(), nb + 1, "body -> wall contacts");
     }
 
     // Bonds: the structural fields must be this world's.
-    sized(n.bonds_.size(), nbond, "bonds");
-    sized(n.ifaces_.size(), nif, "interfaces");
+    sized(n.bond_set_.bonds.size(), nbond, "bonds");
+    sized(n.bond_set_.ifaces.size(), nif, "interfaces");
     for (std::size_t k = 0; k < nbond; ++k)
-      require(n.bonds_[k].va == w.bonds_[k].va && n.bonds_[k].vb == w.bonds_[k].vb &&
-                  n.bonds_[k].iface == w.bonds_[k].iface,
+      require(n.bond_set_.bonds[k].va == w.bond_set_.bonds[k].va &&
+                  n.bond_set_.bonds[k].vb == w.bond_set_.bonds[k].vb &&
+                  n.bond_set_.bonds[k].iface == w.bond_set_.bonds[k].iface,
               "bond " + std::to_string(k) + " joins other vertices");
     for (std::size_t k = 0; k < nif; ++k) {
-      const BondInterface &a = n.ifaces_[k], &b = w.ifaces_[k];
+      const BondInterface &a = n.bond_set_.ifaces[k], &b = w.bond_set_.ifaces[k];
       require(a.a == b.a && a.b == b.b && a.bond0 == b.bond0 && a.bond1 == b.bond1 && a.intact <= 1,
               "interface " + std::to_string(k) + " joins other bodies");
     }
-    for (const InterfaceBreak& b : n.breaks_)
+    for (const InterfaceBreak& b : n.bond_set_.breaks)
       require(in(b.iface, nif) && in(b.bond, nbond), "interface break out of range");
-    for (int b : n.relist_bodies_) require(in(b, nb), "body to list anew out of range");
-    // set_cluster sizes these to the bodies present at its call; index_bonds
-    // pads them to every body.
-    require(n.cluster_.size() <= nb, "more cluster entries than bodies");
-    sized(n.member_.size(), n.cluster_.size(), "cluster members");
-    require(n.nclusters_ >= 0, "negative cluster count");
-    for (int c : n.cluster_) require(c >= -1 && c < n.nclusters_, "cluster index out of range");
-    for (auto* v : {&n.bf_, &n.bta_, &n.btb_}) empty_or(v->size(), nbond, "a per-bond result");
-    csr(n.body_bstart_, n.body_bentries_.size(), "body -> bonds");
-    for (int e : n.body_bentries_)
+    for (int b : n.cache_.relist_bodies) require(in(b, nb), "body to list anew out of range");
+    for (auto* v : {&n.bond_set_.bf, &n.bond_set_.bta, &n.bond_set_.btb})
+      empty_or(v->size(), nbond, "a per-bond result");
+    csr(n.bond_set_.body_bstart, n.bond_set_.body_bentries.size(), "body -> bonds");
+    for (int e : n.bond_set_.body_bentries)
       require(e >= 0 && static_cast<std::size_t>(e >> 1) < nbond, "bond entry out of range");
-    csr(n.partner_start_, n.partner_iface_.size(), "body -> interfaces");
-    for (int k : n.partner_iface_) require(in(k, nif), "interface entry out of range");
-    if (n.bonds_indexed_) {
-      for (auto* v : {&n.bf_, &n.bta_, &n.btb_}) sized(v->size(), nbond, "a per-bond result");
-      sized(n.body_bstart_.size(), nb + 1, "body -> bonds");
-      sized(n.partner_start_.size(), nb + 1, "body -> interfaces");
-      sized(n.cluster_.size(), nb, "clusters");
+    csr(n.bond_set_.partner_start, n.bond_set_.partner_iface.size(), "body -> interfaces");
+    for (int k : n.bond_set_.partner_iface) require(in(k, nif), "interface entry out of range");
+    if (n.bond_set_.indexed) {
+      for (auto* v : {&n.bond_set_.bf, &n.bond_set_.bta, &n.bond_set_.btb})
+        sized(v->size(), nbond, "a per-bond result");
+      sized(n.bond_set_.body_bstart.size(), nb + 1, "body -> bonds");
+      sized(n.bond_set_.partner_start.size(), nb + 1, "body -> interfaces");
     }
   }
 };
@@ -404,9 +438,9 @@ void World::load_state(const std::string& blob) {
   Loader in(blob, sizeof kWorldStateMagic);
   std::uint32_t version = 0;
   in.io(version);
-  if (version != kWorldStateVersion && version != kWorldStateVersion - 1)
+  if (version != kWorldStateVersion)
     bad_blob("version " + std::to_string(version) + " not supported (this build reads " +
-             std::to_string(kWorldStateVersion - 1) + " and " + std::to_string(kWorldStateVersion) + ")");
+             std::to_string(kWorldStateVersion) + ")");
   in.version = version;
   static const char* const kNames[] = {"bodies", "shapes", "vertices", "edges",
                                        "faces",  "walls",  "bonds",    "interfaces"};
@@ -427,16 +461,16 @@ void World::load_state(const std::string& blob) {
   if (hash != WorldCheckpoint::structure_hash(*this))
     throw std::runtime_error(
         "world state does not match this world: same counts, but other shapes, masses, driven "
-        "bodies, wall names or bonds");
+        "bodies, clusters, wall names or bonds");
   // Read into a copy, so that a failure leaves this world as it was.
   World next = *this;
   WorldCheckpoint::state(in, next);
   if (!in.at_end()) bad_blob("unexpected bytes after the end");
   WorldCheckpoint::check(next, *this);
-  next.path_.clear();  // contact sleep: derived, and meaningless against another path
-  next.vwake_.clear();
-  next.ewake_.clear();
-  next.pwake_.clear();
+  next.cache_.path.clear();  // contact sleep: derived, and meaningless against another path
+  next.cache_.vwake.clear();
+  next.cache_.ewake.clear();
+  next.cache_.pwake.clear();
   *this = std::move(next);
 }
 

@@ -17,36 +17,36 @@ std::vector<ContactSample> World::contact_samples() const {
   std::vector<ContactSample> out;
   const CoreFeatures core = core_features();
   const double kn = settings_.kn;
-  for (const VertexContact& c : vcon_) {
+  for (const VertexContact& c : cache_.vcon) {
     if (!c.active) continue;
     std::uint16_t hint = c.last_face;  // a copy: the sampler changes nothing
     CorePoint cp;
     if (!evaluate_vertex(c, core, &hint, &cp)) continue;
-    const double overlap = radius_[c.i] + radius_[c.j] - std::sqrt(cp.dist2);
+    const double overlap = model_.radius[c.i] + model_.radius[c.j] - std::sqrt(cp.dist2);
     if (!(overlap > 0)) continue;
     const ContactSample::Kind kind = cp.kind == FeatureKind::vertex ? ContactSample::Kind::vertex_vertex
                                      : cp.kind == FeatureKind::edge ? ContactSample::Kind::vertex_edge
                                                                     : ContactSample::Kind::vertex_face;
-    out.push_back({kind, std::min(c.i, c.j), std::max(c.i, c.j), overlap, std::min(radius_[c.i], radius_[c.j]),
-                   kn * overlap, c.ft.norm()});
+    out.push_back({kind, std::min(c.i, c.j), std::max(c.i, c.j), overlap,
+                   std::min(model_.radius[c.i], model_.radius[c.j]), kn * overlap, c.ft.norm()});
   }
-  for (const EdgeContact& c : econ_) {
+  for (const EdgeContact& c : cache_.econ) {
     if (!c.active) continue;
     Vec3 pa, pb;
     double d2 = 0;
     if (!edge_closest(c, &pa, &pb, &d2)) continue;
-    const double overlap = radius_[c.i] + radius_[c.j] - std::sqrt(d2);
+    const double overlap = model_.radius[c.i] + model_.radius[c.j] - std::sqrt(d2);
     if (!(overlap > 0)) continue;
     out.push_back({ContactSample::Kind::edge_edge, std::min(c.i, c.j), std::max(c.i, c.j), overlap,
-                   std::min(radius_[c.i], radius_[c.j]), kn * overlap, c.ft.norm()});
+                   std::min(model_.radius[c.i], model_.radius[c.j]), kn * overlap, c.ft.norm()});
   }
-  for (const WallContact& c : wall_contacts_) {
+  for (const WallContact& c : cache_.wall_contacts) {
     if (!c.active) continue;
     Vec3 normal;
     const double overlap = wall_overlap(c, &normal);
     if (!(overlap > 0)) continue;
-    out.push_back({ContactSample::Kind::wall, c.body, -1 - c.wall, overlap, radius_[c.body], kn * overlap,
-                   c.ft.norm()});
+    out.push_back({ContactSample::Kind::wall, c.body, -1 - c.wall, overlap, model_.radius[c.body],
+                   kn * overlap, c.ft.norm()});
   }
   return out;
 }

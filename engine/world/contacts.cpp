@@ -15,31 +15,32 @@ namespace tube {
 
 CoreFeatures World::core_features() const {
   CoreFeatures c;
-  c.vertex = wv_.data();
-  c.edge = ew_.data();
-  c.edge_len2 = ewl2_.data();
-  c.edge_vertex = edge_.data();
-  c.face = fw_.data();
-  c.face_start = fstart_.data();
-  c.face_count = fcount_.data();
-  c.face_vertex = fidx_.data();
-  c.vertex_nbr_start = vnbr_start_.data();
-  c.vertex_nbr = vnbr_.data();
+  c.vertex = scratch_.wv.data();
+  c.edge = scratch_.ew.data();
+  c.edge_len2 = model_.ewl2.data();
+  c.edge_vertex = model_.edge.data();
+  c.face = scratch_.fw.data();
+  c.face_start = model_.fstart.data();
+  c.face_count = model_.fcount.data();
+  c.face_vertex = model_.fidx.data();
+  c.vertex_nbr_start = model_.vnbr_start.data();
+  c.vertex_nbr = model_.vnbr.data();
   return c;
 }
 
 bool World::core_point(const VertexContact& c, const CoreFeatures& core, CorePoint* out) const {
   std::uint16_t hint = c.last_face;
-  return vertex_core_point(wv_[c.vertex], radius_[c.i] + radius_[c.j], &cand_[c.cand], c.nface, c.nedge,
-                           c.nvert, core, &hint, out, nullptr);
+  return vertex_core_point(scratch_.wv[c.vertex], model_.radius[c.i] + model_.radius[c.j],
+                           &cache_.cand[c.cand], c.nface, c.nedge, c.nvert, core, &hint, out,
+                           nullptr);
 }
 
 bool World::evaluate_vertex(const VertexContact& c, const CoreFeatures& core, std::uint16_t* hint,
                             CorePoint* out, double* gap) const {
   if (gap) *gap = 0;
-  const double rsum = radius_[c.i] + radius_[c.j];
-  if (!vertex_core_point(wv_[c.vertex], rsum, &cand_[c.cand], c.nface, c.nedge, c.nvert, core, hint,
-                         out, gap))
+  const double rsum = model_.radius[c.i] + model_.radius[c.j];
+  if (!vertex_core_point(scratch_.wv[c.vertex], rsum, &cache_.cand[c.cand], c.nface, c.nedge,
+                         c.nvert, core, hint, out, gap))
     return false;
   // A vertex-vertex pair is counted from the body of lower index, when mutual.
   if (out->kind != FeatureKind::vertex || (c.i < c.j && vertex_pair_mutual(c.vertex, out->feature, core)))
@@ -50,15 +51,17 @@ bool World::evaluate_vertex(const VertexContact& c, const CoreFeatures& core, st
 
 bool World::edge_closest(const EdgeContact& c, Vec3* pa, Vec3* pb, double* dist2,
                          double* gap) const {
-  if (!edge_edge_contact(ew_[c.ea], ewl2_[c.ea], ew_[c.eb], ewl2_[c.eb], radius_[c.i] + radius_[c.j],
-                         pa, pb, dist2, gap))
+  if (!edge_edge_contact(scratch_.ew[c.ea], model_.ewl2[c.ea], scratch_.ew[c.eb], model_.ewl2[c.eb],
+                         model_.radius[c.i] + model_.radius[c.j], pa, pb, dist2, gap))
     return false;
   // Normal cones: w must point out of body i through edge ea, and -w out of
   // body j through eb.
   const Vec3 w = *pb - *pa;
   auto cone = [&](int e, const Vec3& dir) {
-    const std::array<int, 2>& f = eface_[e];
-    return f[0] >= 0 && f[1] >= 0 && edge_in_cone(fw_[f[0]].n, fw_[f[1]].n, ew_[e].d, ewl2_[e], dir, *dist2);
+    const std::array<int, 2>& f = model_.eface[e];
+    return f[0] >= 0 && f[1] >= 0 &&
+           edge_in_cone(scratch_.fw[f[0]].n, scratch_.fw[f[1]].n, scratch_.ew[e].d, model_.ewl2[e],
+                        dir, *dist2);
   };
   return cone(c.ea, w) && cone(c.eb, -w);
 }
@@ -67,7 +70,7 @@ template <class C>
 Vec3 World::contact_force(C& c, const Vec3& pa, const Vec3& pb, double dist2, Vec3* ta, Vec3* tb,
                           std::int64_t* excessive) const {
   const int i = c.i, j = c.j;
-  const double ri = radius_[i], rj = radius_[j], rsum = ri + rj;
+  const double ri = model_.radius[i], rj = model_.radius[j], rsum = ri + rj;
   if (!(dist2 < rsum * rsum)) {
     c.active = 0;
     c.ft.setZero();
@@ -83,14 +86,15 @@ Vec3 World::contact_force(C& c, const Vec3& pa, const Vec3& pb, double dist2, Ve
   const double overlap = rsum - d;
   // Contact point: middle of the overlap of the two spheres along the normal.
   const Vec3 pc = pa + (ri - 0.5 * overlap) * nrm;
-  const Vec3 ai = pc - x_[i], aj = pc - x_[j];
-  const Vec3 vrel = (v_[j] + omega_[j].cross(aj)) - (v_[i] + omega_[i].cross(ai));
+  const Vec3 ai = pc - state_.x[i], aj = pc - state_.x[j];
+  const Vec3 vrel =
+      (state_.v[j] + state_.omega[j].cross(aj)) - (state_.v[i] + state_.omega[i].cross(ai));
   const ContactLawParams law{settings_.kn, settings_.kt, settings_.friction,
                              2 * settings_.normal_damping};
   double cn = 0;
   if (law.two_zeta > 0) {
-    const double imass = inv_mass_[i] + inv_mass_[j];
-    cn = normal_dashpot(law, imass > 0 ? 1.0 / imass : std::min(mass_[i], mass_[j]));
+    const double imass = model_.inv_mass[i] + model_.inv_mass[j];
+    cn = normal_dashpot(law, imass > 0 ? 1.0 / imass : std::min(model_.mass[i], model_.mass[j]));
   }
   const Vec3 f = frictional_contact_force(nrm, overlap, vrel, cn, spring_dt_, law, c.ft);
   c.active = 1;
@@ -102,18 +106,20 @@ Vec3 World::contact_force(C& c, const Vec3& pa, const Vec3& pb, double dist2, Ve
 }
 
 bool World::separates(int g, int body, double rsum) const {
-  const Vec3& n = fw_[g].n;
-  const double d = fw_[g].d + rsum;
-  const int v0 = voff_[body], v1 = v0 + static_cast<int>(shapes_[shape_[body]].vertices.size());
+  const Vec3& n = scratch_.fw[g].n;
+  const double d = scratch_.fw[g].d + rsum;
+  const int v0 = model_.voff[body],
+            v1 = v0 + static_cast<int>(model_.shapes[model_.shape[body]].vertices.size());
   for (int v = v0; v < v1; ++v)
-    if (n.dot(wv_[v]) < d) return false;
+    if (n.dot(scratch_.wv[v]) < d) return false;
   return true;
 }
 
 int World::find_separating_face(int a, int b, double rsum) const {
   for (int side = 0; side < 2; ++side) {
     const int self = side == 0 ? a : b, other = side == 0 ? b : a;
-    const int f0 = foff_[self], f1 = f0 + static_cast<int>(shapes_[shape_[self]].faces.size());
+    const int f0 = model_.foff[self],
+              f1 = f0 + static_cast<int>(model_.shapes[model_.shape[self]].faces.size());
     for (int g = f0; g < f1; ++g)
       if (separates(g, other, rsum)) return g;
   }
@@ -121,7 +127,7 @@ int World::find_separating_face(int a, int b, double rsum) const {
 }
 
 void World::compute_contact_forces() {
-  const int np = static_cast<int>(pairs_.size());
+  const int np = static_cast<int>(cache_.pairs.size());
   const CoreFeatures core = core_features();
   if (!sleep_consistent()) reset_sleep();
   const bool sleep = settings_.contact_sleep;
@@ -137,41 +143,43 @@ void World::compute_contact_forces() {
       double d2;
     };
     static thread_local std::vector<EdgeGeom> egeom;
-    BodyPair& bp = pairs_[p];
+    BodyPair& bp = cache_.pairs[p];
     Vec3 fb = Vec3::Zero(), ta = Vec3::Zero(), tb = Vec3::Zero();
     std::int64_t bad = 0;
-    const double rsum = radius_[bp.a] + radius_[bp.b];
-    // Contact sleep (World::path_): a contact whose wake the pair's path sum
+    const double rsum = model_.radius[bp.a] + model_.radius[bp.b];
+    // Contact sleep (World::cache_.path): a contact whose wake the pair's path sum
     // has not reached is apart, inactive and without spring (it was so when
     // its wake was set), and evaluating it would find it so again: it is
     // skipped, and a pair whose contacts all sleep is skipped whole. A wake is
     // set a slack of 1e-9 rsum (~1e-12 m, far above the round-off of the
     // positions) short of its bound.
-    const double pab = path_[bp.a] + path_[bp.b];
-    if (sleep && pwake_[p] > pab) {
-      pf_[p].setZero();
-      pta_[p].setZero();
-      ptb_[p].setZero();
+    const double pab = cache_.path[bp.a] + cache_.path[bp.b];
+    if (sleep && cache_.pwake[p] > pab) {
+      cache_.pf[p].setZero();
+      cache_.pta[p].setZero();
+      cache_.ptb[p].setZero();
       continue;
     }
     const double slack = 1e-9 * rsum;
     double pmin = std::numeric_limits<double>::infinity();
     if (bp.sep_face >= 0 &&
-        separates(bp.sep_face, vbody_[fidx_[fstart_[bp.sep_face]]] == bp.a ? bp.b : bp.a, rsum)) {
+        separates(bp.sep_face,
+                  model_.vbody[model_.fidx[model_.fstart[bp.sep_face]]] == bp.a ? bp.b : bp.a,
+                  rsum)) {
       if (bp.live) {  // separated since the last step: release every spring
         for (int k = bp.v0; k < bp.v1; ++k) {
-          vcon_[k].active = 0;
-          vcon_[k].ft.setZero();
+          cache_.vcon[k].active = 0;
+          cache_.vcon[k].ft.setZero();
         }
         for (int k = bp.e0; k < bp.e1; ++k) {
-          econ_[k].active = 0;
-          econ_[k].ft.setZero();
+          cache_.econ[k].active = 0;
+          cache_.econ[k].ft.setZero();
         }
         bp.live = 0;
       }
-      pf_[p].setZero();
-      pta_[p].setZero();
-      ptb_[p].setZero();
+      cache_.pf[p].setZero();
+      cache_.pta[p].setZero();
+      cache_.ptb[p].setZero();
       continue;
     }
     std::int64_t pair_active = 0;
@@ -181,7 +189,7 @@ void World::compute_contact_forces() {
     egeom.resize(ne);
     for (int m = 0; m < ne; ++m) {
       EdgeGeom& g = egeom[m];
-      double& wake = ewake_[bp.e0 + m];
+      double& wake = cache_.ewake[bp.e0 + m];
       if (sleep && wake > pab) {  // asleep: not touching
         g.valid = false;
         pmin = std::min(pmin, wake);
@@ -189,13 +197,14 @@ void World::compute_contact_forces() {
       }
       double gap = 0;
       ++evaluated;
-      g.valid = edge_closest(econ_[bp.e0 + m], &g.pa, &g.pb, &g.d2, &gap) && g.d2 < rsum * rsum;
+      g.valid =
+          edge_closest(cache_.econ[bp.e0 + m], &g.pa, &g.pb, &g.d2, &gap) && g.d2 < rsum * rsum;
       wake = g.valid ? 0.0 : pab + gap - slack;
       pmin = std::min(pmin, wake);
     }
     for (int k = bp.v0; k < bp.v1; ++k) {
-      VertexContact& c = vcon_[k];
-      double& wake = vwake_[k];
+      VertexContact& c = cache_.vcon[k];
+      double& wake = cache_.vwake[k];
       if (sleep && wake > pab) {  // asleep: apart, inactive, no spring
         pmin = std::min(pmin, wake);
         continue;
@@ -225,18 +234,19 @@ void World::compute_contact_forces() {
         bool taken = false;
         for (int m = 0; m < ne && !taken; ++m) {
           if (!egeom[m].valid) continue;
-          EdgeContact& e = econ_[bp.e0 + m];
+          EdgeContact& e = cache_.econ[bp.e0 + m];
           const int mine = c.i == e.i ? e.ea : e.eb, theirs = c.i == e.i ? e.eb : e.ea;
-          if (theirs != feature || (edge_[mine][0] != c.vertex && edge_[mine][1] != c.vertex))
+          if (theirs != feature ||
+              (model_.edge[mine][0] != c.vertex && model_.edge[mine][1] != c.vertex))
             continue;
           // Only when the crossing is on this vertex's half of its edge: for two
           // nearly parallel edges along each other, the vertex contact at the far
           // end stays, so the line contact keeps two points as its edges turn
           // from parallel (two vertex contacts) to crossing.
-          const Vec3& m0 = wv_[edge_[mine][0]];
-          const Vec3 dm = wv_[edge_[mine][1]] - m0;
+          const Vec3& m0 = scratch_.wv[model_.edge[mine][0]];
+          const Vec3 dm = scratch_.wv[model_.edge[mine][1]] - m0;
           const double s_half = ((c.i == e.i ? egeom[m].pa : egeom[m].pb) - m0).dot(dm) / dm.squaredNorm();
-          if ((edge_[mine][0] == c.vertex) != (s_half < 0.5)) continue;
+          if ((model_.edge[mine][0] == c.vertex) != (s_half < 0.5)) continue;
           taken = true;
           if (c.active && !e.active) e.ft = c.i == e.i ? c.ft : Vec3(-c.ft);
         }
@@ -249,7 +259,7 @@ void World::compute_contact_forces() {
       c.kind = kind;
       // Forces are on j = the other body; orient them onto the pair's (a, b).
       Vec3 ti = Vec3::Zero(), tj = Vec3::Zero();
-      const Vec3 f = contact_force(c, wv_[c.vertex], pb, d2, &ti, &tj, &bad);
+      const Vec3 f = contact_force(c, scratch_.wv[c.vertex], pb, d2, &ti, &tj, &bad);
       if (c.i == bp.a) {
         fb += f;
         ta += ti;
@@ -262,7 +272,7 @@ void World::compute_contact_forces() {
       pair_active += c.active;
     }
     for (int m = 0; m < ne; ++m) {
-      EdgeContact& c = econ_[bp.e0 + m];
+      EdgeContact& c = cache_.econ[bp.e0 + m];
       const EdgeGeom& g = egeom[m];
       if (!g.valid) {
         c.active = 0;
@@ -273,54 +283,55 @@ void World::compute_contact_forces() {
       pair_active += c.active;
     }
     active += pair_active;
-    pwake_[p] = pair_active > 0 ? 0.0 : pmin;
+    cache_.pwake[p] = pair_active > 0 ? 0.0 : pmin;
     bp.live = pair_active > 0;
     bp.sep_face = bp.live ? -1 : find_separating_face(bp.a, bp.b, rsum);
-    pf_[p] = fb;
-    pta_[p] = ta;
-    ptb_[p] = tb;
+    cache_.pf[p] = fb;
+    cache_.pta[p] = ta;
+    cache_.ptb[p] = tb;
     if (bad > 0) {
       excessive += bad;
       first_bad = std::min(first_bad, p);
     }
   }
   stats_.active_contacts = active;
-  profile_.contacts_listed += static_cast<std::int64_t>(vcon_.size() + econ_.size());
+  profile_.contacts_listed += static_cast<std::int64_t>(cache_.vcon.size() + cache_.econ.size());
   profile_.contacts_evaluated += evaluated;
   if (excessive > 0) {
     std::ostringstream os;
-    const BodyPair& bp = pairs_[first_bad];
+    const BodyPair& bp = cache_.pairs[first_bad];
     os << "overlap deeper than " << settings_.max_overlap_fraction
        << " x the rounding radius between bodies " << bp.a << " and " << bp.b;
     if (diag_.first_step < 0) {
       // The deepest sub-element contact of that pair, for the message.
-      const double rsum = radius_[bp.a] + radius_[bp.b];
+      const double rsum = model_.radius[bp.a] + model_.radius[bp.b];
       double deepest = -1;
       std::string what;
       static const char* kKind[] = {"vertex-vertex", "vertex-edge", "vertex-face"};
       for (int k = bp.v0; k < bp.v1; ++k) {
         CorePoint cp;
-        std::uint16_t hint = vcon_[k].last_face;
-        if (!evaluate_vertex(vcon_[k], core, &hint, &cp)) continue;
+        std::uint16_t hint = cache_.vcon[k].last_face;
+        if (!evaluate_vertex(cache_.vcon[k], core, &hint, &cp)) continue;
         const double ov = rsum - std::sqrt(cp.dist2);
         if (ov > deepest) {
           deepest = ov;
           what = std::string(kKind[static_cast<int>(cp.kind)]) + " contact of vertex " +
-                 std::to_string(vcon_[k].vertex - voff_[vcon_[k].i]) + " of body " +
-                 std::to_string(vcon_[k].i);
+                 std::to_string(cache_.vcon[k].vertex - model_.voff[cache_.vcon[k].i]) +
+                 " of body " + std::to_string(cache_.vcon[k].i);
         }
       }
       for (int k = bp.e0; k < bp.e1; ++k) {
         Vec3 pa, pb;
         double d2;
-        if (!edge_closest(econ_[k], &pa, &pb, &d2)) continue;
+        if (!edge_closest(cache_.econ[k], &pa, &pb, &d2)) continue;
         const double ov = rsum - std::sqrt(d2);
         if (ov > deepest) {
           deepest = ov;
           what = "edge-edge contact";
         }
       }
-      if (deepest > 0) os << ": " << deepest << " m, " << what << " (r = " << radius_[bp.a] << " m)";
+      if (deepest > 0)
+        os << ": " << deepest << " m, " << what << " (r = " << model_.radius[bp.a] << " m)";
     }
     note_problem(&diag_.excessive_overlaps, excessive, os.str());
   }
@@ -328,24 +339,24 @@ void World::compute_contact_forces() {
 
 ContactCounts World::contact_counts() const {
   ContactCounts n;
-  n.listed_vertex = static_cast<std::int64_t>(vcon_.size());
-  n.listed_edge = static_cast<std::int64_t>(econ_.size());
-  n.listed_wall = static_cast<std::int64_t>(wall_contacts_.size());
-  for (const VertexContact& c : vcon_) {
+  n.listed_vertex = static_cast<std::int64_t>(cache_.vcon.size());
+  n.listed_edge = static_cast<std::int64_t>(cache_.econ.size());
+  n.listed_wall = static_cast<std::int64_t>(cache_.wall_contacts.size());
+  for (const VertexContact& c : cache_.vcon) {
     if (!c.active) continue;
     if (c.kind == FeatureKind::vertex) ++n.active_vv;
     else if (c.kind == FeatureKind::edge) ++n.active_ve;
     else ++n.active_vf;
   }
-  for (const EdgeContact& c : econ_) n.active_ee += c.active;
-  for (const WallContact& c : wall_contacts_) n.active_wall += c.active;
+  for (const EdgeContact& c : cache_.econ) n.active_ee += c.active;
+  for (const WallContact& c : cache_.wall_contacts) n.active_wall += c.active;
   return n;
 }
 
 double World::wall_overlap(const WallContact& c, Vec3* normal) const {
   const Wall& w = walls_[c.wall];
-  const double r = radius_[c.body];
-  const Vec3& p = wv_[c.vertex];
+  const double r = model_.radius[c.body];
+  const Vec3& p = scratch_.wv[c.vertex];
   if (w.kind == Wall::Kind::plane) {
     *normal = -w.normal;
     return r - w.normal.dot(p - w.point);
@@ -362,31 +373,31 @@ std::vector<World::Overlap> World::initial_overlaps(double rel_tol) {
   rebuild_neighbor_list();
   std::vector<Overlap> out;
   auto check = [&](int i, int j, double dist2) {
-    const double ov = radius_[i] + radius_[j] - std::sqrt(dist2);
-    if (ov > rel_tol * std::min(radius_[i], radius_[j]))
+    const double ov = model_.radius[i] + model_.radius[j] - std::sqrt(dist2);
+    if (ov > rel_tol * std::min(model_.radius[i], model_.radius[j]))
       out.push_back({std::min(i, j), std::max(i, j), ov});
   };
   const CoreFeatures core = core_features();
-  for (const VertexContact& c : vcon_) {
+  for (const VertexContact& c : cache_.vcon) {
     // As in the force loop, a pair of vertex spheres counts once.
     std::uint16_t hint = c.last_face;
     if (CorePoint cp; evaluate_vertex(c, core, &hint, &cp)) check(c.i, c.j, cp.dist2);
   }
-  for (const EdgeContact& c : econ_) {
+  for (const EdgeContact& c : cache_.econ) {
     Vec3 pa, pb;
     double d2;
     if (edge_closest(c, &pa, &pb, &d2)) check(c.i, c.j, d2);
   }
-  for (const WallContact& c : wall_contacts_) {
+  for (const WallContact& c : cache_.wall_contacts) {
     Vec3 nrm;
     const double ov = wall_overlap(c, &nrm);
-    if (ov > rel_tol * radius_[c.body]) out.push_back({c.body, -1 - c.wall, ov});
+    if (ov > rel_tol * model_.radius[c.body]) out.push_back({c.body, -1 - c.wall, ov});
   }
   return out;
 }
 
 void World::compute_wall_forces() {
-  const int nc = static_cast<int>(wall_contacts_.size());
+  const int nc = static_cast<int>(cache_.wall_contacts.size());
   const double dt = spring_dt_;
   const ContactLawParams law{settings_.kn, settings_.kt, settings_.wall_friction,
                              2 * settings_.normal_damping};
@@ -395,35 +406,35 @@ void World::compute_wall_forces() {
   int first_bad = std::numeric_limits<int>::max();
 #pragma omp parallel for schedule(static) reduction(+ : active, excessive) reduction(min : first_bad) if (nc >= settings_.parallel_min)
   for (int k = 0; k < nc; ++k) {
-    WallContact& c = wall_contacts_[k];
+    WallContact& c = cache_.wall_contacts[k];
     const Wall& w = walls_[c.wall];
     const int b = c.body;
-    const double r = radius_[b];
-    const Vec3& p = wv_[c.vertex];
+    const double r = model_.radius[b];
+    const Vec3& p = scratch_.wv[c.vertex];
     Vec3 nrm;
     const double gap = -wall_overlap(c, &nrm);
     if (!(gap < 0)) {
       c.active = 0;
       c.ft.setZero();
-      wf_[k].setZero();
-      wt_[k].setZero();
+      cache_.wf[k].setZero();
+      cache_.wt[k].setZero();
       continue;
     }
     const double overlap = -gap;
     const Vec3 pc = p + (r - 0.5 * overlap) * nrm;
-    const Vec3 a = pc - x_[b];
+    const Vec3 a = pc - state_.x[b];
     // Wall velocity relative to the body point, i.e. the wall plays body j.
-    const Vec3 vrel = w.velocity - (v_[b] + omega_[b].cross(a));
+    const Vec3 vrel = w.velocity - (state_.v[b] + state_.omega[b].cross(a));
     // The law returns the force on the wall; the body takes its opposite. The
     // history ft is stored as the force on the body, hence the sign flips.
     Vec3 ft_wall = -c.ft;
-    const Vec3 f_wall =
-        frictional_contact_force(nrm, overlap, vrel, normal_dashpot(law, mass_[b]), dt, law, ft_wall);
+    const Vec3 f_wall = frictional_contact_force(
+        nrm, overlap, vrel, normal_dashpot(law, model_.mass[b]), dt, law, ft_wall);
     c.ft = -ft_wall;
     c.active = 1;
     ++active;
-    wf_[k] = -f_wall;
-    wt_[k] = a.cross(-f_wall);
+    cache_.wf[k] = -f_wall;
+    cache_.wt[k] = a.cross(-f_wall);
     if (overlap > frac * r) {
       ++excessive;
       first_bad = std::min(first_bad, k);
@@ -433,8 +444,8 @@ void World::compute_wall_forces() {
   if (excessive > 0) {
     std::ostringstream os;
     os << "overlap deeper than " << frac << " x the rounding radius between body "
-       << wall_contacts_[first_bad].body << " and wall '" << walls_[wall_contacts_[first_bad].wall].name
-       << "'";
+       << cache_.wall_contacts[first_bad].body << " and wall '"
+       << walls_[cache_.wall_contacts[first_bad].wall].name << "'";
     note_problem(&diag_.excessive_overlaps, excessive, os.str());
   }
 }
@@ -446,54 +457,57 @@ void World::sum_body_forces() {
 #pragma omp parallel for schedule(static) if (n >= settings_.parallel_min)
   for (int b = 0; b < n; ++b) {
     Vec3 f = Vec3::Zero(), t = Vec3::Zero();
-    for (int e = body_pstart_[b]; e < body_pstart_[b + 1]; ++e) {
-      const int entry = body_pentries_[e];
+    for (int e = cache_.body_pstart[b]; e < cache_.body_pstart[b + 1]; ++e) {
+      const int entry = cache_.body_pentries[e];
       const int k = entry >> 1;
       if (entry & 1) {
-        f += pf_[k];
-        t += ptb_[k];
+        f += cache_.pf[k];
+        t += cache_.ptb[k];
       } else {
-        f -= pf_[k];
-        t += pta_[k];
+        f -= cache_.pf[k];
+        t += cache_.pta[k];
       }
     }
-    for (int k = body_wstart_[b]; k < body_wstart_[b + 1]; ++k) {
-      f += wf_[k];
-      t += wt_[k];
+    for (int k = cache_.body_wstart[b]; k < cache_.body_wstart[b + 1]; ++k) {
+      f += cache_.wf[k];
+      t += cache_.wt[k];
     }
-    for (int e = body_bstart_[b]; e < body_bstart_[b + 1]; ++e) {
-      const int entry = body_bentries_[e];
+    for (int e = bond_set_.body_bstart[b]; e < bond_set_.body_bstart[b + 1]; ++e) {
+      const int entry = bond_set_.body_bentries[e];
       const int k = entry >> 1;
       if (entry & 1) {
-        f += bf_[k];
-        t += btb_[k];
+        f += bond_set_.bf[k];
+        t += bond_set_.btb[k];
       } else {
-        f -= bf_[k];
-        t += bta_[k];
+        f -= bond_set_.bf[k];
+        t += bond_set_.bta[k];
       }
     }
-    fc_[b] = f;
-    tc_[b] = t;
-    if (driven_[b]) {
-      force_[b] = f;
-      torque_[b] = t;
+    scratch_.fc[b] = f;
+    scratch_.tc[b] = t;
+    if (model_.driven[b]) {
+      scratch_.force[b] = f;
+      scratch_.torque[b] = t;
       continue;
     }
-    f += mass_[b] * g;
+    f += model_.mass[b] * g;
     if (alpha > 0) {
       // Cundall's numerical damping: each resultant component is reduced by
       // alpha |F_k| against the velocity component (Cundall & Strack 1979).
       for (int k = 0; k < 3; ++k) {
-        f[k] -= alpha * std::abs(f[k]) * (v_[b][k] > 0 ? 1.0 : (v_[b][k] < 0 ? -1.0 : 0.0));
-        t[k] -= alpha * std::abs(t[k]) * (omega_[b][k] > 0 ? 1.0 : (omega_[b][k] < 0 ? -1.0 : 0.0));
+        f[k] -=
+            alpha * std::abs(f[k]) * (state_.v[b][k] > 0 ? 1.0 : (state_.v[b][k] < 0 ? -1.0 : 0.0));
+        t[k] -= alpha * std::abs(t[k]) *
+                (state_.omega[b][k] > 0 ? 1.0 : (state_.omega[b][k] < 0 ? -1.0 : 0.0));
       }
     }
-    force_[b] = f;
-    torque_[b] = t;
+    scratch_.force[b] = f;
+    scratch_.torque[b] = t;
   }
   // Reactions on the walls, summed in contact order.
   for (Wall& w : walls_) w.force.setZero();
-  for (size_t k = 0; k < wall_contacts_.size(); ++k) walls_[wall_contacts_[k].wall].force -= wf_[k];
+  for (size_t k = 0; k < cache_.wall_contacts.size(); ++k)
+    walls_[cache_.wall_contacts[k].wall].force -= cache_.wf[k];
 }
 
 }  // namespace tube

@@ -18,10 +18,10 @@ namespace tube {
 
 // Which bodies a rebuild lists anew (World::select_relisted).
 struct World::Relisting {
-  bool full = true;                 // every body listed anew
-  std::vector<std::uint8_t> anew;   // per body: 1 = listed anew
-  std::vector<double> moved;        // per body: m_b, its motion since its reference; 0 when anew (m)
-  double mmax = 0;                  // the largest of `moved` (m)
+  bool full = true;                // every body listed anew
+  std::vector<std::uint8_t> anew;  // per body: 1 = listed anew
+  std::vector<double> moved;       // per body: m_b, its motion since its reference; 0 when anew (m)
+  double mmax = 0;                 // the largest of `moved` (m)
 };
 
 // Each body's core capsule (CoreCapsule) in the world frame: segment c0..c1 and

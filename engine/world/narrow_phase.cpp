@@ -33,26 +33,26 @@ World::Listing World::narrow_phase(const std::vector<std::array<int, 2>>& pairs,
     std::vector<int> va, vb, ea, eb;
     auto near_vertices = [&](int self, int other, double sp, std::vector<int>& out_v) {
       out_v.clear();
-      const double reach = bound_[other] + radius_[self] + sp;
-      const double creach = capr[other] + radius_[self] + sp;
-      const int nv = static_cast<int>(shapes_[shape_[self]].vertices.size());
+      const double reach = model_.bound[other] + model_.radius[self] + sp;
+      const double creach = capr[other] + model_.radius[self] + sp;
+      const int nv = static_cast<int>(model_.shapes[model_.shape[self]].vertices.size());
       for (int k = 0; k < nv; ++k) {
-        const int g = voff_[self] + k;
-        if ((wv_[g] - x_[other]).squaredNorm() < reach * reach &&
-            point_segment_dist2(wv_[g], cap0[other], cap1[other]) < creach * creach)
+        const int g = model_.voff[self] + k;
+        if ((scratch_.wv[g] - state_.x[other]).squaredNorm() < reach * reach &&
+            point_segment_dist2(scratch_.wv[g], cap0[other], cap1[other]) < creach * creach)
           out_v.push_back(g);
       }
     };
     auto near_edges = [&](int self, int other, double sp, std::vector<int>& out_e) {
       out_e.clear();
-      const double reach = bound_[other] + radius_[self] + sp;
-      const double creach = capr[other] + radius_[self] + sp;
-      const int ne = static_cast<int>(shapes_[shape_[self]].edges.size());
+      const double reach = model_.bound[other] + model_.radius[self] + sp;
+      const double creach = capr[other] + model_.radius[self] + sp;
+      const int ne = static_cast<int>(model_.shapes[model_.shape[self]].edges.size());
       for (int k = 0; k < ne; ++k) {
-        const int g = eoff_[self] + k;
-        const Vec3& e0 = wv_[edge_[g][0]];
-        const Vec3& e1 = wv_[edge_[g][1]];
-        if (point_segment_dist2(x_[other], e0, e1) < reach * reach &&
+        const int g = model_.eoff[self] + k;
+        const Vec3& e0 = scratch_.wv[model_.edge[g][0]];
+        const Vec3& e1 = scratch_.wv[model_.edge[g][1]];
+        if (point_segment_dist2(state_.x[other], e0, e1) < reach * reach &&
             segment_segment_dist2(e0, e1, cap0[other], cap1[other]) < creach * creach)
           out_e.push_back(g);
       }
@@ -61,32 +61,34 @@ World::Listing World::narrow_phase(const std::vector<std::array<int, 2>>& pairs,
     // `other` within reach as candidates.
     auto vertex_contacts = [&](int self, int other, const std::vector<int>& verts,
                                const std::vector<int>& other_edges, double cut2) {
-      const Shape& so = shapes_[shape_[other]];
+      const Shape& so = model_.shapes[model_.shape[other]];
       const double plane_cut2 = cut2 * (1 + 1e-9);
       for (int g : verts) {
-        const Vec3& p = wv_[g];
+        const Vec3& p = scratch_.wv[g];
         const int start = static_cast<int>(out.cand.size());
         int nf = 0, ne = 0, nv = 0;
         for (size_t k = 0; k < so.faces.size(); ++k) {
-          const int gf = foff_[other] + static_cast<int>(k);
+          const int gf = model_.foff[other] + static_cast<int>(k);
           // The distance to a face is at least the distance to its plane.
-          const double h = fw_[gf].n.dot(p) - fw_[gf].d;
+          const double h = scratch_.fw[gf].n.dot(p) - scratch_.fw[gf].d;
           if (h * h > plane_cut2) continue;
-          if (point_polygon_dist2(p, wv_.data(), &fidx_[fstart_[gf]], fcount_[gf], fw_[gf].n) < cut2) {
+          if (point_polygon_dist2(p, scratch_.wv.data(), &model_.fidx[model_.fstart[gf]],
+                                  model_.fcount[gf], scratch_.fw[gf].n) < cut2) {
             out.cand.push_back(gf);
             ++nf;
           }
         }
         for (int ge : other_edges) {
-          if (point_segment_dist2(p, wv_[edge_[ge][0]], wv_[edge_[ge][1]]) < cut2) {
+          if (point_segment_dist2(p, scratch_.wv[model_.edge[ge][0]],
+                                  scratch_.wv[model_.edge[ge][1]]) < cut2) {
             out.cand.push_back(ge);
             ++ne;
           }
         }
         if (so.edges.empty()) {  // a body without edges (a sphere): its vertices
           for (size_t k = 0; k < so.vertices.size(); ++k) {
-            const int gv = voff_[other] + static_cast<int>(k);
-            if ((wv_[gv] - p).squaredNorm() < cut2) {
+            const int gv = model_.voff[other] + static_cast<int>(k);
+            if ((scratch_.wv[gv] - p).squaredNorm() < cut2) {
               out.cand.push_back(gv);
               ++nv;
             }
@@ -115,7 +117,7 @@ World::Listing World::narrow_phase(const std::vector<std::array<int, 2>>& pairs,
       // count in it).
       const double sp = skin + moved[a] + moved[b];
       const double edge_margin = sp;
-      const double cut = radius_[a] + radius_[b] + sp;
+      const double cut = model_.radius[a] + model_.radius[b] + sp;
       const double cut2 = cut * cut;
       near_vertices(a, b, sp, va);
       near_vertices(b, a, sp, vb);
@@ -131,8 +133,9 @@ World::Listing World::narrow_phase(const std::vector<std::array<int, 2>>& pairs,
       bp.e0 = static_cast<int>(out.ec.size());
       for (int ga : ea)
         for (int gb : eb)
-          if (edge_pair_may_touch(wv_[edge_[ga][0]], wv_[edge_[ga][1]], wv_[edge_[gb][0]],
-                                  wv_[edge_[gb][1]], cut2, edge_margin)) {
+          if (edge_pair_may_touch(scratch_.wv[model_.edge[ga][0]], scratch_.wv[model_.edge[ga][1]],
+                                  scratch_.wv[model_.edge[gb][0]], scratch_.wv[model_.edge[gb][1]],
+                                  cut2, edge_margin)) {
             EdgeContact c;
             c.ea = ga;
             c.eb = gb;
@@ -172,34 +175,35 @@ std::vector<WallContact> World::list_wall_contacts(const Relisting& relisted, do
   // Every vertex of a free body that is within s + m_b of a wall.
   const std::vector<double>& moved = relisted.moved;
   const int n = body_count();
-  return listing::collect_in_order<WallContact>(n, settings_.parallel_min, [&](int b0, int b1, auto& out) {
-    for (int b = b0; b < b1; ++b) {
-      if (driven_[b]) continue;
-      const Shape& s = shapes_[shape_[b]];
-      const double sw = skin + moved[b];
-      for (size_t w = 0; w < walls_.size(); ++w) {
-        const Wall& wl = walls_[w];
-        auto gap = [&](const Vec3& p, double r) {  // distance from the wall surface (m)
-          if (wl.kind == Wall::Kind::plane) return wl.normal.dot(p - wl.point) - r;
-          const Vec3 d = p - wl.point;
-          return wl.radius - (d - d.dot(wl.axis) * wl.axis).norm() - r;
-        };
-        if (gap(x_[b], bound_[b]) >= sw) continue;
-        for (size_t k = 0; k < s.vertices.size(); ++k) {
-          const int g = voff_[b] + static_cast<int>(k);
-          if (gap(wv_[g], radius_[b]) < sw) {
-            WallContact c;
-            c.body = b;
-            c.vertex = g;
-            c.wall = static_cast<int>(w);
-            c.active = 0;
-            c.ft = Vec3::Zero();
-            out.push_back(c);
+  return listing::collect_in_order<WallContact>(
+      n, settings_.parallel_min, [&](int b0, int b1, auto& out) {
+        for (int b = b0; b < b1; ++b) {
+          if (model_.driven[b]) continue;
+          const Shape& s = model_.shapes[model_.shape[b]];
+          const double sw = skin + moved[b];
+          for (size_t w = 0; w < walls_.size(); ++w) {
+            const Wall& wl = walls_[w];
+            auto gap = [&](const Vec3& p, double r) {  // distance from the wall surface (m)
+              if (wl.kind == Wall::Kind::plane) return wl.normal.dot(p - wl.point) - r;
+              const Vec3 d = p - wl.point;
+              return wl.radius - (d - d.dot(wl.axis) * wl.axis).norm() - r;
+            };
+            if (gap(state_.x[b], model_.bound[b]) >= sw) continue;
+            for (size_t k = 0; k < s.vertices.size(); ++k) {
+              const int g = model_.voff[b] + static_cast<int>(k);
+              if (gap(scratch_.wv[g], model_.radius[b]) < sw) {
+                WallContact c;
+                c.body = b;
+                c.vertex = g;
+                c.wall = static_cast<int>(w);
+                c.active = 0;
+                c.ft = Vec3::Zero();
+                out.push_back(c);
+              }
+            }
           }
         }
-      }
-    }
-  });
+      });
 }
 
 }  // namespace tube

@@ -30,19 +30,21 @@ double World::motion_bound(int b) const {
   // |dx| + the largest displacement a rotation by theta gives a point at most
   // `bound` from the centre: the chord 2 bound sin(theta / 2) = 2 bound |dq.vec|
   // (dq the rotation since the rebuild, a unit quaternion): no trigonometry.
-  const Quat dq = q_[b] * q_ref_[b].conjugate();
-  return (x_[b] - x_ref_[b]).norm() + 2 * bound_[b] * dq.vec().norm();
+  const Quat dq = state_.q[b] * cache_.q_ref[b].conjugate();
+  return (state_.x[b] - cache_.x_ref[b]).norm() + 2 * model_.bound[b] * dq.vec().norm();
 }
 
 bool World::neighbor_list_stale() const {
   // Any two bodies approach each other by at most the sum of their motions, and
   // a body and a wall by the sum of theirs: the list holds while the two largest
   // body motions (or the largest body and wall motions) add up to less than the
-  // skin. motion_ is filled by the drift stage of step().
-  const auto [d1, d2] = two_largest(static_cast<int>(motion_.size()), [&](int b) { return motion_[b]; });
+  // skin. cache_.motion is filled by the drift stage of step().
+  const auto [d1, d2] =
+      two_largest(static_cast<int>(cache_.motion.size()), [&](int b) { return cache_.motion[b]; });
   double dw = 0;
-  for (size_t w = 0; w < walls_.size(); ++w) dw = std::max(dw, (walls_[w].point - wall_ref_[w]).norm());
-  return d1 + std::max(d2, dw) >= skin_;
+  for (size_t w = 0; w < walls_.size(); ++w)
+    dw = std::max(dw, (walls_[w].point - cache_.wall_ref[w]).norm());
+  return d1 + std::max(d2, dw) >= cache_.skin;
 }
 
 void World::build_pair_cache(double skin) {
@@ -53,9 +55,9 @@ void World::build_pair_cache(double skin) {
   Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity());
   Vec3 hi = -lo;
   for (int b = 0; b < n; ++b) {
-    bmax = std::max(bmax, bound_[b]);
-    lo = lo.cwiseMin(x_[b]);
-    hi = hi.cwiseMax(x_[b]);
+    bmax = std::max(bmax, model_.bound[b]);
+    lo = lo.cwiseMin(state_.x[b]);
+    hi = hi.cwiseMax(state_.x[b]);
   }
   const double pskin = skin + std::max(skin, 0.2 * bmax);
   double cell = 2 * bmax + pskin;
@@ -76,7 +78,8 @@ void World::build_pair_cache(double skin) {
   };
   for (int b = 0; b < n; ++b) {
     for (int k = 0; k < 3; ++k) {
-      bc[b][k] = std::min(static_cast<int>((x_[b][k] - lo[k]) / cell), static_cast<int>(dims[k] - 1));
+      bc[b][k] = std::min(static_cast<int>((state_.x[b][k] - lo[k]) / cell),
+                          static_cast<int>(dims[k] - 1));
     }
     ++cstart[cell_of(bc[b]) + 1];
   }
@@ -85,37 +88,39 @@ void World::build_pair_cache(double skin) {
     std::vector<int> fill(cstart.begin(), cstart.end() - 1);
     for (int b = 0; b < n; ++b) cbody[fill[cell_of(bc[b])]++] = b;
   }
-  pair_cache_ = collect_in_order<std::array<int, 2>>(n, settings_.parallel_min, [&](int b0, int b1, auto& out) {
-    std::vector<int> js;
-    for (int i = b0; i < b1; ++i) {
-      js.clear();
-      for (int dz = -1; dz <= 1; ++dz)
-        for (int dy = -1; dy <= 1; ++dy)
-          for (int dx = -1; dx <= 1; ++dx) {
-            const std::array<int, 3> c{bc[i][0] + dx, bc[i][1] + dy, bc[i][2] + dz};
-            if (c[0] < 0 || c[1] < 0 || c[2] < 0 || c[0] >= dims[0] || c[1] >= dims[1] ||
-                c[2] >= dims[2])
-              continue;
-            const long long id = cell_of(c);
-            for (int s = cstart[id]; s < cstart[id + 1]; ++s) {
-              const int j = cbody[s];
-              if (j <= i) continue;
-              if (driven_[i] && driven_[j]) continue;  // imposed motions: no forces needed
-              const double reach = bound_[i] + bound_[j] + pskin;
-              if ((x_[i] - x_[j]).squaredNorm() < reach * reach) js.push_back(j);
-            }
-          }
-      std::sort(js.begin(), js.end());
-      for (int j : js) out.push_back({i, j});
-    }
-  });
-  x_pairs_ = x_;
-  pair_skin_ = pskin;
+  cache_.pair_cache = collect_in_order<std::array<int, 2>>(
+      n, settings_.parallel_min, [&](int b0, int b1, auto& out) {
+        std::vector<int> js;
+        for (int i = b0; i < b1; ++i) {
+          js.clear();
+          for (int dz = -1; dz <= 1; ++dz)
+            for (int dy = -1; dy <= 1; ++dy)
+              for (int dx = -1; dx <= 1; ++dx) {
+                const std::array<int, 3> c{bc[i][0] + dx, bc[i][1] + dy, bc[i][2] + dz};
+                if (c[0] < 0 || c[1] < 0 || c[2] < 0 || c[0] >= dims[0] || c[1] >= dims[1] ||
+                    c[2] >= dims[2])
+                  continue;
+                const long long id = cell_of(c);
+                for (int s = cstart[id]; s < cstart[id + 1]; ++s) {
+                  const int j = cbody[s];
+                  if (j <= i) continue;
+                  if (model_.driven[i] && model_.driven[j])
+                    continue;  // imposed motions: no forces needed
+                  const double reach = model_.bound[i] + model_.bound[j] + pskin;
+                  if ((state_.x[i] - state_.x[j]).squaredNorm() < reach * reach) js.push_back(j);
+                }
+              }
+          std::sort(js.begin(), js.end());
+          for (int j : js) out.push_back({i, j});
+        }
+      });
+  cache_.x_pairs = state_.x;
+  cache_.pair_skin = pskin;
   ++profile_.pair_cache_builds;
 }
 
 void World::rebuild_neighbor_list() {
-  if (!bonds_indexed_) index_bonds();
+  if (!bond_set_.indexed) index_bonds();
   const double skin = list_skin();
   Relisting relisted = select_relisted(skin);
   const Capsules caps = world_capsules();
@@ -137,17 +142,17 @@ void World::rebuild_neighbor_list() {
 }
 
 double World::list_skin() {
-  if (skin_ <= 0) {
+  if (cache_.skin <= 0) {
     const int n = body_count();
     if (settings_.neighbor_skin > 0) {
-      skin_ = settings_.neighbor_skin;
+      cache_.skin = settings_.neighbor_skin;
     } else {
       double rmin = std::numeric_limits<double>::infinity();
-      for (int b = 0; b < n; ++b) rmin = std::min(rmin, radius_[b]);
-      skin_ = n > 0 ? 0.2 * rmin : 0;
+      for (int b = 0; b < n; ++b) rmin = std::min(rmin, model_.radius[b]);
+      cache_.skin = n > 0 ? 0.2 * rmin : 0;
     }
   }
-  return skin_;
+  return cache_.skin;
 }
 
 World::Relisting World::select_relisted(double skin) {
@@ -172,8 +177,9 @@ World::Relisting World::select_relisted(double skin) {
   const int n = body_count();
   const double relist = std::min(settings_.relist_fraction, 0.45);
   Relisting r;
-  r.full = relist < 0 || x_ref_.size() != static_cast<size_t>(n) ||
-           q_ref_.size() != static_cast<size_t>(n) || (relist_ && relist_bodies_.empty());
+  r.full = relist < 0 || cache_.x_ref.size() != static_cast<size_t>(n) ||
+           cache_.q_ref.size() != static_cast<size_t>(n) ||
+           (cache_.relist && cache_.relist_bodies.empty());
   r.anew.assign(n, 1);
   r.moved.assign(n, 0.0);
   if (!r.full) {
@@ -184,12 +190,12 @@ World::Relisting World::select_relisted(double skin) {
         r.moved[b] = m;
       }
     }
-    for (int b : relist_bodies_) {
+    for (int b : cache_.relist_bodies) {
       r.anew[b] = 1;
       r.moved[b] = 0;
     }
   }
-  relist_bodies_.clear();
+  cache_.relist_bodies.clear();
   r.mmax = n > 0 ? *std::max_element(r.moved.begin(), r.moved.end()) : 0.0;
   profile_.relisted_bodies += std::count(r.anew.begin(), r.anew.end(), std::uint8_t{1});
   return r;
@@ -206,11 +212,11 @@ World::Capsules World::world_capsules() const {
   caps.c1.resize(n);
   caps.r.resize(n);
   for (int b = 0; b < n; ++b) {
-    const CoreCapsule& c = shape_capsule_[shape_[b]];
-    const Vec3 mid = x_[b] + q_[b] * c.centre, half = q_[b] * c.half;
+    const CoreCapsule& c = model_.shape_capsule[model_.shape[b]];
+    const Vec3 mid = state_.x[b] + state_.q[b] * c.centre, half = state_.q[b] * c.half;
     caps.c0[b] = mid - half;
     caps.c1[b] = mid + half;
-    caps.r[b] = c.core_radius * (1 + 1e-9) + radius_[b];
+    caps.r[b] = c.core_radius * (1 + 1e-9) + model_.radius[b];
   }
   return caps;
 }
@@ -218,34 +224,37 @@ World::Capsules World::world_capsules() const {
 std::vector<std::array<int, 2>> World::broad_phase(const Relisting& relisted, const Capsules& caps,
                                                    double skin) {
   // The body pairs with a body listed anew, from the body-pair cache
-  // (pair_cache_). It holds every pair whose bounding spheres can be within
-  // s + mmax now if no two centres have moved more than pair_skin_ - s - mmax
+  // (cache_.pair_cache). It holds every pair whose bounding spheres can be within
+  // s + mmax now if no two centres have moved more than cache_.pair_skin - s - mmax
   // in total since it was built (rotation moves no centre); otherwise it is
   // built again from a uniform grid of cells.
   const int n = body_count();
   {
     const double reach_skin = skin + relisted.mmax;
-    bool fresh = x_pairs_.size() == static_cast<size_t>(n) && pair_skin_ > reach_skin;
+    bool fresh = cache_.x_pairs.size() == static_cast<size_t>(n) && cache_.pair_skin > reach_skin;
     if (fresh) {
-      const auto [d1, d2] = two_largest(n, [&](int b) { return (x_[b] - x_pairs_[b]).norm(); });
-      fresh = d1 + d2 < pair_skin_ - reach_skin;
+      const auto [d1, d2] =
+          two_largest(n, [&](int b) { return (state_.x[b] - cache_.x_pairs[b]).norm(); });
+      fresh = d1 + d2 < cache_.pair_skin - reach_skin;
     }
     if (!fresh) build_pair_cache(reach_skin);
   }
   const std::vector<std::uint8_t>& anew = relisted.anew;
   const std::vector<double>& moved = relisted.moved;
   return collect_in_order<std::array<int, 2>>(
-      static_cast<int>(pair_cache_.size()), settings_.parallel_min, [&](int k0, int k1, auto& out) {
+      static_cast<int>(cache_.pair_cache.size()), settings_.parallel_min,
+      [&](int k0, int k1, auto& out) {
         for (int k = k0; k < k1; ++k) {
-          const int i = pair_cache_[k][0], j = pair_cache_[k][1];
+          const int i = cache_.pair_cache[k][0], j = cache_.pair_cache[k][1];
           if (!anew[i] && !anew[j]) continue;  // kept as listed
           if (same_group(i, j)) continue;      // one rigid body
           const double sp = skin + moved[i] + moved[j];
-          const double reach = bound_[i] + bound_[j] + sp;
-          if (!((x_[i] - x_[j]).squaredNorm() < reach * reach)) continue;
+          const double reach = model_.bound[i] + model_.bound[j] + sp;
+          if (!((state_.x[i] - state_.x[j]).squaredNorm() < reach * reach)) continue;
           if (bonded(i, j)) continue;  // the bonds carry the pair's interaction
           const double creach = caps.r[i] + caps.r[j] + sp;
-          if (segment_segment_dist2(caps.c0[i], caps.c1[i], caps.c0[j], caps.c1[j]) < creach * creach)
+          if (segment_segment_dist2(caps.c0[i], caps.c1[i], caps.c0[j], caps.c1[j]) <
+              creach * creach)
             out.push_back({i, j});
         }
       });
@@ -253,63 +262,63 @@ std::vector<std::array<int, 2>> World::broad_phase(const Relisting& relisted, co
 
 void World::install_listing(Listing&& list, std::vector<WallContact>&& walls, bool sleep_ok) {
   const int n = body_count();
-  pairs_ = std::move(list.pairs);
-  vcon_ = std::move(list.vc);
-  econ_ = std::move(list.ec);
-  cand_ = std::move(list.cand);
-  vwake_ = std::move(list.vwake);
-  ewake_ = std::move(list.ewake);
-  pwake_ = std::move(list.pwake);
-  if (!sleep_ok) path_.assign(n, 0.0);  // every wake is 0: a fresh start
-  wall_contacts_ = std::move(walls);
-  pf_.assign(pairs_.size(), Vec3::Zero());
-  pta_.assign(pairs_.size(), Vec3::Zero());
-  ptb_.assign(pairs_.size(), Vec3::Zero());
-  wf_.assign(wall_contacts_.size(), Vec3::Zero());
-  wt_.assign(wall_contacts_.size(), Vec3::Zero());
+  cache_.pairs = std::move(list.pairs);
+  cache_.vcon = std::move(list.vc);
+  cache_.econ = std::move(list.ec);
+  cache_.cand = std::move(list.cand);
+  cache_.vwake = std::move(list.vwake);
+  cache_.ewake = std::move(list.ewake);
+  cache_.pwake = std::move(list.pwake);
+  if (!sleep_ok) cache_.path.assign(n, 0.0);  // every wake is 0: a fresh start
+  cache_.wall_contacts = std::move(walls);
+  cache_.pf.assign(cache_.pairs.size(), Vec3::Zero());
+  cache_.pta.assign(cache_.pairs.size(), Vec3::Zero());
+  cache_.ptb.assign(cache_.pairs.size(), Vec3::Zero());
+  cache_.wf.assign(cache_.wall_contacts.size(), Vec3::Zero());
+  cache_.wt.assign(cache_.wall_contacts.size(), Vec3::Zero());
 }
 
 void World::index_pair_lists() {
   // Per-body pair lists (CSR), in pair order; wall contacts are in body order.
   const int n = body_count();
-  body_pstart_.assign(n + 1, 0);
-  for (const BodyPair& p : pairs_) {
-    ++body_pstart_[p.a + 1];
-    ++body_pstart_[p.b + 1];
+  cache_.body_pstart.assign(n + 1, 0);
+  for (const BodyPair& p : cache_.pairs) {
+    ++cache_.body_pstart[p.a + 1];
+    ++cache_.body_pstart[p.b + 1];
   }
-  for (int b = 0; b < n; ++b) body_pstart_[b + 1] += body_pstart_[b];
-  body_pentries_.resize(body_pstart_[n]);
+  for (int b = 0; b < n; ++b) cache_.body_pstart[b + 1] += cache_.body_pstart[b];
+  cache_.body_pentries.resize(cache_.body_pstart[n]);
   {
-    std::vector<int> fill(body_pstart_.begin(), body_pstart_.end() - 1);
-    for (size_t k = 0; k < pairs_.size(); ++k) {
-      body_pentries_[fill[pairs_[k].a]++] = static_cast<int>(2 * k);
-      body_pentries_[fill[pairs_[k].b]++] = static_cast<int>(2 * k + 1);
+    std::vector<int> fill(cache_.body_pstart.begin(), cache_.body_pstart.end() - 1);
+    for (size_t k = 0; k < cache_.pairs.size(); ++k) {
+      cache_.body_pentries[fill[cache_.pairs[k].a]++] = static_cast<int>(2 * k);
+      cache_.body_pentries[fill[cache_.pairs[k].b]++] = static_cast<int>(2 * k + 1);
     }
   }
-  body_wstart_.assign(n + 1, 0);
-  for (const WallContact& c : wall_contacts_) ++body_wstart_[c.body + 1];
-  for (int b = 0; b < n; ++b) body_wstart_[b + 1] += body_wstart_[b];
+  cache_.body_wstart.assign(n + 1, 0);
+  for (const WallContact& c : cache_.wall_contacts) ++cache_.body_wstart[c.body + 1];
+  for (int b = 0; b < n; ++b) cache_.body_wstart[b + 1] += cache_.body_wstart[b];
 }
 
 void World::commit_references(Relisting&& relisted) {
   // The bodies listed anew take their state now as their reference; the
-  // others keep theirs, and motion_ their motion since it.
+  // others keep theirs, and cache_.motion their motion since it.
   const int n = body_count();
-  relist_ = false;
-  x_ref_.resize(n);
-  q_ref_.resize(n);
+  cache_.relist = false;
+  cache_.x_ref.resize(n);
+  cache_.q_ref.resize(n);
   for (int b = 0; b < n; ++b)
     if (relisted.anew[b]) {
-      x_ref_[b] = x_[b];
-      q_ref_[b] = q_[b];
+      cache_.x_ref[b] = state_.x[b];
+      cache_.q_ref[b] = state_.q[b];
     }
-  motion_ = std::move(relisted.moved);
-  wall_ref_.resize(walls_.size());
-  for (size_t w = 0; w < walls_.size(); ++w) wall_ref_[w] = walls_[w].point;
+  cache_.motion = std::move(relisted.moved);
+  cache_.wall_ref.resize(walls_.size());
+  for (size_t w = 0; w < walls_.size(); ++w) cache_.wall_ref[w] = walls_[w].point;
   ++stats_.rebuilds;
-  stats_.listed_pairs = static_cast<std::int64_t>(pairs_.size());
-  stats_.listed_contacts =
-      static_cast<std::int64_t>(vcon_.size() + econ_.size() + wall_contacts_.size());
+  stats_.listed_pairs = static_cast<std::int64_t>(cache_.pairs.size());
+  stats_.listed_contacts = static_cast<std::int64_t>(cache_.vcon.size() + cache_.econ.size() +
+                                                     cache_.wall_contacts.size());
 }
 
 }  // namespace tube

@@ -31,27 +31,28 @@ int World::add_rigid_group(const std::vector<int>& bodies) {
   if (bodies.empty()) throw std::invalid_argument("add_rigid_group: no bodies");
   for (int b : bodies) {
     if (b < 0 || b >= body_count()) throw std::out_of_range("add_rigid_group: unknown body");
-    if (driven_[b]) throw std::invalid_argument("add_rigid_group: a driven body cannot join a group");
+    if (model_.driven[b])
+      throw std::invalid_argument("add_rigid_group: a driven body cannot join a group");
     if (group_of_[b] >= 0) throw std::invalid_argument("add_rigid_group: body already in a group");
   }
   const int g = static_cast<int>(gmass_.size());
   double M = 0;
   Vec3 X = Vec3::Zero(), P = Vec3::Zero();
   for (int b : bodies) {
-    M += mass_[b];
-    X += mass_[b] * x_[b];
-    P += mass_[b] * v_[b];
+    M += model_.mass[b];
+    X += model_.mass[b] * state_.x[b];
+    P += model_.mass[b] * state_.v[b];
   }
   X /= M;
   const Vec3 V = P / M;
   Mat3 I = Mat3::Zero();
   Vec3 L = Vec3::Zero();
   for (int b : bodies) {
-    const Mat3 R = q_[b].toRotationMatrix();
-    const Vec3 r = x_[b] - X;
-    I += R * inertia_[b].asDiagonal() * R.transpose() +
-         mass_[b] * (r.squaredNorm() * Mat3::Identity() - r * r.transpose());
-    L += angular_momentum(b) + mass_[b] * r.cross(v_[b] - V);
+    const Mat3 R = state_.q[b].toRotationMatrix();
+    const Vec3 r = state_.x[b] - X;
+    I += R * model_.inertia[b].asDiagonal() * R.transpose() +
+         model_.mass[b] * (r.squaredNorm() * Mat3::Identity() - r * r.transpose());
+    L += angular_momentum(b) + model_.mass[b] * r.cross(state_.v[b] - V);
   }
   Eigen::SelfAdjointEigenSolver<Mat3> es(I);
   Mat3 axes = es.eigenvectors();
@@ -70,13 +71,13 @@ int World::add_rigid_group(const std::vector<int>& bodies) {
   for (int b : bodies) {
     group_of_[b] = g;
     gbody_.push_back(b);
-    grel_x_[b] = Rg.transpose() * (x_[b] - X);
-    grel_q_[b] = (gq_.back().conjugate() * q_[b]).normalized();
+    grel_x_[b] = Rg.transpose() * (state_.x[b] - X);
+    grel_q_[b] = (gq_.back().conjugate() * state_.q[b]).normalized();
   }
   gstart_.push_back(static_cast<int>(gbody_.size()));
   place_members(g);
-  x_ref_.clear();  // the pairs inside the group leave the contact search
-  forces_ready_ = false;
+  cache_.x_ref.clear();  // the pairs inside the group leave the contact search
+  scratch_.forces_ready = false;
   return g;
 }
 
@@ -87,8 +88,8 @@ void World::dissolve_rigid_groups() {
   for (auto* v : {&ginertia_, &gx_, &gv_, &gL_, &gomega_, &gforce_, &gtorque_}) v->clear();
   gmass_.clear();
   gq_.clear();
-  x_ref_.clear();  // their pairs join the contact search again
-  forces_ready_ = false;
+  cache_.x_ref.clear();  // their pairs join the contact search again
+  scratch_.forces_ready = false;
   omega_b2_ = -1;  // the members' bonds are springs again: their modes count
 }
 
@@ -97,12 +98,12 @@ void World::place_members(int g) {
   const Vec3 w = gomega_[g];
   for (int k = gstart_[g]; k < gstart_[g + 1]; ++k) {
     const int b = gbody_[k];
-    x_[b] = gx_[g] + R * grel_x_[b];
-    q_[b] = gq_[g] * grel_q_[b];
-    v_[b] = gv_[g] + w.cross(x_[b] - gx_[g]);
-    omega_[b] = w;
-    const Mat3 Rb = q_[b].toRotationMatrix();
-    L_[b] = Rb * inertia_[b].asDiagonal() * (Rb.transpose() * w);
+    state_.x[b] = gx_[g] + R * grel_x_[b];
+    state_.q[b] = gq_[g] * grel_q_[b];
+    state_.v[b] = gv_[g] + w.cross(state_.x[b] - gx_[g]);
+    state_.omega[b] = w;
+    const Mat3 Rb = state_.q[b].toRotationMatrix();
+    state_.L[b] = Rb * model_.inertia[b].asDiagonal() * (Rb.transpose() * w);
   }
 }
 
@@ -119,13 +120,14 @@ void World::drift_groups(double dt, bool listed) {
     // The members' poses before the drift, for their paths (contact sleep).
     static thread_local std::vector<std::pair<Vec3, Quat>> before;
     before.clear();
-    for (int k = gstart_[g]; k < gstart_[g + 1]; ++k) before.emplace_back(x_[gbody_[k]], q_[gbody_[k]]);
+    for (int k = gstart_[g]; k < gstart_[g + 1]; ++k)
+      before.emplace_back(state_.x[gbody_[k]], state_.q[gbody_[k]]);
     place_members(g);
     for (int k = gstart_[g]; k < gstart_[g + 1]; ++k) {
       const int b = gbody_[k];
-      path_[b] += step_motion(b, before[k - gstart_[g]].first, before[k - gstart_[g]].second);
+      cache_.path[b] += step_motion(b, before[k - gstart_[g]].first, before[k - gstart_[g]].second);
       update_body_features(b);
-      if (listed) motion_[b] = motion_bound(b);
+      if (listed) cache_.motion[b] = motion_bound(b);
     }
   }
 }
@@ -138,9 +140,9 @@ void World::sum_group_forces() {
     Vec3 F = Vec3::Zero(), T = Vec3::Zero();
     for (int k = gstart_[g]; k < gstart_[g + 1]; ++k) {
       const int b = gbody_[k];
-      const Vec3 f = fc_[b] + mass_[b] * settings_.gravity;
+      const Vec3 f = scratch_.fc[b] + model_.mass[b] * settings_.gravity;
       F += f;
-      T += tc_[b] + (x_[b] - gx_[g]).cross(f);
+      T += scratch_.tc[b] + (state_.x[b] - gx_[g]).cross(f);
     }
     if (alpha > 0) {
       F = damp(F, gv_[g], alpha);

@@ -43,7 +43,7 @@ struct WorldSettings {
   // every body anew at every rebuild (the full rebuild, for comparisons).
   double relist_fraction = 0.25;
   // Contact sleep: a listed contact found apart by a gap g is not evaluated again
-  // until its bodies may have moved g towards each other (World::path_).
+  // until its bodies may have moved g towards each other (World::cache_.path).
   // Machine tuning: results do not depend on it (false: every listed contact is
   // evaluated at every step, for comparisons).
   bool contact_sleep = true;

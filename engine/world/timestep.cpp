@@ -23,10 +23,11 @@ double World::contact_omega2(bool single) const {
   const double k = std::max(settings_.kn, settings_.kt);
   double w2max = 0;
   for (int b = 0; b < body_count(); ++b) {
-    if (driven_[b] || group_of_[b] >= 0) continue;  // groups: below
-    const Shape& s = shapes_[shape_[b]];
-    const double density = mass_[b] / s.volume;
-    const double mobility = 1.0 / mass_[b] + shape_rot_mobility_[shape_[b]] / density;
+    if (model_.driven[b] || group_of_[b] >= 0) continue;  // groups: below
+    const Shape& s = model_.shapes[model_.shape[b]];
+    const double density = model_.mass[b] / s.volume;
+    const double mobility =
+        1.0 / model_.mass[b] + model_.shape_rot_mobility[model_.shape[b]] / density;
     const double contacts = single ? 1.0 : std::max<double>(static_cast<double>(s.vertices.size()), 6.0);
     w2max = std::max(w2max, 2.0 * k * contacts * mobility);
   }
@@ -38,7 +39,7 @@ double World::contact_omega2(bool single) const {
     int contacts = 0;
     for (int k = gstart_[g]; k < gstart_[g + 1]; ++k) {
       const int b = gbody_[k];
-      const Shape& s = shapes_[shape_[b]];
+      const Shape& s = model_.shapes[model_.shape[b]];
       contacts += static_cast<int>(s.vertices.size());
       const Mat3 Rrel = grel_q_[b].toRotationMatrix();
       for (const Vec3& v : s.vertices) {
@@ -213,7 +214,7 @@ double block_bound(const SpringSums& s, double m, const Vec3& inertia, const Mat
 }  // namespace
 
 // The same bound, each body's springs summed by the body itself: its pairs in
-// pair order (body_pentries_), in each the vertex contacts then the edge
+// pair order (cache_.body_pentries), in each the vertex contacts then the edge
 // contacts in list order, then its wall contacts. That is the order in which the
 // pair loop of contact_omega2_of adds them to the body, so every sum has the
 // same bits; only the order in which the bodies are visited changes, and the
@@ -234,44 +235,47 @@ double World::contact_omega2_by_body() const {
   cheap.assign(n, -1.0);  // < 0: untouched
   auto tier0 = [&](int b) {
     const SpringSums& q = sums[b];
-    const double m = mass_[b], imin = inertia_[b].minCoeff();
+    const double m = model_.mass[b], imin = model_.inertia[b].minCoeff();
     const double a = q.k0 / m, c = q.j.trace() / imin;
     const double half = 0.5 * (a - c);
     const double main = 0.5 * (a + c) + std::sqrt(half * half + 2 * q.p1.squaredNorm() / (m * imin));
     return std::pow(std::sqrt(main) + std::sqrt(q.e / imin), 2) * (1 + 1e-9);
   };
-  auto bound_with = [&](int b, double (*block)(const SpringSums&, double, const Vec3&, const Mat3&)) {
-    const double main = block(sums[b], mass_[b], inertia_[b], q_[b].toRotationMatrix());
-    return std::pow(std::sqrt(main) + std::sqrt(sums[b].e / inertia_[b].minCoeff()), 2);
+  auto bound_with = [&](int b,
+                        double (*block)(const SpringSums&, double, const Vec3&, const Mat3&)) {
+    const double main =
+        block(sums[b], model_.mass[b], model_.inertia[b], state_.q[b].toRotationMatrix());
+    return std::pow(std::sqrt(main) + std::sqrt(sums[b].e / model_.inertia[b].minCoeff()), 2);
   };
 #pragma omp parallel for schedule(static) if (n >= settings_.parallel_min)
   for (int b = 0; b < n; ++b) {
-    if (driven_[b]) continue;
+    if (model_.driven[b]) continue;
     SpringSums& s = sums[b];
     bool touched = false;
     auto add = [&](double weight, const Vec3& p, double rho) {
-      s.add(weight * k, p - x_[b]);
+      s.add(weight * k, p - state_.x[b]);
       s.e += weight * k * rho * rho;
       touched = true;
     };
-    for (int e = body_pstart_[b]; e < body_pstart_[b + 1]; ++e) {
-      const BodyPair& bp = pairs_[body_pentries_[e] / 2];
+    for (int e = cache_.body_pstart[b]; e < cache_.body_pstart[b + 1]; ++e) {
+      const BodyPair& bp = cache_.pairs[cache_.body_pentries[e] / 2];
       if (!bp.live) continue;
       for (int q = bp.v0; q < bp.v1; ++q) {
-        const VertexContact& c = vcon_[q];
-        if (c.active && (c.i == b || c.j == b)) add(2.0, wv_[c.vertex], radius_[c.i] + radius_[c.j]);
+        const VertexContact& c = cache_.vcon[q];
+        if (c.active && (c.i == b || c.j == b))
+          add(2.0, scratch_.wv[c.vertex], model_.radius[c.i] + model_.radius[c.j]);
       }
       for (int q = bp.e0; q < bp.e1; ++q) {
-        const EdgeContact& c = econ_[q];
+        const EdgeContact& c = cache_.econ[q];
         if (!c.active) continue;
         const int edge = c.i == b ? c.ea : c.eb;
-        add(2.0, wv_[edge_[edge][0]], radius_[c.i] + radius_[c.j]);
-        add(2.0, wv_[edge_[edge][1]], 0.0);
+        add(2.0, scratch_.wv[model_.edge[edge][0]], model_.radius[c.i] + model_.radius[c.j]);
+        add(2.0, scratch_.wv[model_.edge[edge][1]], 0.0);
       }
     }
-    for (int w = body_wstart_[b]; w < body_wstart_[b + 1]; ++w) {
-      const WallContact& c = wall_contacts_[w];
-      if (c.active) add(1.0, wv_[c.vertex], radius_[b]);
+    for (int w = cache_.body_wstart[b]; w < cache_.body_wstart[b + 1]; ++w) {
+      const WallContact& c = cache_.wall_contacts[w];
+      if (c.active) add(1.0, scratch_.wv[c.vertex], model_.radius[b]);
     }
     if (touched) cheap[b] = tier0(b);
   }
@@ -291,12 +295,14 @@ double World::contact_omega2_by_body() const {
 double World::contact_omega2_of(bool active_only) const {
   const int n = body_count();
   const int ng = static_cast<int>(gmass_.size());
-  if (active_only && ng == 0 && static_cast<int>(body_pstart_.size()) == n + 1 &&
-      static_cast<int>(body_wstart_.size()) == n + 1)
+  if (active_only && ng == 0 && static_cast<int>(cache_.body_pstart.size()) == n + 1 &&
+      static_cast<int>(cache_.body_wstart.size()) == n + 1)
     return contact_omega2_by_body();
   // Degrees of freedom: a free body, or a rigid group (index n + g); -1 = driven.
-  auto owner = [&](int b) { return driven_[b] ? -1 : (group_of_[b] >= 0 ? n + group_of_[b] : b); };
-  auto centre = [&](int o) -> const Vec3& { return o < n ? x_[o] : gx_[o - n]; };
+  auto owner = [&](int b) {
+    return model_.driven[b] ? -1 : (group_of_[b] >= 0 ? n + group_of_[b] : b);
+  };
+  auto centre = [&](int o) -> const Vec3& { return o < n ? state_.x[o] : gx_[o - n]; };
   // Scratch reused from call to call (this runs after every step).
   // Scratch reused from call to call (this runs after every step): only the
   // owners touched are reset and visited, and only the pairs with an active
@@ -321,33 +327,33 @@ double World::contact_omega2_of(bool active_only) const {
   };
   auto vertex_contact = [&](const VertexContact& c) {
     if (active_only && !c.active) return;
-    const Vec3& p = wv_[c.vertex];
-    const double rho = radius_[c.i] + radius_[c.j];
+    const Vec3& p = scratch_.wv[c.vertex];
+    const double rho = model_.radius[c.i] + model_.radius[c.j];
     for (int b : {c.i, c.j}) add(b, 2.0, p, rho);
   };
   // An edge contact: both end points of each edge (the spread once per edge).
   auto edge_contact = [&](const EdgeContact& c) {
     if (active_only && !c.active) return;
-    const double rho = radius_[c.i] + radius_[c.j];
+    const double rho = model_.radius[c.i] + model_.radius[c.j];
     for (int e : {c.ea, c.eb}) {
       const int b = e == c.ea ? c.i : c.j;
-      add(b, 2.0, wv_[edge_[e][0]], rho);
-      add(b, 2.0, wv_[edge_[e][1]], 0.0);
+      add(b, 2.0, scratch_.wv[model_.edge[e][0]], rho);
+      add(b, 2.0, scratch_.wv[model_.edge[e][1]], 0.0);
     }
   };
   if (active_only) {
-    for (const BodyPair& bp : pairs_) {
+    for (const BodyPair& bp : cache_.pairs) {
       if (!bp.live) continue;
-      for (int q = bp.v0; q < bp.v1; ++q) vertex_contact(vcon_[q]);
-      for (int q = bp.e0; q < bp.e1; ++q) edge_contact(econ_[q]);
+      for (int q = bp.v0; q < bp.v1; ++q) vertex_contact(cache_.vcon[q]);
+      for (int q = bp.e0; q < bp.e1; ++q) edge_contact(cache_.econ[q]);
     }
   } else {
-    for (const VertexContact& c : vcon_) vertex_contact(c);
-    for (const EdgeContact& c : econ_) edge_contact(c);
+    for (const VertexContact& c : cache_.vcon) vertex_contact(c);
+    for (const EdgeContact& c : cache_.econ) edge_contact(c);
   }
-  for (const WallContact& c : wall_contacts_) {
+  for (const WallContact& c : cache_.wall_contacts) {
     if (active_only && !c.active) continue;
-    add(c.body, 1.0, wv_[c.vertex], radius_[c.body]);
+    add(c.body, 1.0, scratch_.wv[c.vertex], model_.radius[c.body]);
   }
 
   // Largest bound over the owners. The exact eigenproblem is solved only for
@@ -358,7 +364,7 @@ double World::contact_omega2_of(bool active_only) const {
   cheap.resize(touched.size());
   auto props = [&](int o, double* m, Vec3* inertia, Mat3* R) {
     if (o < n) {
-      *m = mass_[o], *inertia = inertia_[o], *R = q_[o].toRotationMatrix();
+      *m = model_.mass[o], *inertia = model_.inertia[o], *R = state_.q[o].toRotationMatrix();
     } else {
       *m = gmass_[o - n], *inertia = ginertia_[o - n], *R = gq_[o - n].toRotationMatrix();
     }
@@ -366,8 +372,8 @@ double World::contact_omega2_of(bool active_only) const {
   // Tier 0, without the body's rotation: lambda_max(C) <= tr(J) / I_min and
   // |B|_F^2 <= 2 |p1|^2 / (m I_min) in the same 2 x 2 bound as block_bound.
   auto tier0 = [&](int o) {
-    const double m = o < n ? mass_[o] : gmass_[o - n];
-    const double imin = (o < n ? inertia_[o] : ginertia_[o - n]).minCoeff();
+    const double m = o < n ? model_.mass[o] : gmass_[o - n];
+    const double imin = (o < n ? model_.inertia[o] : ginertia_[o - n]).minCoeff();
     const SpringSums& q = sums[o];
     const double a = q.k0 / m, c = q.j.trace() / imin;
     const double half = 0.5 * (a - c);
@@ -418,9 +424,11 @@ void World::choose_adaptive_dt() {
   // a small overlap, and a step never carries a body across the list's margin.
   double vmax = 0;
   const int n = body_count();
-  for (int b = 0; b < n; ++b) vmax = std::max(vmax, v_[b].norm() + omega_[b].norm() * bound_[b]);
+  for (int b = 0; b < n; ++b)
+    vmax = std::max(vmax, state_.v[b].norm() + state_.omega[b].norm() * model_.bound[b]);
   for (const Wall& wl : walls_) vmax = std::max(vmax, wl.velocity.norm());
-  adaptive_.dt_motion = vmax > 0 && skin_ > 0 ? f * skin_ / vmax : std::numeric_limits<double>::infinity();
+  adaptive_.dt_motion = vmax > 0 && cache_.skin > 0 ? f * cache_.skin / vmax
+                                                    : std::numeric_limits<double>::infinity();
   double dt = std::min(adaptive_.dt_stability, adaptive_.dt_motion);
   dt = std::min(dt, 1.05 * settings_.dt);  // grow slowly (from the fixed bound at the start)
   if (!std::isfinite(dt)) return;  // nothing moves and nothing touches: keep dt

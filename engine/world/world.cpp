@@ -79,48 +79,48 @@ int World::add_shape(Shape shape) {
       lever(dir.unitOrthogonal() * (len + shape.radius));
     }
   }
-  shape_capsule_.push_back(core_capsule(shape));
-  shapes_.push_back(std::move(shape));
-  shape_rot_mobility_.push_back(worst);
-  return static_cast<int>(shapes_.size()) - 1;
+  model_.shape_capsule.push_back(core_capsule(shape));
+  model_.shapes.push_back(std::move(shape));
+  model_.shape_rot_mobility.push_back(worst);
+  return static_cast<int>(model_.shapes.size()) - 1;
 }
 
 int World::add_body(int s, double density, const Vec3& position, const Quat& orientation,
                     const Vec3& velocity, const Vec3& angular_velocity, bool driven) {
   if (s < 0 || s >= shape_count()) throw std::out_of_range("unknown shape index");
   if (!(density > 0)) throw std::invalid_argument("density must be > 0");
-  const Shape& sh = shapes_[s];
+  const Shape& sh = model_.shapes[s];
   const int b = body_count();
-  shape_.push_back(s);
+  model_.shape.push_back(s);
   const double m = density * sh.volume;
-  mass_.push_back(m);
-  inv_mass_.push_back(driven ? 0.0 : 1.0 / m);
+  model_.mass.push_back(m);
+  model_.inv_mass.push_back(driven ? 0.0 : 1.0 / m);
   const Vec3 inertia = density * sh.principal_inertia;
-  inertia_.push_back(inertia);
-  inv_inertia_.push_back(driven ? Vec3::Zero() : Vec3(inertia.cwiseInverse()));
-  driven_.push_back(driven ? 1 : 0);
-  radius_.push_back(sh.radius);
-  bound_.push_back(sh.bounding_radius);
+  model_.inertia.push_back(inertia);
+  model_.inv_inertia.push_back(driven ? Vec3::Zero() : Vec3(inertia.cwiseInverse()));
+  model_.driven.push_back(driven ? 1 : 0);
+  model_.radius.push_back(sh.radius);
+  model_.bound.push_back(sh.bounding_radius);
 
-  voff_.push_back(static_cast<int>(wv_.size()));
-  eoff_.push_back(static_cast<int>(edge_.size()));
-  foff_.push_back(static_cast<int>(fstart_.size()));
-  const int v0 = voff_.back();
+  model_.voff.push_back(static_cast<int>(scratch_.wv.size()));
+  model_.eoff.push_back(static_cast<int>(model_.edge.size()));
+  model_.foff.push_back(static_cast<int>(model_.fstart.size()));
+  const int v0 = model_.voff.back();
   for (size_t k = 0; k < sh.vertices.size(); ++k) {
-    wv_.push_back(Vec3::Zero());
-    vbody_.push_back(b);
+    scratch_.wv.push_back(Vec3::Zero());
+    model_.vbody.push_back(b);
     // Neighbours of the vertex along the core's edges (global indices).
     for (const auto& e : sh.edges) {
-      if (e[0] == static_cast<int>(k)) vnbr_.push_back(v0 + e[1]);
-      if (e[1] == static_cast<int>(k)) vnbr_.push_back(v0 + e[0]);
+      if (e[0] == static_cast<int>(k)) model_.vnbr.push_back(v0 + e[1]);
+      if (e[1] == static_cast<int>(k)) model_.vnbr.push_back(v0 + e[0]);
     }
-    vnbr_start_.push_back(static_cast<int>(vnbr_.size()));
+    model_.vnbr_start.push_back(static_cast<int>(model_.vnbr.size()));
   }
-  const int f0 = static_cast<int>(fstart_.size());
+  const int f0 = static_cast<int>(model_.fstart.size());
   for (const auto& e : sh.edges) {
-    edge_.push_back({v0 + e[0], v0 + e[1]});
-    ew_.push_back({Vec3::Zero(), Vec3::Zero()});
-    ewl2_.push_back((sh.vertices[e[1]] - sh.vertices[e[0]]).squaredNorm());
+    model_.edge.push_back({v0 + e[0], v0 + e[1]});
+    scratch_.ew.push_back({Vec3::Zero(), Vec3::Zero()});
+    model_.ewl2.push_back((sh.vertices[e[1]] - sh.vertices[e[0]]).squaredNorm());
     // The two faces that hold this edge (one in each direction on a closed core).
     std::array<int, 2> ef{-1, -1};
     int found = 0;
@@ -134,36 +134,36 @@ int World::add_body(int s, double density, const Vec3& position, const Quat& ori
         }
       }
     }
-    eface_.push_back(ef);
+    model_.eface.push_back(ef);
   }
   for (const auto& f : sh.faces) {
-    fstart_.push_back(static_cast<int>(fidx_.size()));
-    fcount_.push_back(static_cast<int>(f.size()));
-    for (int k : f) fidx_.push_back(v0 + k);
-    fw_.push_back({Vec3::Zero(), 0.0});
+    model_.fstart.push_back(static_cast<int>(model_.fidx.size()));
+    model_.fcount.push_back(static_cast<int>(f.size()));
+    for (int k : f) model_.fidx.push_back(v0 + k);
+    scratch_.fw.push_back({Vec3::Zero(), 0.0});
   }
 
-  x_.push_back(position);
+  state_.x.push_back(position);
   const Quat qb = (orientation * sh.local_to_body.conjugate()).normalized();
-  q_.push_back(qb);
-  v_.push_back(velocity);
+  state_.q.push_back(qb);
+  state_.v.push_back(velocity);
   // L = R I R^T omega (world frame).
   const Mat3 R = qb.toRotationMatrix();
-  L_.push_back(R * inertia.asDiagonal() * (R.transpose() * angular_velocity));
-  omega_.push_back(angular_velocity);
-  force_.push_back(Vec3::Zero());
-  torque_.push_back(Vec3::Zero());
-  fc_.push_back(Vec3::Zero());
-  tc_.push_back(Vec3::Zero());
-  cluster_.push_back(-1);  // no cluster until set_cluster
-  member_.push_back(-1);
+  state_.L.push_back(R * inertia.asDiagonal() * (R.transpose() * angular_velocity));
+  state_.omega.push_back(angular_velocity);
+  scratch_.force.push_back(Vec3::Zero());
+  scratch_.torque.push_back(Vec3::Zero());
+  scratch_.fc.push_back(Vec3::Zero());
+  scratch_.tc.push_back(Vec3::Zero());
+  model_.cluster.push_back(-1);  // no cluster until set_cluster
+  model_.member.push_back(-1);
   group_of_.push_back(-1);
   grel_x_.push_back(Vec3::Zero());
   grel_q_.push_back(Quat::Identity());
   // Adding a body invalidates the neighbour list, the bond index and the forces.
-  x_ref_.clear();
-  bonds_indexed_ = false;
-  forces_ready_ = false;
+  cache_.x_ref.clear();
+  bond_set_.indexed = false;
+  scratch_.forces_ready = false;
   return b;
 }
 
@@ -172,43 +172,45 @@ int World::add_wall(const Wall& wall) {
   Wall& w = walls_.back();
   w.normal.normalize();
   w.axis.normalize();
-  x_ref_.clear();
-  forces_ready_ = false;
+  cache_.x_ref.clear();
+  scratch_.forces_ready = false;
   return static_cast<int>(walls_.size()) - 1;
 }
 
 Vec3 World::angular_momentum(int b) const {
-  if (driven_[b]) {
-    const Mat3 R = q_[b].toRotationMatrix();
-    return R * inertia_[b].asDiagonal() * (R.transpose() * omega_[b]);
+  if (model_.driven[b]) {
+    const Mat3 R = state_.q[b].toRotationMatrix();
+    return R * model_.inertia[b].asDiagonal() * (R.transpose() * state_.omega[b]);
   }
-  return L_[b];
+  return state_.L[b];
 }
 
-Quat World::orientation(int b) const { return q_[b] * shapes_[shape_[b]].local_to_body; }
+Quat World::orientation(int b) const {
+  return state_.q[b] * model_.shapes[model_.shape[b]].local_to_body;
+}
 
 void World::refresh_omega(int b) {
-  if (driven_[b]) return;  // imposed
-  refresh_omega(b, q_[b].toRotationMatrix());
+  if (model_.driven[b]) return;  // imposed
+  refresh_omega(b, state_.q[b].toRotationMatrix());
 }
 
 void World::refresh_omega(int b, const Mat3& R) {
-  if (driven_[b]) return;  // imposed
-  omega_[b] = R * inv_inertia_[b].asDiagonal() * (R.transpose() * L_[b]);
+  if (model_.driven[b]) return;  // imposed
+  state_.omega[b] = R * model_.inv_inertia[b].asDiagonal() * (R.transpose() * state_.L[b]);
 }
 
 double World::kinetic_energy() const {
   double e = 0;
   for (int b = 0; b < body_count(); ++b) {
     const Vec3 Lb = angular_momentum(b);
-    e += 0.5 * mass_[b] * v_[b].squaredNorm() + 0.5 * omega_[b].dot(Lb);
+    e += 0.5 * model_.mass[b] * state_.v[b].squaredNorm() + 0.5 * state_.omega[b].dot(Lb);
   }
   return e;
 }
 
 double World::potential_energy() const {
   double e = 0;
-  for (int b = 0; b < body_count(); ++b) e -= mass_[b] * settings_.gravity.dot(x_[b]);
+  for (int b = 0; b < body_count(); ++b) e -= model_.mass[b] * settings_.gravity.dot(state_.x[b]);
   return e;
 }
 
@@ -221,23 +223,25 @@ double World::elastic_energy() const {
     e += 0.5 * ft.squaredNorm() / settings_.kt;
   };
   const CoreFeatures core = core_features();
-  for (const VertexContact& c : vcon_) {
+  for (const VertexContact& c : cache_.vcon) {
     if (!c.active) continue;
-    if (CorePoint cp; core_point(c, core, &cp)) spring(radius_[c.i] + radius_[c.j], cp.dist2, c.ft);
+    if (CorePoint cp; core_point(c, core, &cp))
+      spring(model_.radius[c.i] + model_.radius[c.j], cp.dist2, c.ft);
   }
-  for (const EdgeContact& c : econ_) {
+  for (const EdgeContact& c : cache_.econ) {
     if (!c.active) continue;
     Vec3 pa, pb;
     double d2;
-    if (edge_closest(c, &pa, &pb, &d2)) spring(radius_[c.i] + radius_[c.j], d2, c.ft);
+    if (edge_closest(c, &pa, &pb, &d2)) spring(model_.radius[c.i] + model_.radius[c.j], d2, c.ft);
   }
-  for (const Bond& bd : bonds_) {  // Eq. 2.1 springs of the intact bonds
-    const BondInterface& f = ifaces_[bd.iface];
+  for (const Bond& bd : bond_set_.bonds) {  // Eq. 2.1 springs of the intact bonds
+    const BondInterface& f = bond_set_.ifaces[bd.iface];
     if (!f.intact) continue;
-    const double delta = radius_[f.a] + radius_[f.b] - (wv_[bd.vb] - wv_[bd.va]).norm();
+    const double delta =
+        model_.radius[f.a] + model_.radius[f.b] - (scratch_.wv[bd.vb] - scratch_.wv[bd.va]).norm();
     e += 0.5 * settings_.kI * delta * delta + 0.5 * bd.fII.squaredNorm() / settings_.kII;
   }
-  for (const WallContact& c : wall_contacts_) {
+  for (const WallContact& c : cache_.wall_contacts) {
     if (!c.active) continue;
     Vec3 nrm;
     const double ov = wall_overlap(c, &nrm);
@@ -250,18 +254,19 @@ double World::elastic_energy() const {
 double World::max_overlap() const {
   double worst = 0;
   const CoreFeatures core = core_features();
-  for (const VertexContact& c : vcon_) {
+  for (const VertexContact& c : cache_.vcon) {
     if (!c.active) continue;
     if (CorePoint cp; core_point(c, core, &cp))
-      worst = std::max(worst, radius_[c.i] + radius_[c.j] - std::sqrt(cp.dist2));
+      worst = std::max(worst, model_.radius[c.i] + model_.radius[c.j] - std::sqrt(cp.dist2));
   }
-  for (const EdgeContact& c : econ_) {
+  for (const EdgeContact& c : cache_.econ) {
     if (!c.active) continue;
     Vec3 pa, pb;
     double d2;
-    if (edge_closest(c, &pa, &pb, &d2)) worst = std::max(worst, radius_[c.i] + radius_[c.j] - std::sqrt(d2));
+    if (edge_closest(c, &pa, &pb, &d2))
+      worst = std::max(worst, model_.radius[c.i] + model_.radius[c.j] - std::sqrt(d2));
   }
-  for (const WallContact& c : wall_contacts_) {
+  for (const WallContact& c : cache_.wall_contacts) {
     if (!c.active) continue;
     Vec3 nrm;
     worst = std::max(worst, wall_overlap(c, &nrm));
@@ -281,13 +286,13 @@ std::uint64_t World::state_hash() const {
     }
   };
   for (int b = 0; b < body_count(); ++b) {
-    for (int k = 0; k < 3; ++k) mix(x_[b][k]);
-    for (int k = 0; k < 3; ++k) mix(v_[b][k]);
-    for (int k = 0; k < 3; ++k) mix(L_[b][k]);
-    mix(q_[b].w());
-    mix(q_[b].x());
-    mix(q_[b].y());
-    mix(q_[b].z());
+    for (int k = 0; k < 3; ++k) mix(state_.x[b][k]);
+    for (int k = 0; k < 3; ++k) mix(state_.v[b][k]);
+    for (int k = 0; k < 3; ++k) mix(state_.L[b][k]);
+    mix(state_.q[b].w());
+    mix(state_.q[b].x());
+    mix(state_.q[b].y());
+    mix(state_.q[b].z());
   }
   return h;
 }
@@ -302,18 +307,18 @@ std::uint64_t World::state_hash() const {
 //   4. kick(dt/2)
 // ---------------------------------------------------------------------------
 void World::prepare() {
-  if (forces_ready_) return;
-  if (!bonds_indexed_) index_bonds();
+  if (scratch_.forces_ready) return;
+  if (!bond_set_.indexed) index_bonds();
   spring_dt_ = 0;  // nothing has moved since the springs were last advanced
   update_features();
-  if (x_ref_.empty() || relist_ || neighbor_list_stale()) rebuild_neighbor_list();
+  if (cache_.x_ref.empty() || cache_.relist || neighbor_list_stale()) rebuild_neighbor_list();
   compute_contact_forces();
   compute_wall_forces();
   compute_bond_forces();
   sum_body_forces();
   if (!gmass_.empty()) sum_group_forces();
   apply_bond_breaks();
-  forces_ready_ = true;
+  scratch_.forces_ready = true;
   choose_adaptive_dt();  // when on: the first step's dt, from the contacts of the start
 }
 
@@ -330,9 +335,9 @@ void World::step() {
     tp = now;
   };
   const int n = body_count();
-  const bool listed = !x_ref_.empty();
-  if (motion_.size() != static_cast<size_t>(n)) motion_.assign(n, 0.0);
-  if (drift_R_.size() != static_cast<size_t>(n)) drift_R_.resize(n);
+  const bool listed = !cache_.x_ref.empty();
+  if (cache_.motion.size() != static_cast<size_t>(n)) cache_.motion.assign(n, 0.0);
+  if (scratch_.drift_R.size() != static_cast<size_t>(n)) scratch_.drift_R.resize(n);
   // Stages 1-2 fused into one pass over the bodies (one parallel region):
   // half kick, drift, world features, motion since the last list rebuild.
   const bool grouped = !gmass_.empty();
@@ -340,30 +345,30 @@ void World::step() {
 #pragma omp parallel for schedule(static) if (n >= settings_.parallel_min)
   for (int b = 0; b < n; ++b) {
     if (grouped && group_of_[b] >= 0) continue;  // moved with its group below
-    if (!driven_[b]) {
-      v_[b] += (0.5 * dt * inv_mass_[b]) * force_[b];
-      L_[b] += (0.5 * dt) * torque_[b];
+    if (!model_.driven[b]) {
+      state_.v[b] += (0.5 * dt * model_.inv_mass[b]) * scratch_.force[b];
+      state_.L[b] += (0.5 * dt) * scratch_.torque[b];
     }
-    const Vec3 x0 = x_[b];
-    const Quat q0 = q_[b];
-    x_[b] += dt * v_[b];
-    if (driven_[b]) {
-      q_[b] = rotate_world(q_[b], omega_[b], dt);
+    const Vec3 x0 = state_.x[b];
+    const Quat q0 = state_.q[b];
+    state_.x[b] += dt * state_.v[b];
+    if (model_.driven[b]) {
+      state_.q[b] = rotate_world(state_.q[b], state_.omega[b], dt);
     } else {
-      q_[b] = free_rotation(q_[b], L_[b], inertia_[b], dt);
+      state_.q[b] = free_rotation(state_.q[b], state_.L[b], model_.inertia[b], dt);
     }
     // One rotation matrix per body for omega, the features and the second kick.
-    const Mat3& R = drift_R_[b] = q_[b].toRotationMatrix();
+    const Mat3& R = scratch_.drift_R[b] = state_.q[b].toRotationMatrix();
     refresh_omega(b, R);  // driven: imposed, left as it is
-    path_[b] += step_motion(b, x0, q0);
+    cache_.path[b] += step_motion(b, x0, q0);
     update_body_features(b, R);
-    if (listed) motion_[b] = motion_bound(b);
+    if (listed) cache_.motion[b] = motion_bound(b);
   }
   if (grouped) drift_groups(dt, listed);
   for (Wall& w : walls_) w.point += dt * w.velocity;
   lap(&StepProfile::drift);
   // Stage 3: contacts and forces at the new positions, half-step velocities.
-  if (!listed || relist_ || neighbor_list_stale()) rebuild_neighbor_list();
+  if (!listed || cache_.relist || neighbor_list_stale()) rebuild_neighbor_list();
   lap(&StepProfile::neighbor);
   spring_dt_ = dt;  // the springs advance by the drift just made
   compute_contact_forces();
@@ -381,21 +386,21 @@ void World::step() {
   int first = std::numeric_limits<int>::max();
 #pragma omp parallel for schedule(static) reduction(+ : bad) reduction(min : first) if (n >= settings_.parallel_min)
   for (int b = 0; b < n; ++b) {
-    if (!driven_[b] && !(grouped && group_of_[b] >= 0)) {
-      v_[b] += (0.5 * dt * inv_mass_[b]) * force_[b];
-      L_[b] += (0.5 * dt) * torque_[b];
-      refresh_omega(b, drift_R_[b]);
+    if (!model_.driven[b] && !(grouped && group_of_[b] >= 0)) {
+      state_.v[b] += (0.5 * dt * model_.inv_mass[b]) * scratch_.force[b];
+      state_.L[b] += (0.5 * dt) * scratch_.torque[b];
+      refresh_omega(b, scratch_.drift_R[b]);
     }
-    const bool ok = x_[b].allFinite() && v_[b].allFinite() && L_[b].allFinite() &&
-                    q_[b].coeffs().allFinite();
+    const bool ok = state_.x[b].allFinite() && state_.v[b].allFinite() && state_.L[b].allFinite() &&
+                    state_.q[b].coeffs().allFinite();
     if (!ok) {
       ++bad;
       first = std::min(first, b);
     }
   }
   lap(&StepProfile::kick);
-  ++step_;
-  time_ += dt;
+  ++state_.step;
+  state_.time += dt;
   // Interfaces whose yield function reached 0 under this step's forces break
   // now: the forces of the step were computed with every bond in place.
   apply_bond_breaks();
@@ -410,27 +415,30 @@ void World::step() {
   }
 }
 
-void World::update_body_features(int b) { update_body_features(b, q_[b].toRotationMatrix()); }
+void World::update_body_features(int b) { update_body_features(b, state_.q[b].toRotationMatrix()); }
 
 void World::update_body_features(int b, const Mat3& R) {
-  const Shape& sh = shapes_[shape_[b]];
-  const int v0 = voff_[b];
-  for (size_t k = 0; k < sh.vertices.size(); ++k) wv_[v0 + k] = x_[b] + R * sh.vertices[k];
-  const int e0 = eoff_[b];
+  const Shape& sh = model_.shapes[model_.shape[b]];
+  const int v0 = model_.voff[b];
+  for (size_t k = 0; k < sh.vertices.size(); ++k)
+    scratch_.wv[v0 + k] = state_.x[b] + R * sh.vertices[k];
+  const int e0 = model_.eoff[b];
   for (size_t k = 0; k < sh.edges.size(); ++k)
-    ew_[e0 + k] = {wv_[edge_[e0 + k][0]], wv_[edge_[e0 + k][1]] - wv_[edge_[e0 + k][0]]};
-  const int f0 = foff_[b];
+    scratch_.ew[e0 + k] = {
+        scratch_.wv[model_.edge[e0 + k][0]],
+        scratch_.wv[model_.edge[e0 + k][1]] - scratch_.wv[model_.edge[e0 + k][0]]};
+  const int f0 = model_.foff[b];
   for (size_t k = 0; k < sh.face_normals.size(); ++k) {
-    fw_[f0 + k].n = R * sh.face_normals[k];
-    fw_[f0 + k].d = fw_[f0 + k].n.dot(wv_[v0 + sh.faces[k][0]]);
+    scratch_.fw[f0 + k].n = R * sh.face_normals[k];
+    scratch_.fw[f0 + k].d = scratch_.fw[f0 + k].n.dot(scratch_.wv[v0 + sh.faces[k][0]]);
   }
 }
 
 void World::reset_sleep() {
-  path_.assign(x_.size(), 0.0);
-  vwake_.assign(vcon_.size(), 0.0);
-  ewake_.assign(econ_.size(), 0.0);
-  pwake_.assign(pairs_.size(), 0.0);
+  cache_.path.assign(state_.x.size(), 0.0);
+  cache_.vwake.assign(cache_.vcon.size(), 0.0);
+  cache_.ewake.assign(cache_.econ.size(), 0.0);
+  cache_.pwake.assign(cache_.pairs.size(), 0.0);
 }
 
 void World::update_features() {
@@ -443,8 +451,8 @@ void World::note_problem(std::int64_t* counter, std::int64_t n, const std::strin
   if (n <= 0) return;
   *counter += n;
   if (diag_.first_step < 0) {
-    diag_.first_step = step_;
-    diag_.first_time = time_;
+    diag_.first_step = state_.step;
+    diag_.first_time = state_.time;
     diag_.first_what = what;
   }
 }

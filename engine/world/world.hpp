@@ -15,69 +15,13 @@
 #include "collision/contact_kernels.hpp"
 #include "core/types.hpp"
 #include "geometry/shape.hpp"
+#include "world/bond_set.hpp"
+#include "world/contact_cache.hpp"
+#include "world/model.hpp"
 #include "world/settings.hpp"
+#include "world/state.hpp"
 
 namespace tube {
-
-// Contacts between two bodies come in two families (the sub-element model of
-// Rockable, with a closest-feature rule that counts each vertex sphere once):
-//
-//  - VertexContact: a vertex sphere of body i against the core of body j. Its
-//    contact point is the point of j's core closest to the vertex, searched among
-//    the candidate faces, edges (and, for a body without edges, vertices) of j
-//    that were near it at the last neighbour-list rebuild. For a convex core this
-//    closest point is unique, so a vertex has at most one contact per neighbour
-//    body, whichever feature (face, edge or vertex of j) carries it; the
-//    tangential history follows the vertex, not the feature. When the closest
-//    feature is a vertex of j, the pair of vertex spheres is counted once, from
-//    the body of lower index.
-//  - EdgeContact: two edges whose closest points are strictly inside both, with
-//    the connecting direction in the normal cone of each edge (the edges are
-//    each other's closest features), and not parallel (parallel edges are
-//    carried by the vertex contacts at the ends of their overlap).
-//
-struct VertexContact {
-  std::int32_t vertex;    // global vertex index (owned by body i)
-  std::int32_t i, j;
-  std::int32_t cand;      // first candidate feature in World::cand_
-  std::uint16_t nface, nedge, nvert;  // candidate faces, then edges, then vertices
-  std::uint8_t active;    // 1 when the vertex sphere overlaps j's rounded core
-  FeatureKind kind;       // closest feature of j at the last evaluation
-  // Candidate face that held the vertex last: a search hint of
-  // vertex_core_point (the result does not depend on it), kept by the force loop.
-  std::uint16_t last_face;
-  Vec3 ft;                // tangential spring force on body j, world frame (N)
-};
-
-struct EdgeContact {
-  std::int32_t ea, eb;    // global edges of body i and body j
-  std::int32_t i, j;
-  std::uint8_t active;
-  Vec3 ft;                // tangential spring force on body j, world frame (N)
-};
-
-// The contacts of one body pair (a < b), contiguous in the lists.
-// A capsule holding a body's core, for the neighbour list's culling (tighter
-// than the bounding sphere for elongated bodies such as shell sectors). Body
-// frame: the segment from centre - half to centre + half, and the largest
-// distance of a core vertex from it (m; the rounding radius not included). A
-// one-vertex core (a sphere) has half = 0.
-struct CoreCapsule {
-  Vec3 centre = Vec3::Zero();
-  Vec3 half = Vec3::Zero();
-  double core_radius = 0;
-};
-
-struct BodyPair {
-  std::int32_t a, b;
-  std::int32_t v0, v1;    // range of vertex contacts
-  std::int32_t e0, e1;    // range of edge contacts
-  // A face of one body with every vertex sphere of the other at least r_a + r_b
-  // above its plane separates the pair: while it still does, the pair's
-  // contacts need no evaluation (temporal coherence). -1 = none known.
-  std::int32_t sep_face = -1;
-  std::uint8_t live = 1;  // some contact of the pair may hold state (active/ft)
-};
 
 // Counts of listed and active contacts by closest-feature kind.
 struct ContactCounts {
@@ -85,7 +29,6 @@ struct ContactCounts {
   std::int64_t active_vv = 0, active_ve = 0, active_vf = 0, active_ee = 0, active_wall = 0;
 };
 
-// One listed vertex-wall pair.
 // One active contact at the current state, for observers of what carries a
 // load (ContactSample::Kind: the closest features; wall contacts apart).
 struct ContactSample {
@@ -96,14 +39,6 @@ struct ContactSample {
   double rounding;         // the smaller rounding radius of the two (m); r of the body against a wall
   double normal_force;     // elastic normal force k_n overlap (N; the dashpot left out)
   double tangential_force; // |tangential spring| (N)
-};
-
-struct WallContact {
-  std::int32_t body;
-  std::int32_t vertex;   // global vertex index
-  std::int32_t wall;
-  std::uint8_t active;
-  Vec3 ft;               // tangential spring force on the body, world frame (N)
 };
 
 struct Wall {
@@ -165,39 +100,6 @@ struct AdaptiveStep {
   double omega_new = 0;       // bound of one more contact, always counted (rad/s)
   double dt_stability = 0;    // fraction x 2 / sqrt(omega_bonds^2 + omega_contacts^2) (s)
   double dt_motion = 0;       // fraction x skin / fastest point speed (s)
-};
-
-// Bonds (paper section 2.1, Fig. 2b, Eqs. 2.1-2.2; DESIGN.md section 2). Two
-// bodies of a cluster are glued at the vertex pairs whose spheres touch; the
-// bonds of one body pair form its interface, which breaks as a whole. A bond is
-// a spring between the two vertex centres: mode I along their line (opening),
-// mode II an incremental spring in the plane normal to it (sliding), both
-// elastic until the yield function phi (Eq. 2.2) reaches 0. While an interface
-// is intact its two bodies are not searched for frictional contacts (the bonds
-// carry all of their interaction); once broken they are an ordinary pair.
-struct Bond {
-  std::int32_t va, vb;     // global vertex indices: of the interface's body a, of body b
-  std::int32_t iface;      // its interface
-  Vec3 fII = Vec3::Zero(); // mode-II spring: tangential force on body b, world frame (N)
-  double fI = 0;           // mode-I force at the last evaluation, > 0 in compression (N)
-  double phi = -1;         // yield function, Eq. 2.2, at the last evaluation (-)
-};
-
-struct BondInterface {
-  std::int32_t a, b;          // bodies, a < b
-  std::int32_t bond0, bond1;  // its bonds: [bond0, bond1) in World::bonds()
-  double fI_star, fII_star;   // yield forces f_I*, f_II* of each of its bonds (N)
-  std::uint8_t intact = 1;
-};
-
-// One interface failure: all its bonds broke at the end of step `step`.
-struct InterfaceBreak {
-  std::int64_t step;  // the step whose forces made phi >= 0 (World::step_count() after it)
-  double time;        // s
-  std::int32_t iface;
-  std::int32_t bond;  // the bond with the largest phi
-  double fI_ratio;    // f_I / f_I* of that bond (> 0 compression, -1 = pure tensile failure)
-  double fII_ratio;   // |f_II| / f_II* of that bond
 };
 
 // Stability estimate (s) and its two parts: omega_max^2 <= omega_bonds^2 +
@@ -268,27 +170,27 @@ class World {
   }
 
   // --- state (world frame, SI) -------------------------------------------------
-  std::int64_t step_count() const { return step_; }
-  double time() const { return time_; }
-  int body_count() const { return static_cast<int>(x_.size()); }
-  const Vec3& position(int b) const { return x_[b]; }
-  const Vec3& velocity(int b) const { return v_[b]; }
-  Vec3 angular_velocity(int b) const { return omega_[b]; }
+  std::int64_t step_count() const { return state_.step; }
+  double time() const { return state_.time; }
+  int body_count() const { return static_cast<int>(state_.x.size()); }
+  const Vec3& position(int b) const { return state_.x[b]; }
+  const Vec3& velocity(int b) const { return state_.v[b]; }
+  Vec3 angular_velocity(int b) const { return state_.omega[b]; }
   Vec3 angular_momentum(int b) const;
   Quat orientation(int b) const;  // of the body's local (user) frame
-  const Quat& body_orientation(int b) const { return q_[b]; }  // principal frame
-  double mass(int b) const { return mass_[b]; }
-  double volume(int b) const { return shapes_[shape_[b]].volume; }
-  Vec3 principal_inertia(int b) const { return inertia_[b]; }
-  int body_shape(int b) const { return shape_[b]; }
-  int first_vertex(int b) const { return voff_[b]; }  // global index of b's vertex 0
-  bool driven(int b) const { return driven_[b]; }
-  const Shape& shape(int s) const { return shapes_[s]; }
-  int shape_count() const { return static_cast<int>(shapes_.size()); }
+  const Quat& body_orientation(int b) const { return state_.q[b]; }  // principal frame
+  double mass(int b) const { return model_.mass[b]; }
+  double volume(int b) const { return model_.shapes[model_.shape[b]].volume; }
+  Vec3 principal_inertia(int b) const { return model_.inertia[b]; }
+  int body_shape(int b) const { return model_.shape[b]; }
+  int first_vertex(int b) const { return model_.voff[b]; }  // global index of b's vertex 0
+  bool driven(int b) const { return model_.driven[b]; }
+  const Shape& shape(int s) const { return model_.shapes[s]; }
+  int shape_count() const { return static_cast<int>(model_.shapes.size()); }
   // Total contact + wall force and torque on a body at the last step (N, N m),
   // without gravity: the reaction of a driven body.
-  const Vec3& contact_force(int b) const { return fc_[b]; }
-  const Vec3& contact_torque(int b) const { return tc_[b]; }
+  const Vec3& contact_force(int b) const { return scratch_.fc[b]; }
+  const Vec3& contact_torque(int b) const { return scratch_.tc[b]; }
   const std::vector<Wall>& walls() const { return walls_; }
   Wall& wall(int w) { return walls_[w]; }
 
@@ -302,14 +204,14 @@ class World {
   const StepProfile& profile() const { return profile_; }
   const AdaptiveStep& adaptive_step() const { return adaptive_; }
   const Diagnostics& diagnostics() const { return diag_; }
-  const std::vector<VertexContact>& vertex_contacts() const { return vcon_; }
-  const std::vector<EdgeContact>& edge_contacts() const { return econ_; }
+  const std::vector<VertexContact>& vertex_contacts() const { return cache_.vcon; }
+  const std::vector<EdgeContact>& edge_contacts() const { return cache_.econ; }
   ContactCounts contact_counts() const;
   // Every active contact's kind, overlap and elastic force, from the contact
   // state of the last force evaluation (world/contact_samples.cpp).
   std::vector<ContactSample> contact_samples() const;
-  const std::vector<BodyPair>& body_pairs() const { return pairs_; }
-  const std::vector<WallContact>& wall_contacts() const { return wall_contacts_; }
+  const std::vector<BodyPair>& body_pairs() const { return cache_.pairs; }
+  const std::vector<WallContact>& wall_contacts() const { return cache_.wall_contacts; }
   const WorldSettings& settings() const { return settings_; }
   WorldSettings& settings() { return settings_; }
 
@@ -341,18 +243,20 @@ class World {
   std::vector<Overlap> initial_overlaps(double rel_tol);
 
   // Set a body's translational velocity (e.g. to impose a plate speed).
-  void set_velocity(int b, const Vec3& v) { v_[b] = v; }
+  void set_velocity(int b, const Vec3& v) { state_.v[b] = v; }
 
   // --- bonds ---------------------------------------------------------------------
-  const std::vector<Bond>& bonds() const { return bonds_; }
-  const std::vector<BondInterface>& interfaces() const { return ifaces_; }
+  const std::vector<Bond>& bonds() const { return bond_set_.bonds; }
+  const std::vector<BondInterface>& interfaces() const { return bond_set_.ifaces; }
   // Every interface failure so far, in time order (ties by interface index).
-  const std::vector<InterfaceBreak>& breaks() const { return breaks_; }
-  std::int64_t broken_bonds() const { return broken_bonds_; }
-  std::int64_t broken_interfaces() const { return static_cast<std::int64_t>(breaks_.size()); }
-  int cluster(int b) const { return cluster_[b]; }
-  int cluster_member(int b) const { return member_[b]; }
-  int cluster_count() const { return nclusters_; }
+  const std::vector<InterfaceBreak>& breaks() const { return bond_set_.breaks; }
+  std::int64_t broken_bonds() const { return bond_set_.broken_bonds; }
+  std::int64_t broken_interfaces() const {
+    return static_cast<std::int64_t>(bond_set_.breaks.size());
+  }
+  int cluster(int b) const { return model_.cluster[b]; }
+  int cluster_member(int b) const { return model_.member[b]; }
+  int cluster_count() const { return model_.nclusters; }
   // Clusters with at least one broken interface.
   int broken_clusters() const;
   // Fragments: connected components of the bodies linked by intact interfaces;
@@ -360,13 +264,13 @@ class World {
   std::vector<int> fragment_of() const;
   int fragment_count() const;
   // Neighbour-list skin in use (m); 0 before the first rebuild.
-  double skin() const { return skin_; }
+  double skin() const { return cache_.skin; }
   // A new skin (m, > 0) from the next step on (the list is rebuilt with it).
   void set_neighbor_skin(double skin) {
     settings_.neighbor_skin = skin;
-    skin_ = skin;
-    x_ref_.clear();
-    forces_ready_ = false;
+    cache_.skin = skin;
+    cache_.x_ref.clear();
+    scratch_.forces_ready = false;
   }
 
  private:
@@ -375,11 +279,11 @@ class World {
   // The rebuild, a pipeline of the stages below (world/neighbor_list.cpp).
   void rebuild_neighbor_list();
   // Data handed between the stages (world/listing.hpp).
-  struct Relisting;  // which bodies are listed anew, and the others' motions
-  struct Capsules;   // every body's core capsule in the world frame
-  struct Listing;    // body pairs and their contacts, in pair order
-  double list_skin();                            // skin_, chosen at the first rebuild
-  Relisting select_relisted(double skin);        // consumes relist_bodies_
+  struct Relisting;                        // which bodies are listed anew, and the others' motions
+  struct Capsules;                         // every body's core capsule in the world frame
+  struct Listing;                          // body pairs and their contacts, in pair order
+  double list_skin();                      // cache_.skin, chosen at the first rebuild
+  Relisting select_relisted(double skin);  // consumes cache_.relist_bodies
   Capsules world_capsules() const;
   // Body pairs with a body listed anew, from the pair cache (rebuilt when stale).
   std::vector<std::array<int, 2>> broad_phase(const Relisting& relisted, const Capsules& caps,
@@ -398,8 +302,9 @@ class World {
   // The new lists in place, with zeroed per-contact results.
   void install_listing(Listing&& list, std::vector<WallContact>&& walls, bool sleep_ok);
   void index_pair_lists();                       // body -> pairs, body -> wall contacts (CSR)
-  void commit_references(Relisting&& relisted);  // x_ref_, q_ref_, motion_, wall_ref_, stats_
-  // The body-pair cache from a grid search (see pair_cache_).
+  // The references of the bodies listed anew, cache_.motion, cache_.wall_ref, stats_.
+  void commit_references(Relisting&& relisted);
+  // The body-pair cache from a grid search (see cache_.pair_cache).
   void build_pair_cache(double skin);
   void compute_contact_forces();
   void compute_wall_forces();
@@ -424,27 +329,28 @@ class World {
   std::vector<int> bonded_roots(bool rigid_too) const;
   // Whether bodies i and j (i < j) share an intact interface.
   bool bonded(int i, int j) const;
-  // The world features of body b from its pose; R = q_[b].toRotationMatrix()
+  // The world features of body b from its pose; R = state_.q[b].toRotationMatrix()
   // when the caller has it (the drift pass shares one per body with omega).
   void update_body_features(int b);
   void update_body_features(int b, const Mat3& R);
   void reset_sleep();  // every contact awake, every path 0
   // Whether the sleep state belongs to the current list and bodies.
   bool sleep_consistent() const {
-    return path_.size() == x_.size() && vwake_.size() == vcon_.size() &&
-           ewake_.size() == econ_.size() && pwake_.size() == pairs_.size();
+    return cache_.path.size() == state_.x.size() && cache_.vwake.size() == cache_.vcon.size() &&
+           cache_.ewake.size() == cache_.econ.size() && cache_.pwake.size() == cache_.pairs.size();
   }
-  // Largest displacement of any point of body b since its reference state (x_ref_,
-  // q_ref_: the last rebuild that listed it anew) (m).
+  // Largest displacement of any point of body b since its reference state (cache_.x_ref,
+  // cache_.q_ref: the last rebuild that listed it anew) (m).
   double motion_bound(int b) const;
   // Largest displacement of any point of body b from pose (x0, q0) to its pose
   // now: |dx| + the rotation chord 2 bound |dq.vec| (m).
   double step_motion(int b, const Vec3& x0, const Quat& q0) const {
-    return (x_[b] - x0).norm() + 2 * bound_[b] * (q_[b] * q0.conjugate()).vec().norm();
+    return (state_.x[b] - x0).norm() +
+           2 * model_.bound[b] * (state_.q[b] * q0.conjugate()).vec().norm();
   }
   void note_problem(std::int64_t* counter, std::int64_t n, const std::string& what);
   void refresh_omega(int b);
-  void refresh_omega(int b, const Mat3& R);  // R = q_[b].toRotationMatrix()
+  void refresh_omega(int b, const Mat3& R);  // R = state_.q[b].toRotationMatrix()
   // The features of every core in the world frame, for the contact kernels
   // (collision/contact_kernels.hpp).
   CoreFeatures core_features() const;
@@ -478,124 +384,26 @@ class World {
   // the unit normal from the body towards the wall.
   double wall_overlap(const WallContact& c, Vec3* normal) const;
 
+  // The data, split by who writes it (see the top of this file).
   WorldSettings settings_;
-  double skin_ = 0;
-  bool forces_ready_ = false;  // force_/torque_ belong to the current state
+  WorldModel model_;     // setup only
+  BodyState state_;      // the integrator
+  StepScratch scratch_;  // the stages of a step: features, resultants
+  ContactCache cache_;   // the neighbour-list stages and the force loop
+  BondSet bond_set_;     // the bond stages
+  std::vector<Wall>
+      walls_;  // setup; drivers and the drift move them, the sums write their reactions
   // Time over which the incremental (tangential, mode II) springs advance at the
   // current force evaluation: dt after a drift, 0 when prepare() evaluates a
   // state that has not moved since the last evaluation (s).
   double spring_dt_ = 0;
-  std::int64_t step_ = 0;
-  double time_ = 0;
   // omega_bonds^2 of the adaptive step (rad^2/s^2), computed once (< 0: not yet):
   // breaks only lower the true value, and a value recomputed from a deformed
   // state would change the bits of a resumed run.
   double omega_b2_ = -1;
   AdaptiveStep adaptive_;
 
-  // Read-only after setup.
-  std::vector<Shape> shapes_;
-  // Per shape: the largest rotational mobility at its contact points (1/(kg)),
-  // used by the time-step estimate.
-  std::vector<double> shape_rot_mobility_;
-  // Per shape: the capsule holding its core (neighbour-list culling).
-  std::vector<CoreCapsule> shape_capsule_;
-
-  // Per body (nbody).
-  std::vector<int> shape_;            // shape index
-  std::vector<double> mass_;          // kg
-  std::vector<double> inv_mass_;      // 1/kg (0 for driven bodies)
-  std::vector<Vec3> inertia_;         // principal moments (kg m^2)
-  std::vector<Vec3> inv_inertia_;     // 1/(kg m^2) (0 for driven bodies)
-  std::vector<std::uint8_t> driven_;
-  std::vector<double> radius_;        // rounding radius r (m)
-  std::vector<double> bound_;         // bounding radius about the centre of mass (m)
-  std::vector<int> voff_, eoff_, foff_;  // first global vertex / edge / face
-
-  std::vector<Vec3> x_;       // centre of mass (m)
-  std::vector<Quat> q_;       // body (principal) frame -> world
-  std::vector<Vec3> v_;       // m/s
-  std::vector<Vec3> L_;       // angular momentum about the centre of mass (kg m^2/s)
-  std::vector<Vec3> omega_;   // angular velocity (rad/s), derived from L and q
-  std::vector<Vec3> force_;   // total force incl. gravity and damping (N)
-  std::vector<Vec3> torque_;  // total torque (N m)
-  std::vector<Vec3> fc_, tc_; // contact-only resultants (N, N m)
-
-  // Global features (world frame), rewritten every step.
-  std::vector<Vec3> wv_;                  // vertex positions (m)
-  std::vector<int> vbody_;                // owning body per vertex
-  std::vector<int> vnbr_start_{0}, vnbr_; // vertex -> neighbour vertices (CSR)
-  std::vector<std::array<int, 2>> edge_;  // global vertex indices per edge
-  std::vector<EdgeWorld> ew_;             // start and vector v1 - v0 (collision/contact_kernels.hpp)
-  std::vector<double> ewl2_;              // squared edge lengths (m^2)
-  std::vector<int> fstart_, fcount_;      // face -> range of fidx_
-  std::vector<int> fidx_;                 // global vertex indices of faces
-  std::vector<FaceWorld> fw_;             // outward unit normal, plane offset (m)
-
-  std::vector<Wall> walls_;
-
-  // Per edge: the two faces that meet at it (global face indices).
-  std::vector<std::array<int, 2>> eface_;
-
-  // Neighbour list.
-  std::vector<BodyPair> pairs_;
-  std::vector<VertexContact> vcon_;
-  std::vector<EdgeContact> econ_;
-  std::vector<std::int32_t> cand_;  // candidate features of the vertex contacts
-  std::vector<WallContact> wall_contacts_;
-  // Per-pair results (one slot each): force on body b, torques on a and b.
-  std::vector<Vec3> pf_, pta_, ptb_;
-  std::vector<Vec3> wf_, wt_; // wall contacts: force and torque on the body
-  // Body -> its pairs (CSR): entry = 2 * pair + side, side 0 = body is a.
-  std::vector<int> body_pstart_, body_pentries_;
-  std::vector<int> body_wstart_;      // wall contacts are sorted by body
-  // Per body: its state at the last rebuild that listed it anew, for the
-  // staleness test (a rebuild lists anew only the bodies that have moved).
-  std::vector<Vec3> x_ref_;
-  std::vector<Quat> q_ref_;
-  std::vector<Vec3> wall_ref_;
-  std::vector<double> motion_;  // per body: motion_bound at this step (m)
-  // Per free body: q_[b].toRotationMatrix() after this step's drift, computed
-  // once there and read again by the second half kick (q does not change in
-  // between). Scratch of step(): not valid outside it, not saved.
-  std::vector<Mat3> drift_R_;
-  // Contact sleep (compute_contact_forces). path_[b]: the sum of body b's
-  // per-step motion bounds (any point of it, translation plus rotation chord)
-  // since the sleep state was last reset (m, never decreasing). A listed contact
-  // found apart by at least g when path_[a] + path_[b] was P cannot touch before
-  // that sum reaches P + g, its wake (vwake_, ewake_: per vertex and edge
-  // contact; pwake_: per pair, the smallest of its contacts', 0 while the pair
-  // has an active contact); until then it is not evaluated. Derived data (not
-  // saved): reset together (reset_sleep), and a wake of 0 evaluates, so
-  // results do not depend on them.
-  std::vector<double> path_;
-  std::vector<double> vwake_, ewake_, pwake_;
-  // Body-pair cache of the broad phase (rebuild_neighbor_list): every pair
-  // (i < j, sorted) whose centres were within bound_i + bound_j + pair_skin_
-  // when the cache was built, at positions x_pairs_. It holds every pair a
-  // rebuild's sphere test can pass while no two centres have moved more than
-  // pair_skin_ - skin_ in total, so most rebuilds filter it instead of searching
-  // the grid. Derived data (not saved: an empty cache is rebuilt, and the list
-  // built from it is the same).
-  std::vector<std::array<int, 2>> pair_cache_;
-  std::vector<Vec3> x_pairs_;
-  double pair_skin_ = 0;
-
-  // Bonds.
-  std::vector<Bond> bonds_;
-  std::vector<BondInterface> ifaces_;
-  std::vector<InterfaceBreak> breaks_;
-  std::int64_t broken_bonds_ = 0;
-  std::vector<int> cluster_, member_;  // per body, -1 = none
-  int nclusters_ = 0;
-  bool bonds_indexed_ = false;
-  bool relist_ = false;               // an interface broke: rebuild the neighbour list
-  std::vector<int> relist_bodies_;    // the bodies of the interfaces broken since the last rebuild
-  std::vector<Vec3> bf_, bta_, btb_;  // per bond: force on b, torques on a and b
-  std::vector<int> body_bstart_, body_bentries_;  // body -> 2 * bond + side (CSR)
-  std::vector<int> partner_start_, partner_iface_;  // body -> its interfaces (CSR)
-
-  // Rigid groups (add_rigid_group).
+  // Rigid groups (add_rigid_group, dissolve_rigid_groups).
   std::vector<int> group_of_;            // per body, -1 = free
   std::vector<Vec3> grel_x_;             // per body: centre of mass in its group's frame (m)
   std::vector<Quat> grel_q_;             // per body: body frame relative to its group's frame
