@@ -143,10 +143,10 @@ bool World::bonded(int i, int j) const {
   return false;
 }
 
-void World::compute_bond_forces() {
+void World::compute_bond_forces(double spring_dt) {
   const int ni = static_cast<int>(bond_set_.ifaces.size());
   if (ni == 0) return;
-  const double kI = settings_.kI, kII = settings_.kII, q = settings_.q, dt = spring_dt_;
+  const double kI = settings_.kI, kII = settings_.kII, q = settings_.q, dt = spring_dt;
   const double two_zeta = 2 * settings_.normal_damping;
   // One task per interface: its bodies' state is read once for its bonds.
 #pragma omp parallel for schedule(static) if (4 * ni >= settings_.parallel_min)

@@ -36,7 +36,8 @@
 //                       the pairs in reach gives the same list)
 //   BondSet             all (bonds' va/vb/iface and interfaces' a/b/bond0/bond1
 //                       must match this world)
-//   the step's own      spring_dt_, omega_b2_, adaptive_
+//   the step's own      omega_b2_, adaptive_ (spring_dt is an argument of the
+//                       force stages, set by each evaluation: not state)
 //   rigid groups        all (dissolve_rigid_groups changes them during a run)
 //   stats_, diag_       (first_what included)
 // Not saved:
@@ -279,7 +280,7 @@ struct WorldCheckpoint {
     ar.tag("bonds");
     ar.io(w.bond_set_);
     ar.tag("step");
-    ar.io(w.spring_dt_), ar.io(w.omega_b2_), ar.io(w.adaptive_);
+    ar.io(w.omega_b2_), ar.io(w.adaptive_);
     ar.tag("groups");
     ar.io(w.group_of_), ar.io(w.grel_x_), ar.io(w.grel_q_), ar.io(w.gstart_), ar.io(w.gbody_);
     ar.io(w.gmass_), ar.io(w.ginertia_), ar.io(w.gx_), ar.io(w.gv_), ar.io(w.gL_);

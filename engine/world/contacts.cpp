@@ -67,8 +67,8 @@ bool World::edge_closest(const EdgeContact& c, Vec3* pa, Vec3* pb, double* dist2
 }
 
 template <class C>
-Vec3 World::contact_force(C& c, const Vec3& pa, const Vec3& pb, double dist2, Vec3* ta, Vec3* tb,
-                          std::int64_t* excessive) const {
+Vec3 World::contact_force(C& c, const Vec3& pa, const Vec3& pb, double dist2, double spring_dt,
+                          Vec3* ta, Vec3* tb, std::int64_t* excessive) const {
   const int i = c.i, j = c.j;
   const double ri = model_.radius[i], rj = model_.radius[j], rsum = ri + rj;
   if (!(dist2 < rsum * rsum)) {
@@ -96,7 +96,7 @@ Vec3 World::contact_force(C& c, const Vec3& pa, const Vec3& pb, double dist2, Ve
     const double imass = model_.inv_mass[i] + model_.inv_mass[j];
     cn = normal_dashpot(law, imass > 0 ? 1.0 / imass : std::min(model_.mass[i], model_.mass[j]));
   }
-  const Vec3 f = frictional_contact_force(nrm, overlap, vrel, cn, spring_dt_, law, c.ft);
+  const Vec3 f = frictional_contact_force(nrm, overlap, vrel, cn, spring_dt, law, c.ft);
   c.active = 1;
   if (overlap > settings_.max_overlap_fraction * std::min(ri, rj)) ++*excessive;
   // Torques about each centre: body j takes f at pc, body i takes -f.
@@ -126,7 +126,7 @@ int World::find_separating_face(int a, int b, double rsum) const {
   return -1;
 }
 
-void World::compute_contact_forces() {
+void World::compute_contact_forces(double spring_dt) {
   const int np = static_cast<int>(cache_.pairs.size());
   const CoreFeatures core = core_features();
   if (!sleep_consistent()) reset_sleep();
@@ -259,7 +259,7 @@ void World::compute_contact_forces() {
       c.kind = kind;
       // Forces are on j = the other body; orient them onto the pair's (a, b).
       Vec3 ti = Vec3::Zero(), tj = Vec3::Zero();
-      const Vec3 f = contact_force(c, scratch_.wv[c.vertex], pb, d2, &ti, &tj, &bad);
+      const Vec3 f = contact_force(c, scratch_.wv[c.vertex], pb, d2, spring_dt, &ti, &tj, &bad);
       if (c.i == bp.a) {
         fb += f;
         ta += ti;
@@ -279,7 +279,7 @@ void World::compute_contact_forces() {
         c.ft.setZero();
         continue;
       }
-      fb += contact_force(c, g.pa, g.pb, g.d2, &ta, &tb, &bad);
+      fb += contact_force(c, g.pa, g.pb, g.d2, spring_dt, &ta, &tb, &bad);
       pair_active += c.active;
     }
     active += pair_active;
@@ -396,9 +396,9 @@ std::vector<World::Overlap> World::initial_overlaps(double rel_tol) {
   return out;
 }
 
-void World::compute_wall_forces() {
+void World::compute_wall_forces(double spring_dt) {
   const int nc = static_cast<int>(cache_.wall_contacts.size());
-  const double dt = spring_dt_;
+  const double dt = spring_dt;
   const ContactLawParams law{settings_.kn, settings_.kt, settings_.wall_friction,
                              2 * settings_.normal_damping};
   const double frac = settings_.max_overlap_fraction;

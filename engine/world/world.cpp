@@ -301,20 +301,22 @@ std::uint64_t World::state_hash() const {
 // The time step: velocity Verlet (kick-drift-kick) for translation and a
 // splitting of the free rigid-body rotation for orientation.
 //
-//   1. kick(dt/2):  v += dt/2 F/m,  L += dt/2 T
-//   2. drift(dt):   x += dt v;  q <- free rotation with L fixed (exact sub-flows)
-//   3. forces at the new positions, with the half-step velocities
-//   4. kick(dt/2)
+//   kick(dt/2):  v += dt/2 F/m,  L += dt/2 T
+//   drift(dt):   x += dt v;  q <- free rotation with L fixed (exact sub-flows)
+//   forces at the new positions, with the half-step velocities
+//   kick(dt/2)
+//
+// The stages below are numbered as in world.hpp, which lists what each writes.
 // ---------------------------------------------------------------------------
 void World::prepare() {
   if (scratch_.forces_ready) return;
   if (!bond_set_.indexed) index_bonds();
-  spring_dt_ = 0;  // nothing has moved since the springs were last advanced
   update_features();
   if (cache_.x_ref.empty() || cache_.relist || neighbor_list_stale()) rebuild_neighbor_list();
-  compute_contact_forces();
-  compute_wall_forces();
-  compute_bond_forces();
+  // Nothing has moved since the springs were last advanced: they advance by 0.
+  compute_contact_forces(0.0);
+  compute_wall_forces(0.0);
+  compute_bond_forces(0.0);
   sum_body_forces();
   if (!gmass_.empty()) sum_group_forces();
   apply_bond_breaks();
@@ -338,7 +340,7 @@ void World::step() {
   const bool listed = !cache_.x_ref.empty();
   if (cache_.motion.size() != static_cast<size_t>(n)) cache_.motion.assign(n, 0.0);
   if (scratch_.drift_R.size() != static_cast<size_t>(n)) scratch_.drift_R.resize(n);
-  // Stages 1-2 fused into one pass over the bodies (one parallel region):
+  // Stage 1, kick + drift, in one pass over the bodies (one parallel region):
   // half kick, drift, world features, motion since the last list rebuild.
   const bool grouped = !gmass_.empty();
   if (!sleep_consistent()) reset_sleep();
@@ -367,20 +369,21 @@ void World::step() {
   if (grouped) drift_groups(dt, listed);
   for (Wall& w : walls_) w.point += dt * w.velocity;
   lap(&StepProfile::drift);
-  // Stage 3: contacts and forces at the new positions, half-step velocities.
+  // Stages 2-5: the neighbour list, contact, wall and bond forces at the new
+  // positions with the half-step velocities, and their sums per body.
   if (!listed || cache_.relist || neighbor_list_stale()) rebuild_neighbor_list();
   lap(&StepProfile::neighbor);
-  spring_dt_ = dt;  // the springs advance by the drift just made
-  compute_contact_forces();
+  // The springs advance by the drift just made.
+  compute_contact_forces(dt);
   lap(&StepProfile::contacts);
-  compute_wall_forces();
+  compute_wall_forces(dt);
   lap(&StepProfile::walls);
-  compute_bond_forces();
+  compute_bond_forces(dt);
   lap(&StepProfile::bonds);
   sum_body_forces();
   if (grouped) sum_group_forces();
   lap(&StepProfile::sums);
-  // Stage 4: second half kick, and the check for non-finite states.
+  // Stage 6: second half kick, and the check for non-finite states.
   if (grouped) kick_groups(dt);
   std::int64_t bad = 0;
   int first = std::numeric_limits<int>::max();
@@ -401,10 +404,10 @@ void World::step() {
   lap(&StepProfile::kick);
   ++state_.step;
   state_.time += dt;
-  // Interfaces whose yield function reached 0 under this step's forces break
-  // now: the forces of the step were computed with every bond in place.
+  // Stage 7: interfaces whose yield function reached 0 under this step's forces
+  // break now: the forces of the step were computed with every bond in place.
   apply_bond_breaks();
-  // The next step's dt (when adaptive) from the contacts of the new state.
+  // Stage 8: the next step's dt (when adaptive) from the contacts of the new state.
   choose_adaptive_dt();
   lap(&StepProfile::breaks);
   if (prof) ++profile_.steps;

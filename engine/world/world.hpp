@@ -1,11 +1,42 @@
 // The DEM world: rigid spheropolyhedral bodies, walls, sub-element contacts, and
 // the time step as a pipeline (World::step). SI units everywhere.
 //
-// Data is split by who writes it (STYLE.md 1): shapes are read-only after setup;
-// body state (positions, momenta) is written by the integrator only; contact
-// results are written by the contact loop into one slot per contact and summed
-// per body in a fixed order afterwards, so the result is the same bits whatever
-// the number of OpenMP threads (no atomics, no reductions of doubles).
+// Data is split by who writes it (STYLE.md 1; Box2D's body/sim/state, MuJoCo's
+// mjModel/mjData), one struct per writer:
+//   WorldModel   (model_, world/model.hpp)      setup only: shapes, masses, inertia,
+//                radii, bounds, feature offsets and topology, clusters
+//   BodyState    (state_, world/state.hpp)      the integrator: step, time, x, q, v, L, omega
+//   StepScratch  (scratch_, world/state.hpp)    the stages of a step: world features,
+//                resultants, each body's rotation matrix
+//   ContactCache (cache_, world/contact_cache.hpp)  the neighbour-list stages and the
+//                force loop: lists, contact history, references, sleep, pair cache
+//   BondSet      (bond_set_, world/bond_set.hpp)    the bond stages
+// plus the walls (moved by drivers and the drift, their reactions by the sums),
+// the rigid groups, the adaptive step's state and the counters.
+//
+// World::step() is one pass through these stages (world.cpp), each writing
+// only what is listed:
+//   1. kick + drift      half kick, drift, omega, world features and motion of each
+//                        body in one pass      -> state_, scratch_.wv/ew/fw/drift_R,
+//                                                 cache_.path/motion, walls_ points
+//   2. neighbour list    when stale, rebuild_neighbor_list (its own stages:
+//                        world/neighbor_list.cpp)          -> cache_
+//   3. contact forces    compute_contact_forces, compute_wall_forces: one result
+//                        slot per pair and wall contact    -> cache_ (history, slots, sleep)
+//   4. bond forces       compute_bond_forces: one slot per bond -> bond_set_
+//   5. sums              sum_body_forces (and the groups'): the slots summed per
+//                        body in a fixed order, gravity, damping
+//                                                           -> scratch_.force/torque/fc/tc,
+//                                                              walls_ reactions
+//   6. kick              second half kick, the finite check -> state_
+//   7. breaks            apply_bond_breaks: phi >= 0 breaks interfaces
+//                                                           -> bond_set_, cache_.relist
+//   8. adaptive dt       choose_adaptive_dt (when on)       -> settings_.dt, adaptive_
+// prepare() runs the world features and stages 2-5, 7 and 8 for a state that
+// has not moved (the forces the first step starts from). Results are written
+// into one slot per contact or bond and summed afterwards, so they are the same
+// bits whatever the number of OpenMP threads (no atomics, no reductions of
+// doubles).
 #pragma once
 
 #include <cstdint>
@@ -306,10 +337,14 @@ class World {
   void commit_references(Relisting&& relisted);
   // The body-pair cache from a grid search (see cache_.pair_cache).
   void build_pair_cache(double skin);
-  void compute_contact_forces();
-  void compute_wall_forces();
+  // The force stages. spring_dt: the time over which the incremental
+  // (tangential, mode II) springs advance at this evaluation: dt after a drift,
+  // 0 when prepare() evaluates a state that has not moved since the last
+  // evaluation (s).
+  void compute_contact_forces(double spring_dt);
+  void compute_wall_forces(double spring_dt);
   void sum_body_forces();
-  void compute_bond_forces();
+  void compute_bond_forces(double spring_dt);
   void drift_groups(double dt, bool listed);  // half kick, drift, members' state and features
   void sum_group_forces();                    // members' forces -> group resultants
   void kick_groups(double dt);                // second half kick, members' velocities
@@ -378,8 +413,8 @@ class World {
   int find_separating_face(int a, int b, double rsum) const;
   // Force on body j of one contact from its closest points; adds the torques.
   template <class C>
-  Vec3 contact_force(C& c, const Vec3& pa, const Vec3& pb, double dist2, Vec3* ta, Vec3* tb,
-                     std::int64_t* excessive) const;
+  Vec3 contact_force(C& c, const Vec3& pa, const Vec3& pb, double dist2, double spring_dt, Vec3* ta,
+                     Vec3* tb, std::int64_t* excessive) const;
   // Overlap (m) of a wall contact's vertex sphere with its wall (< 0: a gap), and
   // the unit normal from the body towards the wall.
   double wall_overlap(const WallContact& c, Vec3* normal) const;
@@ -391,12 +426,8 @@ class World {
   StepScratch scratch_;  // the stages of a step: features, resultants
   ContactCache cache_;   // the neighbour-list stages and the force loop
   BondSet bond_set_;     // the bond stages
-  std::vector<Wall>
-      walls_;  // setup; drivers and the drift move them, the sums write their reactions
-  // Time over which the incremental (tangential, mode II) springs advance at the
-  // current force evaluation: dt after a drift, 0 when prepare() evaluates a
-  // state that has not moved since the last evaluation (s).
-  double spring_dt_ = 0;
+  // Walls: set up, moved by drivers and the drift, their reactions written by the sums.
+  std::vector<Wall> walls_;
   // omega_bonds^2 of the adaptive step (rad^2/s^2), computed once (< 0: not yet):
   // breaks only lower the true value, and a value recomputed from a deformed
   // state would change the bits of a resumed run.

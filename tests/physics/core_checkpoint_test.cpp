@@ -195,6 +195,18 @@ TEST_F(Checkpoint, BlobOfAnotherWorldIsRefusedAndTheWorldLeftAsItWas) {
   const std::string eh = load_error(*h, blob);
   EXPECT_NE(eh.find("same counts"), std::string::npos) << eh;
   EXPECT_EQ(h->step_count(), 0);
+
+  // Same counts, other clusters: the clusters are the model's (set up, not
+  // saved), so the structure hash covers them too, and they stay as set up.
+  auto k = make_checkpoint_scene();
+  const int last_of_pair = 7;  // the free bonded pair's second body, cluster 0 member 1
+  ASSERT_EQ(k->cluster(last_of_pair), 0);
+  ASSERT_EQ(k->cluster_member(last_of_pair), 1);
+  k->set_cluster(last_of_pair, 1, 0);
+  const std::string ek = load_error(*k, blob);
+  EXPECT_NE(ek.find("same counts"), std::string::npos) << ek;
+  EXPECT_EQ(k->cluster(last_of_pair), 1);
+  EXPECT_EQ(k->cluster_count(), 2);
 }
 
 TEST_F(Checkpoint, CorruptBlobsAreRefused) {
