@@ -287,7 +287,7 @@ TEST(DemCliValidate, InvalidSpecsReportTheExactPointer) {
   }
 }
 
-// Regression test for a fixed bug (engine/world/contacts.cpp, World::initial_overlaps, line ~729): every vertex
+// Regression test for a fixed bug (engine/world/contacts.cpp, World::initial_overlaps): every vertex
 // contact is checked, including the mirrored vertex-vertex one (body j's vertex
 // against body i) that the force loop skips with `kind == FeatureKind::vertex &&
 // c.i > c.j` (line ~632). So two overlapping spheres give the same error twice:
