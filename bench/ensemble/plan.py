@@ -10,6 +10,17 @@
       paper's plate speed to max_strain (far enough that e reaches 0.94, the
       paper's e at eps_a = 0.6).
 
+  plan.py screen --sample RESULT_H5 [--plate-velocity 0.5] [--max-strain 0.68]
+      one oedometer per candidate cause of the stress gap (docs/validation/
+      ensemble/screening.md), all from one deposited sample: the paper's
+      parameters (base), kn = kt x 1.3 (kn13: the paper's code counts ~1.3x the
+      contacts of ours at overlaps of 0.3 r), wall friction 0.02 (wf002), normal
+      damping 0.34 (damp034: the paper's code's example restitution 0.1). Ten
+      times the paper's plate speed (a tenth of the steps): on the same sample
+      base's stress at e = 0.94 is 4 % below the 0.05 m/s run's, at e = 0.879
+      54 % above (one run each: rate and chaos not separated), so compare the
+      variants with each other, not with the paper. Compare with screen.py.
+
 Prints the JSON list on stdout. Names: dep-mu<MU>-s<SEED>, oed-mu<MU>-s<SEED>.
 """
 import argparse
@@ -42,6 +53,10 @@ def main():
     e.add_argument("--seeds", type=ints, default=[11, 12, 13])
     e.add_argument("--max-strain", type=float, default=0.68)
     e.add_argument("--plate-velocity", type=float, default=0.05)
+    sc = sub.add_parser("screen")
+    sc.add_argument("--sample", required=True)
+    sc.add_argument("--max-strain", type=float, default=0.68)
+    sc.add_argument("--plate-velocity", type=float, default=0.5)
     a = ap.parse_args()
     jobs = []
     if a.what == "calibration":
@@ -49,6 +64,21 @@ def main():
         for seed in a.seeds:
             for mu in a.frictions:
                 jobs.append(deposition(mu, seed))
+    elif a.what == "screen":
+        variants = [("base", "baseline (paper parameters)", {}),
+                    ("kn13", "kn = kt = 7.15e6 (x1.3, Rockable's contact multiplicity)",
+                     {"kn": 7.15e6, "kt": 7.15e6}),
+                    ("wf002", "wall friction 0.02", {"wall_friction": 0.02}),
+                    ("damp034", "normal damping 0.34 (Rockable example's restitution 0.1)",
+                     {"normal_damping": 0.34})]
+        for name, what, contact in variants:
+            jobs.append({"name": name,
+                         "spec": {"kind": "oedometer", "seed": 1,
+                                  "name": "screen at %g m/s: %s" % (a.plate_velocity, what),
+                                  "contact": dict({"max_overlap": 1.6}, **contact),
+                                  "oedometer": {"sample": {"file": a.sample},
+                                                "plate_velocity": a.plate_velocity,
+                                                "max_strain": a.max_strain}}})
     else:
         for seed in a.seeds:
             jobs.append(deposition(a.friction, seed))
