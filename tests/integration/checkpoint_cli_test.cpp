@@ -80,6 +80,21 @@ void run_through(const TempDir& dir, const fs::path& spec) {
 // SIGTERM (a job service stopping its children): the run writes a checkpoint at
 // once, exits with 128 + 15, and the resumed run gives the bits of one that ran
 // through. No periodic checkpoint can be due: --checkpoint-every is an hour.
+// Starts `dem run spec --out out` on one thread, stops it with SIGTERM once its
+// loop runs (its first progress record is out), so it checkpoints at once.
+void stop_at_first_progress(const fs::path& spec, const fs::path& out, const fs::path& ndjson) {
+  const pid_t pid = start_dem({"run", spec.string(), "--out", out.string(), "--threads", "1",
+                               "--checkpoint-every", "3600"},
+                              ndjson.string());
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (read_text(ndjson).find("\"type\":\"progress\"") == std::string::npos &&
+         std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  kill(pid, SIGTERM);  // checkpoints at once
+  int status = 0;
+  waitpid(pid, &status, 0);
+}
+
 TEST(Checkpoint, TerminatedRunCheckpointsAtOnceAndResumesToTheSameBits) {
   TempDir dir;
   const fs::path spec = write_spec(dir, "radial.json", {{"kind", "radial"}});
@@ -185,17 +200,7 @@ TEST(Checkpoint, AnotherEngineBuildResumesOnlyWhenAskedTo) {
   ASSERT_NO_FATAL_FAILURE(run_through(dir, spec));
   const fs::path out = dir / "upgraded";
   const fs::path ndjson = dir / "upgraded.ndjson";
-  const pid_t pid = start_dem({"run", spec.string(), "--out", out.string(), "--threads", "1",
-                               "--checkpoint-every", "3600"},
-                              ndjson.string());
-  // Stopped once its loop runs (its first progress record is out).
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-  while (read_text(ndjson).find("\"type\":\"progress\"") == std::string::npos &&
-         std::chrono::steady_clock::now() < deadline)
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  kill(pid, SIGTERM);  // checkpoints at once
-  int status = 0;
-  waitpid(pid, &status, 0);
+  stop_at_first_progress(spec, out, ndjson);
   ASSERT_TRUE(fs::exists(out / "checkpoint")) << "the run ended before it could be stopped";
   CheckpointSections sections = read_checkpoint_file((out / "checkpoint").string());
   bool relabelled = false;
@@ -234,16 +239,7 @@ TEST(Checkpoint, InspectReportsTheSavedStateAndWritesNothing) {
   const fs::path spec = write_spec(dir, "radial.json", {{"kind", "radial"}});
   const fs::path out = dir / "stopped";
   const fs::path ndjson = dir / "stopped.ndjson";
-  const pid_t pid = start_dem({"run", spec.string(), "--out", out.string(), "--threads", "1",
-                               "--checkpoint-every", "3600"},
-                              ndjson.string());
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-  while (read_text(ndjson).find("\"type\":\"progress\"") == std::string::npos &&
-         std::chrono::steady_clock::now() < deadline)
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  kill(pid, SIGTERM);  // checkpoints at once
-  int status = 0;
-  waitpid(pid, &status, 0);
+  stop_at_first_progress(spec, out, ndjson);
   ASSERT_TRUE(fs::exists(out / "checkpoint")) << "the run ended before it could be stopped";
   const std::string before = read_text(out / "checkpoint");
   std::vector<fs::path> files_before;
