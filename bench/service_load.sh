@@ -45,7 +45,7 @@ for ((r = 1; r <= rounds; ++r)); do
     pid=$!
     port=""
     for _ in $(seq 300); do
-      port=$(sed -n 's/.*listening on http:\/\/127\.0\.0\.1:\([0-9]*\).*/\1/p' "$log" | head -1)
+      port=$(sed -n 's/.*listening on http:\/\/127\.0\.0\.1:\([0-9][0-9]*\) (.*/\1/p' "$log" | head -1)
       [[ -n "$port" ]] && break
       sleep 0.1
     done

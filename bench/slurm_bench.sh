@@ -47,7 +47,7 @@ start_server() {
   servers+=($!)
   server_pid=$!
   for _ in $(seq 300); do
-    port=$(sed -n 's/.*listening on http:\/\/127.0.0.1:\([0-9]*\).*/\1/p' "$work/$name.log" | head -n 1)
+    port=$(sed -n 's/.*listening on http:\/\/127.0.0.1:\([0-9][0-9]*\) (.*/\1/p' "$work/$name.log" | head -n 1)
     [ -n "$port" ] && break
     sleep 0.05
   done

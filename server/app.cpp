@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <sstream>
 #include <thread>
 
 #include "auth.hpp"
@@ -268,11 +269,15 @@ int serve(const ServerConfig& cfg) {
     hub.shutdown();
     svr.stop();
   });
-  std::cerr << "dem-server: listening on " << (svr.tls() ? "https" : "http") << "://" << c.host << ":" << c.port
-            << " (data " << c.data_dir
-            << ", engine " << info.version << ", "
-            << (c.launcher == "slurm" ? std::string("launcher slurm") : std::to_string(c.workers) + " worker(s)") << ", "
-            << (store->token_count() ? "tokens required" : "no tokens: owner 'local'") << ")\n";
+  // One write of the whole line: a test or script that polls the log for the
+  // port must never read "...127.0.0.1:" without it (std::cerr writes each
+  // << at once, so a line built piece by piece can be read half written).
+  std::ostringstream ready;
+  ready << "dem-server: listening on " << (svr.tls() ? "https" : "http") << "://" << c.host << ":" << c.port
+        << " (data " << c.data_dir << ", engine " << info.version << ", "
+        << (c.launcher == "slurm" ? std::string("launcher slurm") : std::to_string(c.workers) + " worker(s)") << ", "
+        << (store->token_count() ? "tokens required" : "no tokens: owner 'local'") << ")\n";
+  std::cerr << ready.str() << std::flush;
   svr.listen_after_bind();
   hub.shutdown();
   exec.stop();

@@ -137,12 +137,15 @@ class Server {
     }
     // The port from the log line, then ready when /health answers.
     const std::string tag = "listening on http://127.0.0.1:";
-    for (int k = 0; k < 300; ++k) {
+    bool named = false;
+    for (int k = 0; k < 1500 && !named; ++k) {  // 30 s: a loaded CI machine starts slowly
       const std::string all = read_text(log_);
       const std::string text = all.size() > log_start ? all.substr(log_start) : std::string();
+      // Only a whole line counts: the port is followed by " (data ...".
       const auto at = text.rfind(tag);
-      if (at != std::string::npos) {
+      if (at != std::string::npos && text.find(" (", at + tag.size()) != std::string::npos) {
         port_ = std::atoi(text.c_str() + at + tag.size());
+        named = true;
         break;
       }
       int st = 0;
@@ -152,6 +155,7 @@ class Server {
       }
       std::this_thread::sleep_for(20ms);
     }
+    if (!named) throw std::runtime_error("dem-server did not name its port within 30 s:\n" + read_text(log_));
     httplib::Client c("127.0.0.1", port_);
     c.set_connection_timeout(0, 200000);
     for (int k = 0; k < 300; ++k) {

@@ -73,7 +73,7 @@ export async function startServer({ tokens = [], args = [] } = {}) {
     const timer = setTimeout(() => reject(new Error(`dem-server did not start:\n${log}`)), 60_000);
     child.stderr.on('data', (d) => {
       log += d;
-      const m = /listening on http:\/\/127\.0\.0\.1:(\d+)/.exec(log);
+      const m = /listening on http:\/\/127\.0\.0\.1:(\d+) \(/.exec(log);
       if (m) {
         clearTimeout(timer);
         resolve(Number(m[1]));

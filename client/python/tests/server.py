@@ -33,7 +33,7 @@ class DemServer:
         self.url = None
         while time.monotonic() < end and self.url is None:
             with open(self.log_path) as f:
-                m = re.search(r"listening on (http://127\.0\.0\.1:\d+)", f.read())
+                m = re.search(r"listening on (http://127\.0\.0\.1:\d+) \(", f.read())
             if m:
                 self.url = m.group(1)
             elif self.proc.poll() is not None:
