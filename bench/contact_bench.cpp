@@ -119,11 +119,12 @@ int main(int argc, char** argv) {
       bonded = false;
     } else if (!std::strcmp(argv[k], "--squeeze") && k + 1 < argc) {
       squeeze = std::atof(argv[++k]);
-    } else if (pos < 3) {
+    } else if (pos < 3 && std::atoi(argv[k]) > 0) {
       n[pos++] = std::atoi(argv[k]);
     } else {
-      std::fprintf(stderr, "usage: contact_bench [NX NY NZ] [--steps N] [--warmup N] [--squeeze M] [--only T] [--unbonded]\n");
-      return 2;
+      std::fprintf(stderr, "usage: contact_bench [NX NY NZ] [--steps N] [--warmup N] [--squeeze M] [--only T] [--unbonded]\n"
+                           "  NX NY NZ: shells along x, y, z (default 6 6 6, each > 0)\n");
+      return std::strcmp(argv[k], "--help") && std::strcmp(argv[k], "-h") ? 2 : 0;
     }
   }
 
