@@ -20,6 +20,11 @@
       base's stress at e = 0.94 is 4 % below the 0.05 m/s run's, at e = 0.879
       54 % above (one run each: rate and chaos not separated), so compare the
       variants with each other, not with the paper. Compare with screen.py.
+      Two more, asked for with --variants: friction 0.45 between the bodies
+      (mu045: how much the stress of the crushed packing depends on friction)
+      and Cundall damping 0.3 (cundall03: the paper uses a numerical damping of
+      the resultants "like in [17]" without its value; ours is 0.1).
+      --variants base,kn13,... picks variants by name (default: the first four).
 
 Prints the JSON list on stdout. Names: dep-mu<MU>-s<SEED>, oed-mu<MU>-s<SEED>.
 """
@@ -57,6 +62,7 @@ def main():
     sc.add_argument("--sample", required=True)
     sc.add_argument("--max-strain", type=float, default=0.68)
     sc.add_argument("--plate-velocity", type=float, default=0.5)
+    sc.add_argument("--variants", default="base,kn13,wf002,damp034")
     a = ap.parse_args()
     jobs = []
     if a.what == "calibration":
@@ -70,15 +76,26 @@ def main():
                      {"kn": 7.15e6, "kt": 7.15e6}),
                     ("wf002", "wall friction 0.02", {"wall_friction": 0.02}),
                     ("damp034", "normal damping 0.34 (Rockable example's restitution 0.1)",
-                     {"normal_damping": 0.34})]
-        for name, what, contact in variants:
-            jobs.append({"name": name,
-                         "spec": {"kind": "oedometer", "seed": 1,
-                                  "name": "screen at %g m/s: %s" % (a.plate_velocity, what),
-                                  "contact": dict({"max_overlap": 1.6}, **contact),
-                                  "oedometer": {"sample": {"file": a.sample},
-                                                "plate_velocity": a.plate_velocity,
-                                                "max_strain": a.max_strain}}})
+                     {"normal_damping": 0.34}),
+                    ("mu045", "friction 0.45 between the bodies (paper: 0.30)", {"friction": 0.45}),
+                    ("cundall03", "Cundall numerical damping 0.3 (ours: 0.1)", {}, {"numerical_damping": 0.3})]
+        known = [v[0] for v in variants]
+        wanted = [w for w in a.variants.split(",") if w]
+        for w in wanted:
+            if w not in known:
+                ap.error("unknown variant %r (known: %s)" % (w, ", ".join(known)))
+        for name, what, contact, *time in variants:
+            if name not in wanted:
+                continue
+            spec = {"kind": "oedometer", "seed": 1,
+                    "name": "screen at %g m/s: %s" % (a.plate_velocity, what),
+                    "contact": dict({"max_overlap": 1.6}, **contact),
+                    "oedometer": {"sample": {"file": a.sample},
+                                  "plate_velocity": a.plate_velocity,
+                                  "max_strain": a.max_strain}}
+            if time:
+                spec["time"] = time[0]
+            jobs.append({"name": name, "spec": spec})
     else:
         for seed in a.seeds:
             jobs.append(deposition(a.friction, seed))

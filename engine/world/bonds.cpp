@@ -230,13 +230,6 @@ void World::apply_bond_breaks() {
   }
 }
 
-int World::broken_clusters() const {
-  std::vector<std::uint8_t> broken(model_.nclusters, 0);
-  for (const BondInterface& f : bond_set_.ifaces)
-    if (!f.intact && model_.cluster[f.a] >= 0) broken[model_.cluster[f.a]] = 1;
-  return static_cast<int>(std::count(broken.begin(), broken.end(), 1));
-}
-
 std::vector<int> World::bonded_roots(bool rigid_too) const {
   const int n = body_count();
   std::vector<int> parent(n);

@@ -314,14 +314,32 @@ void World::prepare() {
   update_features();
   if (cache_.x_ref.empty() || cache_.relist || neighbor_list_stale()) rebuild_neighbor_list();
   // Nothing has moved since the springs were last advanced: they advance by 0.
-  compute_contact_forces(0.0);
-  compute_wall_forces(0.0);
-  compute_bond_forces(0.0);
-  sum_body_forces();
-  if (!gmass_.empty()) sum_group_forces();
+  force_stages(0.0, nullptr);
   apply_bond_breaks();
   scratch_.forces_ready = true;
   choose_adaptive_dt();  // when on: the first step's dt, from the contacts of the start
+}
+
+// Stages 3-5, for step() and prepare(): contact, wall and bond forces at the
+// current positions and velocities, and their sums per body. prof: when given,
+// the seconds of each stage are added to it.
+void World::force_stages(double spring_dt, StepProfile* prof) {
+  double tp = prof ? omp_get_wtime() : 0;
+  auto lap = [&](double StepProfile::*phase) {
+    if (!prof) return;
+    const double now = omp_get_wtime();
+    prof->*phase += now - tp;
+    tp = now;
+  };
+  compute_contact_forces(spring_dt);
+  lap(&StepProfile::contacts);
+  compute_wall_forces(spring_dt);
+  lap(&StepProfile::walls);
+  compute_bond_forces(spring_dt);
+  lap(&StepProfile::bonds);
+  sum_body_forces();
+  if (!gmass_.empty()) sum_group_forces();
+  lap(&StepProfile::sums);
 }
 
 void World::step() {
@@ -369,20 +387,13 @@ void World::step() {
   if (grouped) drift_groups(dt, listed);
   for (Wall& w : walls_) w.point += dt * w.velocity;
   lap(&StepProfile::drift);
-  // Stages 2-5: the neighbour list, contact, wall and bond forces at the new
-  // positions with the half-step velocities, and their sums per body.
+  // Stage 2: the neighbour list.
   if (!listed || cache_.relist || neighbor_list_stale()) rebuild_neighbor_list();
   lap(&StepProfile::neighbor);
-  // The springs advance by the drift just made.
-  compute_contact_forces(dt);
-  lap(&StepProfile::contacts);
-  compute_wall_forces(dt);
-  lap(&StepProfile::walls);
-  compute_bond_forces(dt);
-  lap(&StepProfile::bonds);
-  sum_body_forces();
-  if (grouped) sum_group_forces();
-  lap(&StepProfile::sums);
+  // Stages 3-5 at the new positions with the half-step velocities; the springs
+  // advance by the drift just made.
+  force_stages(dt, prof ? &profile_ : nullptr);
+  if (prof) tp = omp_get_wtime();
   // Stage 6: second half kick, and the check for non-finite states.
   if (grouped) kick_groups(dt);
   std::int64_t bad = 0;

@@ -32,6 +32,7 @@
 //   7. breaks            apply_bond_breaks: phi >= 0 breaks interfaces
 //                                                           -> bond_set_, cache_.relist
 //   8. adaptive dt       choose_adaptive_dt (when on)       -> settings_.dt, adaptive_
+// Stages 3-5 are one function, force_stages, for step() and prepare().
 // prepare() runs the world features and stages 2-5, 7 and 8 for a state that
 // has not moved (the forces the first step starts from). Results are written
 // into one slot per contact or bond and summed afterwards, so they are the same
@@ -288,8 +289,6 @@ class World {
   int cluster(int b) const { return model_.cluster[b]; }
   int cluster_member(int b) const { return model_.member[b]; }
   int cluster_count() const { return model_.nclusters; }
-  // Clusters with at least one broken interface.
-  int broken_clusters() const;
   // Fragments: connected components of the bodies linked by intact interfaces;
   // fragment_of()[b] numbers them 0.. in order of their lowest body.
   std::vector<int> fragment_of() const;
@@ -341,6 +340,7 @@ class World {
   // (tangential, mode II) springs advance at this evaluation: dt after a drift,
   // 0 when prepare() evaluates a state that has not moved since the last
   // evaluation (s).
+  void force_stages(double spring_dt, StepProfile* prof);  // stages 3-5, in order
   void compute_contact_forces(double spring_dt);
   void compute_wall_forces(double spring_dt);
   void sum_body_forces();
