@@ -8,7 +8,9 @@ experimental n = 157 840 /m^3 of the paper (section 3.1) as a dashed line.
   bench/campaigns/fig5.py --stats stats.json [-o fig5.svg]     (a saved GET /campaigns/ID/stats)
 
 Options: --parameter (the varied pointer, /deposition/friction), --field
-(number_density), --token (or $TUBE_TOKEN). Prints the table it plots. Python 3
+(number_density), --token (or $TUBE_TOKEN), --markdown FILE (the table of every
+parameter point: n, e, e*, h0, simulated and wall time per run, mean +- sd, beside
+Table 1's sample 6; --stats-out FILE saves the stats answer it was made from). Prints the table it plots. Python 3
 standard library only (the client package of client/python, found beside this tree)."""
 
 import argparse
@@ -21,6 +23,41 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "..", "client", "python", "src"))
 
 N_EXPERIMENT = 157840.0  # clusters per m^3 (paper, section 3.1: reached at mu ~ 0.08)
+# Table 1, sample 6 (203 shells, 11 x 13.5 cm): n (1/m^3), e, e*, h0 (m).
+TABLE1_SAMPLE6 = {"number_density": 158800.0, "void_ratio": 2.538, "void_ratio_star": 0.632, "packing_height": 0.135}
+
+
+def mean_sd(fields, name, scale=1.0, digits=4):
+    """'mean ± sd (n=k)' of one summary field of a stats group, scaled."""
+    s = fields.get(name)
+    if not s or not s.get("count"):
+        return "–"
+    m = s["mean"] * scale
+    if s["count"] < 2 or s.get("std") is None:
+        return f"{m:.{digits}g} (n=1)"
+    return f"{m:.{digits}g} ± {s['std'] * scale:.2g} (n={s['count']})"
+
+
+def markdown(stats, parameter):
+    """The table of every parameter point of the first stage, beside Table 1."""
+    rows = []
+    for g in stats["groups"]:
+        if g["stage"] != "base":
+            continue
+        f = g["fields"]
+        n = f.get("number_density") or {}
+        dev = (f"{100 * (n['mean'] / TABLE1_SAMPLE6['number_density'] - 1):+.2f} %" if n.get("count") else "–")
+        rows.append((g["point"][parameter],
+                     f"| {g['point'][parameter]:g} | {g['succeeded']} | {g['failed']} | "
+                     f"{mean_sd(f, 'number_density', digits=6)} | {dev} | {mean_sd(f, 'void_ratio')} | "
+                     f"{mean_sd(f, 'void_ratio_star')} | {mean_sd(f, 'packing_height', 100)} | "
+                     f"{mean_sd(f, 'time', digits=3)} | {mean_sd(f, 'wall_time_s', 1 / 60, 3)} |"))
+    head = ("| deposition friction | succeeded | failed | n (1/m^3) | against Table 1 | e | e* | h0 (cm) "
+            "| simulated time (s) | wall time per run (min) |\n|---|---|---|---|---|---|---|---|---|---|\n")
+    foot = ("\nTable 1, sample 6: n = 158,800 /m^3, e = 2.538, e* = 0.632, h0 = 13.5 cm. Means over the "
+            "succeeded members; ± is the sample standard deviation (n - 1). h0 is the seating plate's "
+            "height at the seating stress (the `deposition` summary's `packing_height`).\n")
+    return head + "\n".join(r for _, r in sorted(rows, key=lambda r: r[0])) + "\n" + foot
 
 
 def points_of(stats, parameter, field):
@@ -124,6 +161,8 @@ def main(argv=None):
     ap.add_argument("--parameter", default="/deposition/friction")
     ap.add_argument("--field", default="number_density")
     ap.add_argument("-o", "--output", default="fig5.svg")
+    ap.add_argument("--markdown", help="also write the table of every parameter point here")
+    ap.add_argument("--stats-out", help="save the stats answer the figure was made from here")
     a = ap.parse_args(argv)
     if a.stats:
         with open(a.stats, encoding="utf-8") as f:
@@ -145,6 +184,13 @@ def main(argv=None):
         f.write(svg(points, a.parameter, a.field, title))
     os.replace(tmp, a.output)
     print(f"wrote {a.output}")
+    for path, text in ((a.markdown, lambda: markdown(stats, a.parameter)),
+                       (a.stats_out, lambda: json.dumps(stats, indent=1) + "\n")):
+        if path:
+            with open(path + ".tmp", "w", encoding="utf-8") as f:
+                f.write(text())
+            os.replace(path + ".tmp", path)
+            print(f"wrote {path}")
 
 
 if __name__ == "__main__":

@@ -20,6 +20,8 @@
 //                       restored so nothing depends on that), force, torque
 //                       (the next step's first half kick uses them:
 //                       forces_ready), fc, tc; not drift_R (within one step only)
+//                       nor the per-thread edge_geom and group_before (within
+//                       one stage only)
 //   walls               point, velocity (drivers move walls), force, and
 //                       normal/axis/radius (writable through World::wall());
 //                       kind and name are saved and must match
@@ -45,7 +47,7 @@
 //                       same builder code: covered by the counts and the
 //                       structure hash below
 //   profile_            wall-clock phase timings of this process
-//   the thread_local edge-geometry scratch of compute_contact_forces.
+//   bound_               the adaptive bound's sums (refilled at every call)
 //
 // Blob layout (version kWorldStateVersion; the encoding of world/archive.hpp):
 //   "TUBEWRLD", u32 version,
@@ -159,12 +161,13 @@ void fields(Ar& ar, S& s) {
   ar.io(s.x), ar.io(s.q), ar.io(s.v), ar.io(s.L), ar.io(s.omega);
 }
 
-TUBE_PIN_SIZE(StepScratch, 200);
+TUBE_PIN_SIZE(StepScratch, 248);
 template <class Ar, Is<StepScratch> S>
 void fields(Ar& ar, S& s) {
   ar.io(s.wv), ar.io(s.ew), ar.io(s.fw);
   ar.io(s.force), ar.io(s.torque), ar.io(s.fc), ar.io(s.tc), ar.io(s.forces_ready);
-  // s.drift_R: within one step() only, not saved.
+  // s.drift_R: within one step() only; s.edge_geom, s.group_before: within one
+  // stage only. Not saved.
 }
 
 TUBE_PIN_SIZE(ContactCache, 600);

@@ -2,6 +2,8 @@
 // (vertex and edge contacts through the kernels of collision/, contact sleep,
 // separating faces), the wall contacts, and the per-body sums with gravity and
 // damping. The neighbour list they run over is built in world/neighbor_list.cpp.
+#include <omp.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -133,16 +135,14 @@ void World::compute_contact_forces(double spring_dt) {
   const bool sleep = settings_.contact_sleep;
   std::int64_t active = 0, excessive = 0, evaluated = 0;
   int first_bad = std::numeric_limits<int>::max();
+  const auto threads = static_cast<size_t>(omp_get_max_threads());
+  if (scratch_.edge_geom.size() < threads) scratch_.edge_geom.resize(threads);
   // One task per body pair; each pair's contacts are summed in list order into
   // the pair's slot (no shared writes).
 #pragma omp parallel for schedule(dynamic, 64) reduction(+ : active, excessive, evaluated) reduction(min : first_bad) if (np >= settings_.parallel_min)
   for (int p = 0; p < np; ++p) {
-    struct EdgeGeom {
-      bool valid;
-      Vec3 pa, pb;
-      double d2;
-    };
-    static thread_local std::vector<EdgeGeom> egeom;
+    using EdgeGeom = StepScratch::EdgeGeom;
+    std::vector<EdgeGeom>& egeom = scratch_.edge_geom[omp_get_thread_num()];
     BodyPair& bp = cache_.pairs[p];
     Vec3 fb = Vec3::Zero(), ta = Vec3::Zero(), tb = Vec3::Zero();
     std::int64_t bad = 0;

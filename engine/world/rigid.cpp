@@ -10,6 +10,8 @@
 // w_b = w, L_b = R_b I_b R_b^T w, so the sum of their kinetic energies is the
 // group's. The members' order fixes every sum, so results do not depend on the
 // number of threads.
+#include <omp.h>
+
 #include <Eigen/Eigenvalues>
 #include <stdexcept>
 
@@ -109,6 +111,8 @@ void World::place_members(int g) {
 
 void World::drift_groups(double dt, bool listed) {
   const int ng = static_cast<int>(gmass_.size());
+  const auto threads = static_cast<size_t>(omp_get_max_threads());
+  if (scratch_.group_before.size() < threads) scratch_.group_before.resize(threads);
 #pragma omp parallel for schedule(static) if (ng >= settings_.parallel_min / 8)
   for (int g = 0; g < ng; ++g) {
     gv_[g] += (0.5 * dt / gmass_[g]) * gforce_[g];
@@ -118,7 +122,7 @@ void World::drift_groups(double dt, bool listed) {
     const Mat3 R = gq_[g].toRotationMatrix();
     gomega_[g] = R * ginertia_[g].cwiseInverse().asDiagonal() * (R.transpose() * gL_[g]);
     // The members' poses before the drift, for their paths (contact sleep).
-    static thread_local std::vector<std::pair<Vec3, Quat>> before;
+    std::vector<std::pair<Vec3, Quat>>& before = scratch_.group_before[omp_get_thread_num()];
     before.clear();
     for (int k = gstart_[g]; k < gstart_[g + 1]; ++k)
       before.emplace_back(state_.x[gbody_[k]], state_.q[gbody_[k]]);

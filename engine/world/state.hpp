@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "collision/contact_kernels.hpp"
@@ -37,6 +38,40 @@ struct StepScratch {
   // there and read again by the second half kick (q does not change in
   // between). Not valid outside step(), not saved.
   std::vector<Mat3> drift_R;
+  // Per-thread scratch of the contact stage (index omp_get_thread_num()): the
+  // closest points of a pair's edge contacts, before they are used.
+  struct EdgeGeom {
+    bool valid;
+    Vec3 pa, pb;
+    double d2;
+  };
+  std::vector<std::vector<EdgeGeom>> edge_geom;
+  // Per-thread scratch of the rigid groups' drift: the members' poses before it.
+  std::vector<std::vector<std::pair<Vec3, Quat>>> group_before;
+};
+
+// Scratch of the adaptive step's bound (World::contact_omega2_of, timestep.cpp),
+// reused from call to call (it runs after every step); kept clean between calls
+// where it says so.
+struct SpringSums {
+  // Sums of one body's springs in the world frame about its centre of mass:
+  // K0 = sum k, P1 = sum k p, J = sum k (|p|^2 I - p p^T).
+  // e = sum k rho^2 (the spread of the contact points about the listed features).
+  double k0 = 0;
+  Vec3 p1 = Vec3::Zero();
+  Mat3 j = Mat3::Zero();
+  double e = 0;
+  void add(double k, const Vec3& p) {
+    k0 += k;
+    p1 += k * p;
+    j += k * (p.squaredNorm() * Mat3::Identity() - p * p.transpose());
+  }
+};
+struct BoundScratch {
+  std::vector<SpringSums> sums;       // per body and group; all zero between calls (contact_omega2_of)
+  std::vector<SpringSums> body_sums;  // per body, refilled at each call (contact_omega2_by_body)
+  std::vector<int> touched;           // owners with a spring this call
+  std::vector<double> cheap;          // their tier-0 bounds (either function)
 };
 
 }  // namespace tube

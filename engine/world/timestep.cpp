@@ -105,20 +105,7 @@ double World::contact_omega2(bool single) const {
 // dt_fraction halved.
 namespace {
 
-// Sums of one body's springs in the world frame about its centre of mass:
-// K0 = sum k, P1 = sum k p, J = sum k (|p|^2 I - p p^T).
-// e = sum k rho^2 (the spread of the contact points about the listed features).
-struct SpringSums {
-  double k0 = 0;
-  Vec3 p1 = Vec3::Zero();
-  Mat3 j = Mat3::Zero();
-  double e = 0;
-  void add(double k, const Vec3& p) {
-    k0 += k;
-    p1 += k * p;
-    j += k * (p.squaredNorm() * Mat3::Identity() - p * p.transpose());
-  }
-};
+// SpringSums (world/state.hpp): the sums of one body's springs.
 
 // Largest eigenvalue of a symmetric 6 x 6 matrix by cyclic Jacobi rotations
 // (quadratic convergence; sweeps until the off-diagonal part is negligible).
@@ -222,15 +209,13 @@ double block_bound(const SpringSums& s, double m, const Vec3& inertia, const Mat
 // cheap tiers cannot rule out against the first exact value, a superset of the
 // pair loop's). Bodies in parallel; no rigid groups (their owners gather
 // several bodies' pairs).
-double World::contact_omega2_by_body() const {
+double World::contact_omega2_by_body() {
   const int n = body_count();
   const double k = std::max(settings_.kn, settings_.kt);
-  // Scratch of the calling thread, shared with the parallel loops below through
-  // these references (inside them the names would be each thread's own copy).
-  static thread_local std::vector<SpringSums> sums_scratch;
-  static thread_local std::vector<double> cheap_scratch;
-  std::vector<SpringSums>& sums = sums_scratch;
-  std::vector<double>& cheap = cheap_scratch;
+  // The World's scratch, shared with the parallel loops below (each body's
+  // slot is written by one thread).
+  std::vector<SpringSums>& sums = bound_.body_sums;
+  std::vector<double>& cheap = bound_.cheap;
   sums.assign(n, SpringSums{});
   cheap.assign(n, -1.0);  // < 0: untouched
   auto tier0 = [&](int b) {
@@ -292,7 +277,7 @@ double World::contact_omega2_by_body() const {
   return best;
 }
 
-double World::contact_omega2_of(bool active_only) const {
+double World::contact_omega2_of(bool active_only) {
   const int n = body_count();
   const int ng = static_cast<int>(gmass_.size());
   if (active_only && ng == 0 && static_cast<int>(cache_.body_pstart.size()) == n + 1 &&
@@ -303,12 +288,11 @@ double World::contact_omega2_of(bool active_only) const {
     return model_.driven[b] ? -1 : (group_of_[b] >= 0 ? n + group_of_[b] : b);
   };
   auto centre = [&](int o) -> const Vec3& { return o < n ? state_.x[o] : gx_[o - n]; };
-  // Scratch reused from call to call (this runs after every step).
   // Scratch reused from call to call (this runs after every step): only the
   // owners touched are reset and visited, and only the pairs with an active
   // contact (BodyPair::live) are scanned when active_only.
-  static thread_local std::vector<SpringSums> sums;
-  static thread_local std::vector<int> touched;
+  std::vector<SpringSums>& sums = bound_.sums;
+  std::vector<int>& touched = bound_.touched;
   if (sums.size() != static_cast<size_t>(n + ng)) sums.assign(n + ng, SpringSums{});
   touched.clear();
   const double k = std::max(settings_.kn, settings_.kt);
@@ -360,7 +344,7 @@ double World::contact_omega2_of(bool active_only) const {
   // owners whose cheap bound (block_bound) exceeds the best exact value found so
   // far, starting from the owner of the largest cheap bound: a few per call, not
   // one per body. The result is the same maximum whatever is pruned.
-  static thread_local std::vector<double> cheap;
+  std::vector<double>& cheap = bound_.cheap;
   cheap.resize(touched.size());
   auto props = [&](int o, double* m, Vec3* inertia, Mat3* R) {
     if (o < n) {

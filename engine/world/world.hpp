@@ -186,11 +186,12 @@ class World {
   double critical_time_step() const { return time_step_estimate().dt; }
   TimeStepEstimate time_step_estimate() const;
   // Bound on omega_max^2 (rad^2/s^2) of the contacts active now (active_only) or
-  // of every contact in the neighbour list: what the adaptive step uses.
-  double contact_omega2_of(bool active_only) const;
+  // of every contact in the neighbour list: what the adaptive step uses. Not
+  // const: they write only their scratch (bound_), nothing a result depends on.
+  double contact_omega2_of(bool active_only);
   // contact_omega2_of(true) for a world without rigid groups, body by body in
   // parallel (the same value, bit for bit: see timestep.cpp).
-  double contact_omega2_by_body() const;
+  double contact_omega2_by_body();
 
   // --- stepping --------------------------------------------------------------
   // Computes the contacts and forces of the current state (done by the first
@@ -424,6 +425,7 @@ class World {
   WorldModel model_;     // setup only
   BodyState state_;      // the integrator
   StepScratch scratch_;  // the stages of a step: features, resultants
+  BoundScratch bound_;   // the adaptive bound's sums (timestep.cpp)
   ContactCache cache_;   // the neighbour-list stages and the force loop
   BondSet bond_set_;     // the bond stages
   // Walls: set up, moved by drivers and the drift, their reactions written by the sums.

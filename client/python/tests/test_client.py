@@ -5,6 +5,7 @@ checked against its table and the members' own histories, computed here; and the
 package installed with pip. Run: python3 -m unittest discover -s client/python/tests"""
 
 import io
+import json
 import math
 import os
 import shutil
@@ -148,16 +149,28 @@ class ClientTest(unittest.TestCase):
         stats = self.c.get(f"/campaigns/{self.campaign['id']}/stats")
         with tempfile.TemporaryDirectory() as d:
             out = os.path.join(d, "fig5.svg")
+            md = os.path.join(d, "fig5.md")
+            saved = os.path.join(d, "stats.json")
             r = subprocess.run([sys.executable, script, "--server", self.server.url, "--campaign", self.campaign["id"],
-                                "-o", out], capture_output=True, text=True)
+                                "-o", out, "--markdown", md, "--stats-out", saved], capture_output=True, text=True)
             self.assertEqual(r.returncode, 0, r.stderr)
             self.assertIn("wrote", r.stdout)
             root = ET.parse(out).getroot()
+            # The table: one row per friction value with the stats' mean n and its count;
+            # the saved answer is the stats the figure was drawn from.
+            with open(md, encoding="utf-8") as f:
+                rows = [line for line in f if line.startswith("| 0")]
+            with open(saved, encoding="utf-8") as f:
+                self.assertEqual(json.load(f)["groups"], stats["groups"])
         ns = {"s": "http://www.w3.org/2000/svg"}
         means = root.findall(".//s:circle[@class='mean']", ns)
         bars = root.findall(".//s:g[@class='errorbar']", ns)
         self.assertEqual([float(m.get("data-x")) for m in means], [0.05, 0.3])
         self.assertEqual(len(bars), 2)
+        self.assertEqual([row.split("|")[1].strip() for row in rows], ["0.05", "0.3"])
+        for row, g in zip(rows, stats["groups"]):
+            s = g["fields"]["number_density"]
+            self.assertIn(f"{s['mean']:.6g} ± {s['std']:.2g} (n=2)", row)
         for m, b, g in zip(means, bars, stats["groups"]):
             s = g["fields"]["number_density"]
             self.assertEqual(float(m.get("data-mean")), s["mean"])
