@@ -174,23 +174,25 @@ def main(argv=None):
     else:
         ap.error("give --campaign ID (with --server) or --stats FILE")
     points = points_of(stats, a.parameter, a.field)
-    print(f"{'friction':>10} {'runs':>5} {'failed':>6} {'mean n (1/m^3)':>16} {'sd':>10}")
-    for x, count, mean, sd, failed in points:
-        print(f"{x:>10g} {count:>5} {failed:>6} {mean if mean is not None else float('nan'):>16.6g} "
-              f"{sd if sd is not None else float('nan'):>10.4g}")
     title = f"n against deposition friction (campaign {stats.get('campaign', '')[:8]})"
-    tmp = a.output + ".tmp"
-    with open(tmp, "w", encoding="utf-8") as f:
-        f.write(svg(points, a.parameter, a.field, title))
-    os.replace(tmp, a.output)
-    print(f"wrote {a.output}")
-    for path, text in ((a.markdown, lambda: markdown(stats, a.parameter)),
-                       (a.stats_out, lambda: json.dumps(stats, indent=1) + "\n")):
+    # Every file is written before anything is said about it: a reader that
+    # stops reading (`| head`) must not cut the writing short.
+    outputs = [(a.stats_out, lambda: json.dumps(stats, indent=1) + "\n"),
+               (a.output, lambda: svg(points, a.parameter, a.field, title)),
+               (a.markdown, lambda: markdown(stats, a.parameter))]
+    written = []
+    for path, text in outputs:
         if path:
             with open(path + ".tmp", "w", encoding="utf-8") as f:
                 f.write(text())
             os.replace(path + ".tmp", path)
-            print(f"wrote {path}")
+            written.append(path)
+    print(f"{'friction':>10} {'runs':>5} {'failed':>6} {'mean n (1/m^3)':>16} {'sd':>10}")
+    for x, count, mean, sd, failed in points:
+        print(f"{x:>10g} {count:>5} {failed:>6} {mean if mean is not None else float('nan'):>16.6g} "
+              f"{sd if sd is not None else float('nan'):>10.4g}")
+    for path in written:
+        print(f"wrote {path}")
 
 
 if __name__ == "__main__":
