@@ -99,6 +99,17 @@ if(TARGET dem-server)
   endif()
 endif()
 
+# ---- tests/bench: the Python scripts under bench/ that make the validation
+# reports (synthetic run folders; no engine needed).
+find_program(TUBE_BENCH_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+find_program(TUBE_BENCH_PYTHON3 NAMES python3)
+if(TUBE_BENCH_PYTHON3)
+  add_test(NAME bench_scripts
+           COMMAND ${TUBE_BENCH_PYTHON3} -m unittest discover -s ${CMAKE_CURRENT_SOURCE_DIR}/bench -v)
+  set_tests_properties(bench_scripts PROPERTIES ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1"
+                       TIMEOUT 120 LABELS python)
+endif()
+
 # ---- tests/web (issue 6): the web page end to end in headless Chromium (Debian's
 # chromium, driven by playwright-core from npm, installed by the web_e2e_setup
 # fixture into the build folder). Each test starts its own dem-server; one at a time
