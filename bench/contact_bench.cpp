@@ -64,7 +64,7 @@ Figures measure(World w, int threads, int steps) {
 // speed-up is a ratio taken within one run.
 std::array<Figures, 2> measure_interleaved(const World& w0, int steps, int block) {
   World w[2] = {w0, w0};
-  for (World& x : w) x.settings().profile = true;
+  for (World& x : w) x.set_profile(true);
   double elapsed[2] = {0, 0}, contact_steps[2] = {0, 0};
   const std::int64_t r0 = w0.stats().rebuilds;
   for (int done = 0; done < steps; done += block) {

@@ -30,7 +30,7 @@ WorldSettings world_settings(const RunSpec& spec) {
   w.kI = spec.bond.kI;
   w.kII = spec.bond.kII;
   w.q = spec.bond.q;
-  if (spec.time.dt) w.dt = *spec.time.dt;
+  w.dt = spec.time.dt.value_or(0.0);  // 0: chosen from the estimate (choose_time_step)
   return w;
 }
 
@@ -117,21 +117,21 @@ void choose_time_step(const RunSpec& spec, BuiltScene& out, std::vector<SpecIssu
     }
   } else {
     out.dt_from_estimate = true;
-    w.settings().dt = std::isfinite(out.dt_critical) ? spec.time.dt_fraction * out.dt_critical
-                                                     : 1e-6;
+    StepParams p = w.params();
+    p.dt = std::isfinite(out.dt_critical) ? spec.time.dt_fraction * out.dt_critical : 1e-6;
     // Adaptive: the step above is only a fallback; prepare() and every step
     // re-choose it (World::choose_adaptive_dt).
-    if (spec.time.adaptive) w.settings().adaptive_dt_fraction = spec.time.dt_fraction;
+    if (spec.time.adaptive) p.adaptive_dt_fraction = spec.time.dt_fraction;
+    w.set_params(p);
   }
 }
 
 BuiltScene build_scene(const RunSpec& spec) {
   BuiltScene out;
   std::vector<SpecIssue> issues;
-  WorldSettings ws = world_settings(spec);
-  // A provisional dt: the real one is checked against the estimate below.
-  if (!spec.time.dt) ws.dt = 1.0;
-  out.world = std::make_unique<World>(ws);
+  // The time step is given (spec.time.dt, checked against the estimate below)
+  // or chosen from the estimate (choose_time_step); until then it is 0.
+  out.world = std::make_unique<World>(world_settings(spec));
   World& w = *out.world;
 
   // One shape per distinct body shape spec would save memory; bodies of the same

@@ -183,7 +183,7 @@ int dem_main(int argc, char** argv) {
         const BuiltScene scene = std::move(build_run(spec, quiet).scene);
         std::cerr << "dem: valid; " << scene.world->body_count() << " bodies, time step "
                   << (spec.time.adaptive ? "adaptive (the fixed bound for any contacts: " : "")
-                  << scene.world->settings().dt << " s"
+                  << scene.world->params().dt << " s"
                   << (spec.time.adaptive ? ")" : scene.dt_from_estimate ? " (default)" : "")
                   << ", stability estimate " << scene.dt_critical << " s\n";
       }

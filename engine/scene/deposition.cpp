@@ -124,7 +124,7 @@ class DepositionDriver : public RunDriver {
     for (const WallContact& c : w.wall_contacts()) active += c.wall == kTop && c.active;
     const double area = vol_.area(), target = d_.seating_stress, vmax = d_.seating_velocity;
     const double k = w.settings().kn * std::max(1, active);
-    const double gain = std::min(vmax / target, 0.5 * area / (k * w.settings().dt));
+    const double gain = std::min(vmax / target, 0.5 * area / (k * w.params().dt));
     const double v = std::clamp(gain * (target - plate_stress(w)), -vmax, vmax);
     w.wall(kTop).velocity = Vec3(0, 0, -v);
   }
@@ -260,7 +260,6 @@ WorldSettings deposition_settings(const RunSpec& spec, const DepositionSpec& d) 
   // rarer (measured on sample 6: 4.4x fewer, 1.6x faster overall at r).
   if (!spec.contact.neighbor_skin) ws.neighbor_skin = spec.shell.rounding_radius;
   ws.bonds_breakable = false;  // the paper raises f* so that nothing breaks (section 3.1)
-  if (!spec.time.dt) ws.dt = 1.0;
   return ws;
 }
 

@@ -239,7 +239,6 @@ SampleScene build_oedometer(const RunSpec& spec, std::ostream& log) {
     diameter = o.deposition.mould_diameter;
   } else {
     WorldSettings ws = world_settings(spec);
-    if (!spec.time.dt) ws.dt = 1.0;
     out.scene.world = std::make_unique<World>(ws);
     const LoadedSample sample = load_sample(spec, o.sample_file, *out.scene.world);
     diameter = sample.mould_diameter;
@@ -255,9 +254,12 @@ SampleScene build_oedometer(const RunSpec& spec, std::ostream& log) {
   w.dissolve_rigid_groups();  // the shells are 12 bonded sectors again
   // The compression's skin (an inline deposition ran with its own, wider one).
   w.set_neighbor_skin(spec.contact.neighbor_skin.value_or(0.2 * spec.shell.rounding_radius));
-  w.settings().friction = o.friction;
-  w.settings().wall_friction = spec.contact.wall_friction;  // an inline deposition had its own
-  w.settings().bonds_breakable = true;
+  // The compression's phase parameters (an inline deposition ran with its own).
+  StepParams phase = w.params();
+  phase.friction = o.friction;
+  phase.wall_friction = spec.contact.wall_friction;
+  phase.bonds_breakable = true;
+  w.set_params(phase);
   w.wall(kTop).velocity = Vec3(0, 0, -o.plate_velocity);
   // The compression's time step: the bonded rings are elastic again. (No
   // overlap check: a packed sample rests on its contacts' overlaps.)

@@ -176,7 +176,6 @@ RadialScene build_radial(const RunSpec& spec) {
   RadialScene out;
   std::vector<SpecIssue> issues;
   WorldSettings ws = world_settings(spec);
-  if (!spec.time.dt) ws.dt = 1.0;  // provisional: chosen from the estimate below
   out.scene.world = std::make_unique<World>(ws);
   World& w = *out.scene.world;
   int sector = -1;

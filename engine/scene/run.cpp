@@ -103,16 +103,16 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
   BuiltScene& scene = built.scene;
   RunDriver* driver = built.driver.get();
   World& w = *scene.world;
-  if (opt.parallel_min > 0) w.settings().parallel_min = opt.parallel_min;
-  const double dt = w.settings().dt;
-  const bool adaptive = w.settings().adaptive_dt_fraction > 0;
+  if (opt.parallel_min > 0) w.set_parallel_min(opt.parallel_min);
+  const double dt = w.params().dt;
+  const bool adaptive = w.params().adaptive_dt_fraction > 0;
   std::ostream& log = *opt.log;
   NdjsonSink sink(*opt.ndjson);
 
   log << "tube-dem " << engine_version() << ": " << driver->describe(w) << ", "
       << omp_get_max_threads() << (omp_get_max_threads() == 1 ? " thread\n" : " threads\n");
   if (adaptive) {
-    log << "time step: adaptive, " << w.settings().adaptive_dt_fraction
+    log << "time step: adaptive, " << w.params().adaptive_dt_fraction
         << " x 2 / omega_max, re-estimated after every step from the active contacts (fastest bonded mode "
         << scene.estimate.omega_bonds << " rad/s; the fixed bound for any contacts would give "
         << dt << " s)\n";

@@ -16,9 +16,9 @@ class SceneDriver : public RunDriver {
   SceneDriver(const RunSpec& spec, const World& w, const std::vector<int>& driven)
       : hist_(w, driven),
         duration_(spec.scene.duration),
-        adaptive_(w.settings().adaptive_dt_fraction > 0),
+        adaptive_(w.params().adaptive_dt_fraction > 0),
         total_(std::max<std::int64_t>(
-            1, static_cast<std::int64_t>(std::ceil(spec.scene.duration / w.settings().dt - 1e-9)))) {}
+            1, static_cast<std::int64_t>(std::ceil(spec.scene.duration / w.params().dt - 1e-9)))) {}
   const std::vector<std::string>& names() const override { return hist_.names(); }
   const std::vector<std::string>& units() const override { return hist_.units(); }
   std::vector<double> row(const World& w) const override { return hist_.row(w); }

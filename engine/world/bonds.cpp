@@ -204,7 +204,7 @@ void World::compute_bond_forces(double spring_dt) {
 }
 
 void World::apply_bond_breaks() {
-  if (!settings_.bonds_breakable) return;
+  if (!params_.bonds_breakable) return;
   for (size_t i = 0; i < bond_set_.ifaces.size(); ++i) {
     BondInterface& f = bond_set_.ifaces[i];
     if (!f.intact) continue;

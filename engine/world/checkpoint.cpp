@@ -12,9 +12,13 @@
 //
 // Saved, by part:
 //   WorldSettings       except parallel_min, relist_fraction, contact_sleep and
-//                       profile (runs change friction, dt, bonds_breakable...
-//                       mid-run; the four are machine tuning and never change
-//                       results: kept as the loading world has them)
+//                       profile (machine tuning, which never changes results:
+//                       kept as the loading world has them), and in its part
+//   StepParams          all (dt, the adaptive fraction, friction, wall friction,
+//                       bonds_breakable: what builders, drivers and the adaptive
+//                       step change during a run), in the slots the settings
+//                       held them in before they moved out, so the layout of
+//                       version 5 is unchanged
 //   BodyState           all: step, time, x, q, v, L, omega
 //   StepScratch         wv, ew, fw (recomputed before every use today, but
 //                       restored so nothing depends on that), force, torque
@@ -144,12 +148,17 @@ static_assert(sizeof(EdgeWorld) == 6 * sizeof(double) && sizeof(FaceWorld) == 4 
 
 // --- the parts of the World, one serialiser each -----------------------------
 
+// The "settings" part: the settings and the StepParams, interleaved as the
+// settings alone were until the params moved out of them. The settings'
+// friction, wall_friction, bonds_breakable, dt and adaptive_dt_fraction are
+// only the params' values at construction, and are not saved.
 TUBE_PIN_SIZE(WorldSettings, 160);
-template <class Ar, Is<WorldSettings> S>
-void fields(Ar& ar, S& s) {
-  ar.io(s.kn), ar.io(s.kt), ar.io(s.friction), ar.io(s.wall_friction), ar.io(s.normal_damping);
-  ar.io(s.kI), ar.io(s.kII), ar.io(s.q), ar.io(s.bonds_breakable);
-  ar.io(s.dt), ar.io(s.adaptive_dt_fraction), ar.io(s.numerical_damping), ar.io(s.gravity);
+TUBE_PIN_SIZE(StepParams, 40);
+template <class Ar, Is<WorldSettings> S, Is<StepParams> P>
+void settings_fields(Ar& ar, S& s, P& p) {
+  ar.io(s.kn), ar.io(s.kt), ar.io(p.friction), ar.io(p.wall_friction), ar.io(s.normal_damping);
+  ar.io(s.kI), ar.io(s.kII), ar.io(s.q), ar.io(p.bonds_breakable);
+  ar.io(p.dt), ar.io(p.adaptive_dt_fraction), ar.io(s.numerical_damping), ar.io(s.gravity);
   ar.io(s.neighbor_skin), ar.io(s.max_overlap_fraction);
   // s.parallel_min, s.relist_fraction, s.contact_sleep, s.profile: machine tuning, not saved.
 }
@@ -271,7 +280,7 @@ struct WorldCheckpoint {
   template <class Ar, class W>
   static void state(Ar& ar, W& w) {
     ar.tag("settings");
-    ar.io(w.settings_);
+    world_archive::settings_fields(ar, w.settings_, w.params_);
     ar.tag("state");
     ar.io(w.state_);
     ar.tag("scratch");
@@ -323,7 +332,10 @@ struct WorldCheckpoint {
         require(start[b] <= start[b + 1], std::string(what) + " decreases");
     };
 
-    require(n.settings_.dt > 0 && std::isfinite(n.settings_.dt), "time step not > 0");
+    require(n.params_.dt > 0 && std::isfinite(n.params_.dt), "time step not > 0");
+    require(n.params_.friction >= 0 && n.params_.wall_friction >= 0 &&
+                n.params_.adaptive_dt_fraction >= 0 && n.params_.adaptive_dt_fraction < 1,
+            "step parameters out of range");
     for (auto* v : {&n.state_.x, &n.state_.v, &n.state_.L, &n.state_.omega, &n.scratch_.force,
                     &n.scratch_.torque, &n.scratch_.fc, &n.scratch_.tc})
       sized(v->size(), nb, "a per-body vector");

@@ -91,7 +91,7 @@ Vec3 World::contact_force(C& c, const Vec3& pa, const Vec3& pb, double dist2, do
   const Vec3 ai = pc - state_.x[i], aj = pc - state_.x[j];
   const Vec3 vrel =
       (state_.v[j] + state_.omega[j].cross(aj)) - (state_.v[i] + state_.omega[i].cross(ai));
-  const ContactLawParams law{settings_.kn, settings_.kt, settings_.friction,
+  const ContactLawParams law{settings_.kn, settings_.kt, params_.friction,
                              2 * settings_.normal_damping};
   double cn = 0;
   if (law.two_zeta > 0) {
@@ -399,7 +399,7 @@ std::vector<World::Overlap> World::initial_overlaps(double rel_tol) {
 void World::compute_wall_forces(double spring_dt) {
   const int nc = static_cast<int>(cache_.wall_contacts.size());
   const double dt = spring_dt;
-  const ContactLawParams law{settings_.kn, settings_.kt, settings_.wall_friction,
+  const ContactLawParams law{settings_.kn, settings_.kt, params_.wall_friction,
                              2 * settings_.normal_damping};
   const double frac = settings_.max_overlap_fraction;
   std::int64_t active = 0, excessive = 0;

@@ -1,5 +1,13 @@
 // Every knob of the World, with its unit. Defaults are the paper's values where
 // the paper gives one (DESIGN.md section 2); the run spec (schemas/) overrides them.
+//
+// WorldSettings is read-only once the World is built. The few values that do
+// change during a run live apart, in StepParams (World::params), with the one
+// place that changes each: the time step (the scene's builder sets it from the
+// stability estimate, the adaptive step re-chooses it after every step) and
+// the parameters a driver switches between the phases of one world (an
+// oedometer that first deposits its sample in the same world, then compresses
+// it with another friction and with breakable bonds).
 #pragma once
 
 #include "core/types.hpp"
@@ -20,9 +28,11 @@ struct WorldSettings {
   double kII = 5.5e6;           // mode II (sliding) stiffness k_II (N/m)
   double q = 2;                 // exponent of the yield function (-)
   bool bonds_breakable = true;  // false: bonds never break (deposition)
+  // (friction, wall_friction, bonds_breakable, dt and adaptive_dt_fraction are
+  // the StepParams' values at construction.)
 
   // Time integration.
-  double dt = 1e-6;                // time step (s)
+  double dt = 1e-6;  // time step (s); 0: to be chosen (World::set_dt) before the first step
   // > 0: adaptive time step. After every step dt becomes this fraction of
   // 2 / omega_max, omega_max bounded from the bonds and the contacts active now,
   // growing by at most 5 % per step (World::choose_adaptive_dt, timestep.cpp).
@@ -60,6 +70,19 @@ struct WorldSettings {
 
   // Time the phases of each step (World::profile()); off by default.
   bool profile = false;
+};
+
+// What changes during a run (see the top of this file). SI units.
+struct StepParams {
+  double dt = 0;                    // the next step's time step (s; 0: not chosen yet)
+  double adaptive_dt_fraction = 0;  // > 0: dt re-chosen after every step (WorldSettings)
+  double friction = 0.3;            // Coulomb coefficient between bodies (-)
+  double wall_friction = 0.3;       // Coulomb coefficient against walls (-)
+  bool bonds_breakable = true;      // false: bonds never break (deposition)
+
+  static StepParams from(const WorldSettings& s) {
+    return {s.dt, s.adaptive_dt_fraction, s.friction, s.wall_friction, s.bonds_breakable};
+  }
 };
 
 }  // namespace tube

@@ -392,7 +392,7 @@ double World::contact_omega2_of(bool active_only) {
 }
 
 void World::choose_adaptive_dt() {
-  const double f = settings_.adaptive_dt_fraction;
+  const double f = params_.adaptive_dt_fraction;
   if (!(f > 0)) return;
   if (omega_b2_ < 0) {
     omega_b2_ = std::pow(time_step_estimate().omega_bonds, 2);
@@ -414,9 +414,11 @@ void World::choose_adaptive_dt() {
   adaptive_.dt_motion = vmax > 0 && cache_.skin > 0 ? f * cache_.skin / vmax
                                                     : std::numeric_limits<double>::infinity();
   double dt = std::min(adaptive_.dt_stability, adaptive_.dt_motion);
-  dt = std::min(dt, 1.05 * settings_.dt);  // grow slowly (from the fixed bound at the start)
+  // Grow slowly (from the builder's fixed bound at the start; with none chosen
+  // yet, 0, the first choice is not capped).
+  if (params_.dt > 0) dt = std::min(dt, 1.05 * params_.dt);
   if (!std::isfinite(dt)) return;  // nothing moves and nothing touches: keep dt
-  settings_.dt = dt;
+  params_.dt = dt;
   stats_.dt_min = stats_.dt_min > 0 ? std::min(stats_.dt_min, dt) : dt;
   stats_.dt_max = std::max(stats_.dt_max, dt);
 }

@@ -17,8 +17,45 @@
 namespace tube {
 
 World::World(const WorldSettings& settings) : settings_(settings) {
-  if (!(settings_.dt > 0)) throw std::invalid_argument("time step must be > 0");
+  set_params(StepParams::from(settings_));
 }
+
+void World::set_params(const StepParams& p) {
+  auto check = [](bool ok, const char* what) {
+    if (!ok) throw std::invalid_argument(what);
+  };
+  check(p.dt >= 0 && std::isfinite(p.dt), "time step must be >= 0 (0: chosen before the first step)");
+  check(p.adaptive_dt_fraction >= 0 && p.adaptive_dt_fraction < 1,
+        "adaptive time-step fraction must be in [0, 1)");
+  check(p.friction >= 0 && std::isfinite(p.friction), "friction must be >= 0");
+  check(p.wall_friction >= 0 && std::isfinite(p.wall_friction), "wall friction must be >= 0");
+  params_ = p;
+}
+
+void World::set_dt(double dt) {
+  if (!(dt > 0) || !std::isfinite(dt)) throw std::invalid_argument("time step must be > 0");
+  params_.dt = dt;
+}
+
+// Seconds per phase of a step, added into a StepProfile: lap(phase) charges
+// the time since the previous lap (or the start) to that phase. With no
+// profile it reads no clock.
+class World::PhaseClock {
+ public:
+  explicit PhaseClock(StepProfile* profile)
+      : profile_(profile), t_(profile ? omp_get_wtime() : 0) {}
+  void lap(double StepProfile::*phase) {
+    if (!profile_) return;
+    const double now = omp_get_wtime();
+    profile_->*phase += now - t_;
+    t_ = now;
+  }
+  bool on() const { return profile_ != nullptr; }
+
+ private:
+  StepProfile* profile_;
+  double t_;
+};
 
 namespace {
 
@@ -314,46 +351,34 @@ void World::prepare() {
   update_features();
   if (cache_.x_ref.empty() || cache_.relist || neighbor_list_stale()) rebuild_neighbor_list();
   // Nothing has moved since the springs were last advanced: they advance by 0.
-  force_stages(0.0, nullptr);
+  PhaseClock unprofiled(nullptr);
+  force_stages(0.0, unprofiled);
   apply_bond_breaks();
   scratch_.forces_ready = true;
   choose_adaptive_dt();  // when on: the first step's dt, from the contacts of the start
 }
 
 // Stages 3-5, for step() and prepare(): contact, wall and bond forces at the
-// current positions and velocities, and their sums per body. prof: when given,
-// the seconds of each stage are added to it.
-void World::force_stages(double spring_dt, StepProfile* prof) {
-  double tp = prof ? omp_get_wtime() : 0;
-  auto lap = [&](double StepProfile::*phase) {
-    if (!prof) return;
-    const double now = omp_get_wtime();
-    prof->*phase += now - tp;
-    tp = now;
-  };
+// current positions and velocities, and their sums per body, each stage's
+// seconds on the clock.
+void World::force_stages(double spring_dt, PhaseClock& clock) {
   compute_contact_forces(spring_dt);
-  lap(&StepProfile::contacts);
+  clock.lap(&StepProfile::contacts);
   compute_wall_forces(spring_dt);
-  lap(&StepProfile::walls);
+  clock.lap(&StepProfile::walls);
   compute_bond_forces(spring_dt);
-  lap(&StepProfile::bonds);
+  clock.lap(&StepProfile::bonds);
   sum_body_forces();
   if (!gmass_.empty()) sum_group_forces();
-  lap(&StepProfile::sums);
+  clock.lap(&StepProfile::sums);
 }
 
 void World::step() {
-  const double dt = settings_.dt;
+  const double dt = params_.dt;
+  if (!(dt > 0)) throw std::logic_error("World::step: no time step chosen (World::set_dt)");
   prepare();  // the first half kick needs the forces of the current state
   // Phase clock (settings_.profile): seconds per phase, summed over steps.
-  const bool prof = settings_.profile;
-  double tp = prof ? omp_get_wtime() : 0;
-  auto lap = [&](double StepProfile::*phase) {
-    if (!prof) return;
-    const double now = omp_get_wtime();
-    profile_.*phase += now - tp;
-    tp = now;
-  };
+  PhaseClock clock(settings_.profile ? &profile_ : nullptr);
   const int n = body_count();
   const bool listed = !cache_.x_ref.empty();
   if (cache_.motion.size() != static_cast<size_t>(n)) cache_.motion.assign(n, 0.0);
@@ -386,14 +411,13 @@ void World::step() {
   }
   if (grouped) drift_groups(dt, listed);
   for (Wall& w : walls_) w.point += dt * w.velocity;
-  lap(&StepProfile::drift);
+  clock.lap(&StepProfile::drift);
   // Stage 2: the neighbour list.
   if (!listed || cache_.relist || neighbor_list_stale()) rebuild_neighbor_list();
-  lap(&StepProfile::neighbor);
+  clock.lap(&StepProfile::neighbor);
   // Stages 3-5 at the new positions with the half-step velocities; the springs
   // advance by the drift just made.
-  force_stages(dt, prof ? &profile_ : nullptr);
-  if (prof) tp = omp_get_wtime();
+  force_stages(dt, clock);
   // Stage 6: second half kick, and the check for non-finite states.
   if (grouped) kick_groups(dt);
   std::int64_t bad = 0;
@@ -412,7 +436,7 @@ void World::step() {
       first = std::min(first, b);
     }
   }
-  lap(&StepProfile::kick);
+  clock.lap(&StepProfile::kick);
   ++state_.step;
   state_.time += dt;
   // Stage 7: interfaces whose yield function reached 0 under this step's forces
@@ -420,8 +444,8 @@ void World::step() {
   apply_bond_breaks();
   // Stage 8: the next step's dt (when adaptive) from the contacts of the new state.
   choose_adaptive_dt();
-  lap(&StepProfile::breaks);
-  if (prof) ++profile_.steps;
+  clock.lap(&StepProfile::breaks);
+  if (clock.on()) ++profile_.steps;
   if (bad > 0) {
     std::ostringstream os;
     os << "non-finite state of body " << first << " (" << bad << " bodies)";

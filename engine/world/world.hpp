@@ -31,7 +31,7 @@
 //   6. kick              second half kick, the finite check -> state_
 //   7. breaks            apply_bond_breaks: phi >= 0 breaks interfaces
 //                                                           -> bond_set_, cache_.relist
-//   8. adaptive dt       choose_adaptive_dt (when on)       -> settings_.dt, adaptive_
+//   8. adaptive dt       choose_adaptive_dt (when on)       -> params_.dt, adaptive_
 // Stages 3-5 are one function, force_stages, for step() and prepare().
 // prepare() runs the world features and stages 2-5, 7 and 8 for a state that
 // has not moved (the forces the first step starts from). Results are written
@@ -245,8 +245,18 @@ class World {
   std::vector<ContactSample> contact_samples() const;
   const std::vector<BodyPair>& body_pairs() const { return cache_.pairs; }
   const std::vector<WallContact>& wall_contacts() const { return cache_.wall_contacts; }
+  // The settings the world was built with: read-only (settings.hpp), apart from
+  // the machine tuning below, which no result depends on.
   const WorldSettings& settings() const { return settings_; }
-  WorldSettings& settings() { return settings_; }
+  void set_parallel_min(int n) { settings_.parallel_min = n; }
+  void set_profile(bool on) { settings_.profile = on; }
+  // What changes during a run (StepParams, settings.hpp): the time step, set by a
+  // scene's builder and re-chosen by the adaptive step, and the phase parameters
+  // a driver switches. set_params checks every value (std::invalid_argument
+  // naming it) and changes nothing if one is wrong; set_dt sets dt alone (> 0).
+  const StepParams& params() const { return params_; }
+  void set_params(const StepParams& p);
+  void set_dt(double dt);
 
   // 64-bit hash of every body's position, orientation and velocities (bitwise):
   // the determinism tests compare it across thread counts.
@@ -298,8 +308,7 @@ class World {
   double skin() const { return cache_.skin; }
   // A new skin (m, > 0) from the next step on (the list is rebuilt with it).
   void set_neighbor_skin(double skin) {
-    settings_.neighbor_skin = skin;
-    cache_.skin = skin;
+    cache_.skin = skin;  // kept by the list from now on (list_skin) and saved with it
     cache_.x_ref.clear();
     scratch_.forces_ready = false;
   }
@@ -341,7 +350,8 @@ class World {
   // (tangential, mode II) springs advance at this evaluation: dt after a drift,
   // 0 when prepare() evaluates a state that has not moved since the last
   // evaluation (s).
-  void force_stages(double spring_dt, StepProfile* prof);  // stages 3-5, in order
+  class PhaseClock;  // world.cpp: the profile's clock of step() and force_stages
+  void force_stages(double spring_dt, PhaseClock& clock);  // stages 3-5, in order
   void compute_contact_forces(double spring_dt);
   void compute_wall_forces(double spring_dt);
   void sum_body_forces();
@@ -421,7 +431,8 @@ class World {
   double wall_overlap(const WallContact& c, Vec3* normal) const;
 
   // The data, split by who writes it (see the top of this file).
-  WorldSettings settings_;
+  WorldSettings settings_;  // construction; machine tuning only after
+  StepParams params_;       // the builder, the drivers, the adaptive step
   WorldModel model_;     // setup only
   BodyState state_;      // the integrator
   StepScratch scratch_;  // the stages of a step: features, resultants

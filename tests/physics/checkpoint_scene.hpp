@@ -77,7 +77,7 @@ inline std::unique_ptr<TestWorld> make_checkpoint_scene(const CheckpointSceneOpt
   if (!o.drop_last_body)
     add_free_body(W, sphere, rho, Vec3(0.03, -0.02, 0.004), Vec3(-0.3, 0.1, 0));
 
-  W.settings().dt = 0.4 * W.critical_time_step();
+  W.set_dt(0.4 * W.critical_time_step());
   return w;
 }
 

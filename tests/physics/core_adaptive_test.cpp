@@ -63,7 +63,7 @@ TEST_F(AdaptiveStep, StepShrinksInContactGrowsInFlightAndBounceIsElastic) {
   double dt_in_contact = 0, dt_flight_max = 0;
   for (int s = 0; s < 200000 && w->time() < 5e-3; ++s) {
     const bool touching = phys::active_wall_contacts(*w) > 0;
-    const double dt = w->settings().dt;
+    const double dt = w->params().dt;
     if (touching) dt_in_contact = std::max(dt_in_contact, dt);
     else dt_flight_max = std::max(dt_flight_max, dt);
     w->step();

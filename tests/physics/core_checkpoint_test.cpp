@@ -78,7 +78,9 @@ TEST_F(Checkpoint, ResumedRunIsBitIdenticalToTheUninterruptedOne) {
   auto a = make_checkpoint_scene();
   a->run(kBefore);
   // Mid-run changes the checkpoint must carry (a driver's doing).
-  a->settings().friction = 0.5;
+  StepParams phase = a->params();
+  phase.friction = 0.5;
+  a->set_params(phase);
   a->wall(1).velocity = Vec3(0.003, 0.001, 0);
   const std::string blob = a->save_state();
 
@@ -96,10 +98,12 @@ TEST_F(Checkpoint, ResumedRunIsBitIdenticalToTheUninterruptedOne) {
   EXPECT_GT(fII, 0);
 
   auto b = make_checkpoint_scene();
-  b->settings().parallel_min = 1;  // machine tuning: not in the blob, kept
+  b->set_parallel_min(1);  // machine tuning: not in the blob, kept
   b->load_state(blob);
   EXPECT_EQ(b->settings().parallel_min, 1);
-  EXPECT_EQ(b->settings().friction, 0.5);
+  EXPECT_EQ(b->params().friction, 0.5);
+  EXPECT_EQ(b->params().dt, a->params().dt);
+  EXPECT_EQ(b->settings().friction, a->settings().friction);  // the value at construction
   EXPECT_EQ(b->step_count(), kBefore);
   // What a resumed driver observes first (reactions, contact forces, breaks)
   // is what the saved run showed, and nothing was lost or changed on the way.
@@ -110,7 +114,7 @@ TEST_F(Checkpoint, ResumedRunIsBitIdenticalToTheUninterruptedOne) {
   const std::int64_t rebuilds_at_checkpoint = a->stats().rebuilds;
   auto twin = make_checkpoint_scene();  // the uninterrupted run, stepped alongside
   twin->run(kBefore);
-  twin->settings().friction = 0.5;
+  twin->set_params(phase);
   twin->wall(1).velocity = Vec3(0.003, 0.001, 0);
   for (int done = 0; done < kAfter; done += 500) {
     twin->run(500);

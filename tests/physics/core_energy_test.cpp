@@ -186,7 +186,7 @@ struct BoxGas {
           const Vec3 om = 100 * Vec3(u(rng), u(rng), u(rng));
           w.add_body(sh[k % 3], kRho, x, q, v, om, false);
         }
-    w.settings().dt = 0.1 * w.critical_time_step();
+    w.set_dt(0.1 * w.critical_time_step());
   }
 };
 
@@ -203,7 +203,7 @@ TEST_F(Energy, FrictionlessBoxGasConservesEnergy) {
   BoxGas g(0.0);
   ASSERT_TRUE(g.w.initial_overlaps(0).empty());
   const double e0 = total_energy(g.w);
-  const int steps = static_cast<int>(0.25 / g.w.settings().dt);
+  const int steps = static_cast<int>(0.25 / g.w.params().dt);
   double max_err = 0;
   std::int64_t starts = 0, prev_active = 0;
   int worst_step = -1;
@@ -220,7 +220,7 @@ TEST_F(Energy, FrictionlessBoxGasConservesEnergy) {
   }
   std::printf("frictionless box gas: dt %.3e, %d steps, ~%lld contact starts, max |E - E0|/E0 "
               "= %.3e (step %d)\n",
-              g.w.settings().dt, steps, static_cast<long long>(starts), max_err, worst_step);
+              g.w.params().dt, steps, static_cast<long long>(starts), max_err, worst_step);
   EXPECT_GT(starts, 50);
   EXPECT_LT(max_err, 5e-2);
 }
@@ -229,7 +229,7 @@ TEST_F(Energy, FrictionalBoxGasNeverGainsEnergy) {
   BoxGas g(0.3);
   ASSERT_TRUE(g.w.initial_overlaps(0).empty());
   const double e0 = total_energy(g.w);
-  const int steps = static_cast<int>(0.25 / g.w.settings().dt);
+  const int steps = static_cast<int>(0.25 / g.w.params().dt);
   double max_gain = 0;
   for (int n = 0; n < steps; ++n) {
     g.w.step();

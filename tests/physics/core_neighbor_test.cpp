@@ -358,7 +358,7 @@ std::unique_ptr<TestWorld> make_mixed_motion_scene(double relist_fraction, bool 
         ++k_body;
       }
   add_box_walls(*w, -lo.x() + 0.009, -lo.y() + 0.009, lo.z() - 0.008, lo.z() + (nz - 1) * pitch + 0.008);
-  w->settings().dt = 0.5 * w->critical_time_step();
+  w->set_dt(0.5 * w->critical_time_step());
   return w;
 }
 
@@ -454,7 +454,7 @@ std::unique_ptr<TestWorld> make_spinning_needle_scene(bool sleep) {
       }
     }
   add_box_walls(*w, 0.5 * n * pitch + 0.002, 0.5 * n * pitch + 0.002, -0.014, 0.014);
-  w->settings().dt = 0.5 * w->critical_time_step();
+  w->set_dt(0.5 * w->critical_time_step());
   return w;
 }
 
@@ -471,7 +471,7 @@ TEST_F(Neighbor, ContactSleepCountsTheSweepOfSpinningBodies) {
     r.listed = w->profile().contacts_listed;
     r.evaluated = w->profile().contacts_evaluated;
     std::printf("sleep %d: dt %.3g s, %lld rebuilds, %.3f of the listed contacts evaluated, %lld contact-steps, hash %016llx\n",
-                sleep ? 1 : 0, w->settings().dt, static_cast<long long>(w->stats().rebuilds), static_cast<double>(r.evaluated) / static_cast<double>(r.listed),
+                sleep ? 1 : 0, w->params().dt, static_cast<long long>(w->stats().rebuilds), static_cast<double>(r.evaluated) / static_cast<double>(r.listed),
                 static_cast<long long>(r.contact_steps), static_cast<unsigned long long>(r.hash.back()));
     return r;
   };

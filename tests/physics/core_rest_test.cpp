@@ -47,7 +47,7 @@ TEST_F(Rest, SphereOnPlane) {
   // Start just touching, at rest: it sinks to the static overlap.
   const int b = phys::add_free_body(w, sh, kRho, Vec3(0, 0, R));
   w.add_wall(phys::plane_wall("floor", Vec3::Zero(), Vec3::UnitZ()));
-  ASSERT_LT(w.settings().dt, 0.2 * w.critical_time_step());
+  ASSERT_LT(w.params().dt, 0.2 * w.critical_time_step());
   w.run(4000);  // 4 ms = 16 undamped periods; exp(-zeta omega t) ~ 1e-22
   const double m = w.mass(b);
   const double delta_an = m * kG / kKn;
@@ -71,7 +71,7 @@ TEST_F(Rest, BoxFaceDownOnPlane) {
   const int sh = w.add_shape(make_box(size, r));
   const int b = phys::add_free_body(w, sh, kRho, Vec3(0, 0, hz + r));
   w.add_wall(phys::plane_wall("floor", Vec3::Zero(), Vec3::UnitZ()));
-  ASSERT_LT(w.settings().dt, 0.5 * w.critical_time_step());
+  ASSERT_LT(w.params().dt, 0.5 * w.critical_time_step());
   w.run(6000);  // 3 ms; omega = sqrt(4 k_n/m) = 4.3e4 rad/s, zeta omega t ~ 65
   const double m = w.mass(b);
   const double delta_an = m * kG / (4 * kKn);
@@ -105,7 +105,7 @@ TEST_F(Rest, BoxOnBoxFace) {
                               Vec3::Zero(), true);
   const double z0 = hb + 2 * r + ht;  // just touching
   const int top = phys::add_free_body(w, st, kRho, Vec3(0, 0, z0));
-  ASSERT_LT(w.settings().dt, 0.5 * w.critical_time_step());
+  ASSERT_LT(w.params().dt, 0.5 * w.critical_time_step());
   w.run(6000);
   const double m = w.mass(top);
   const double delta_an = m * kG / (4 * kKn);

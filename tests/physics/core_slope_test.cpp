@@ -80,7 +80,7 @@ using Slope = phys::PhysicsTest;
 TEST_F(Slope, SticksBelowFrictionAngle) {
   const double theta = 0.8 * std::atan(kMu);
   SlopeScene sl(theta, 5e-7);
-  ASSERT_LT(sl.w.settings().dt, 0.5 * sl.w.critical_time_step());
+  ASSERT_LT(sl.w.params().dt, 0.5 * sl.w.critical_time_step());
   const double m = sl.w.mass(sl.box);
   const double u_eq = m * kG * std::sin(theta) / (4 * kKn);  // k_t = k_n
   const int steps = 20000;  // 10 ms
@@ -111,9 +111,9 @@ TEST_F(Slope, SticksBelowFrictionAngle) {
 TEST_F(Slope, SlidesAboveFrictionAngle) {
   const double theta = 1.3 * std::atan(kMu);
   SlopeScene sl(theta, 5e-7);
-  ASSERT_LT(sl.w.settings().dt, 0.5 * sl.w.critical_time_step());
+  ASSERT_LT(sl.w.params().dt, 0.5 * sl.w.critical_time_step());
   const double a_an = kG * (std::sin(theta) - kMu * std::cos(theta));
-  const double dt = sl.w.settings().dt;
+  const double dt = sl.w.params().dt;
   const int n1 = static_cast<int>(std::lround(5e-3 / dt));
   const int n2 = static_cast<int>(std::lround(15e-3 / dt));
   sl.w.run(n1);

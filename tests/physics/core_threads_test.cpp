@@ -67,7 +67,7 @@ std::unique_ptr<TestWorld> make_scene() {
   w->add_wall(phys::plane_wall("xmax", Vec3(hx, 0, 0), -Vec3::UnitX()));
   w->add_wall(phys::plane_wall("ymin", Vec3(0, -hy, 0), Vec3::UnitY()));
   w->add_wall(phys::plane_wall("ymax", Vec3(0, hy, 0), -Vec3::UnitY()));
-  w->settings().dt = 0.8 * w->critical_time_step();
+  w->set_dt(0.8 * w->critical_time_step());
   return w;
 }
 
@@ -106,7 +106,7 @@ Trace run_with_threads(int threads) {
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::printf("threads %d: %.2f s, dt %.3e, %d steps, up to %lld active contacts, %lld rebuilds, "
               "hash %016llx\n",
-              threads, secs, w->settings().dt, 50 * kBlocks, static_cast<long long>(t.max_active),
+              threads, secs, w->params().dt, 50 * kBlocks, static_cast<long long>(t.max_active),
               static_cast<long long>(w->stats().rebuilds),
               static_cast<unsigned long long>(t.hash.back()));
   return t;

@@ -13,6 +13,8 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <stdexcept>
+#include <string>
 
 #include "physics_util.hpp"
 
@@ -29,22 +31,25 @@ constexpr double kRho = 2000;
 using Timestep = phys::PhysicsTest;
 
 TEST_F(Timestep, EstimateIsPositiveAndFinite) {
+  auto estimate = [](const WorldSettings& s) {
+    TestWorld w(s);
+    w.add_body(w.add_shape(make_sphere(0.01)), kRho, Vec3::Zero(), Quat::Identity(),
+               Vec3::Zero(), Vec3::Zero(), false);
+    w.add_body(w.add_shape(make_box(Vec3(0.01, 0.02, 0.03), 0.001)), kRho, Vec3(0.1, 0, 0),
+               Quat::Identity(), Vec3::Zero(), Vec3::Zero(), false);
+    w.add_body(w.add_shape(make_shell_sector(ShellGeometry{})), kRho, Vec3(0.2, 0, 0),
+               Quat::Identity(), Vec3::Zero(), Vec3::Zero(), false);
+    return w.critical_time_step();
+  };
   WorldSettings s;
-  TestWorld w(s);
-  w.add_body(w.add_shape(make_sphere(0.01)), kRho, Vec3::Zero(), Quat::Identity(),
-             Vec3::Zero(), Vec3::Zero(), false);
-  w.add_body(w.add_shape(make_box(Vec3(0.01, 0.02, 0.03), 0.001)), kRho, Vec3(0.1, 0, 0),
-             Quat::Identity(), Vec3::Zero(), Vec3::Zero(), false);
-  w.add_body(w.add_shape(make_shell_sector(ShellGeometry{})), kRho, Vec3(0.2, 0, 0),
-             Quat::Identity(), Vec3::Zero(), Vec3::Zero(), false);
-  const double dt = w.critical_time_step();
+  const double dt = estimate(s);
   std::printf("estimate for sphere + box + shell sector (paper k_n): %.4e s\n", dt);
   EXPECT_GT(dt, 0);
   EXPECT_TRUE(std::isfinite(dt));
   // Stiffer contacts, smaller step: omega_max ~ sqrt(k), so dt ~ 1/sqrt(k).
-  w.settings().kn *= 4;
-  w.settings().kt *= 4;
-  EXPECT_NEAR(w.critical_time_step(), 0.5 * dt, 1e-12 * dt);
+  s.kn *= 4;
+  s.kt *= 4;
+  EXPECT_NEAR(estimate(s), 0.5 * dt, 1e-12 * dt);
 }
 
 TEST_F(Timestep, EstimateBelowTwoSphereVerletLimit) {
@@ -99,7 +104,7 @@ void dense_stack_run(double zeta) {
       phys::add_free_body(w, small, kRho, Vec3(0.05 + 0.0102 * i, 0.0102 * j, 0.002));
   ASSERT_TRUE(w.initial_overlaps(1e-9).empty());
   const double est = w.critical_time_step();
-  w.settings().dt = 0.9 * est;
+  w.set_dt(0.9 * est);
   const double e0 = total_energy(w);
   double max_gain = 0, max_elastic = 0;
   const int steps = 20000;
@@ -116,6 +121,56 @@ void dense_stack_run(double zeta) {
   EXPECT_GT(w.stats().active_contacts, 40);
   EXPECT_LT(max_gain, max_elastic);
   for (int b = 0; b < w.body_count(); ++b) EXPECT_LT(w.velocity(b).norm(), 0.1) << "body " << b;
+}
+
+// The step parameters (StepParams) are set in one checked place: a bad value is
+// refused by name and changes nothing; a world whose time step has not been
+// chosen (a builder passes 0 until its estimate) refuses to step.
+TEST_F(Timestep, StepParamsAreCheckedAndAWorldWithoutATimeStepDoesNotStep) {
+  WorldSettings s;
+  s.dt = 0;
+  s.friction = 0.4;
+  TestWorld w(s);
+  w.add_body(w.add_shape(make_sphere(0.01)), kRho, Vec3::Zero(), Quat::Identity(),
+             Vec3::Zero(), Vec3::Zero(), false);
+  EXPECT_EQ(w.params().dt, 0.0);
+  EXPECT_EQ(w.params().friction, 0.4);
+  try {
+    w.step();
+    FAIL() << "stepped with no time step";
+  } catch (const std::logic_error& e) {
+    EXPECT_NE(std::string(e.what()).find("no time step chosen"), std::string::npos) << e.what();
+  }
+  auto refused = [&](StepParams p, const char* what) {
+    const StepParams before = w.params();
+    try {
+      w.set_params(p);
+      ADD_FAILURE() << "accepted: " << what;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
+    EXPECT_EQ(w.params().friction, before.friction);
+    EXPECT_EQ(w.params().dt, before.dt);
+  };
+  StepParams p = w.params();
+  p.friction = -0.1;
+  refused(p, "friction must be >= 0");
+  p = w.params();
+  p.wall_friction = std::numeric_limits<double>::quiet_NaN();
+  refused(p, "wall friction must be >= 0");
+  p = w.params();
+  p.dt = -1e-6;
+  refused(p, "time step must be >= 0");
+  p = w.params();
+  p.adaptive_dt_fraction = 1.5;
+  refused(p, "adaptive time-step fraction");
+  EXPECT_THROW(w.set_dt(0.0), std::invalid_argument);
+  EXPECT_THROW(w.set_dt(std::numeric_limits<double>::infinity()), std::invalid_argument);
+  w.set_dt(1e-6);
+  w.step();
+  EXPECT_EQ(w.step_count(), 1);
+  // The settings keep the values the world was built with.
+  EXPECT_EQ(w.settings().dt, 0.0);
 }
 
 TEST_F(Timestep, DenseStackStableAtNinetyPercentUndamped) { dense_stack_run(0.0); }

@@ -62,7 +62,7 @@ TEST_F(Shell, FastestBondedModeOfTheRing) {
   const double w_b = s.estimate.omega_bonds;
   EXPECT_NEAR(w_b, 8.3e5, 0.1 * 8.3e5);
   // The default time step resolves it with omega dt well below 2.
-  EXPECT_LT(w_b * s.world->settings().dt, 0.25);
+  EXPECT_LT(w_b * s.world->params().dt, 0.25);
   // The shell's spectrum does not depend on where it is or how it is turned.
   BuiltScene t = one_shell({{"shells",
                              {{{"position", {1.0, -2.0, 3.0}},
@@ -80,7 +80,7 @@ double vibration_growth(double dt_factor) {
   // Above the limit the ring blows up, which its World reports: that is what this
   // measures (a non-finite state counts as unbounded growth).
   if (dt_factor > 1) watch.expect_problems("dt above the ring's Verlet limit 2 / omega_b blows it up on purpose");
-  w.settings().dt = dt_factor * 2 / s.estimate.omega_bonds;
+  w.set_dt(dt_factor * 2 / s.estimate.omega_bonds);
   w.set_velocity(0, Vec3(1e-4, 2e-4, -1e-4));
   w.set_velocity(5, Vec3(-2e-4, 1e-4, 3e-4));
   w.prepare();
