@@ -77,24 +77,30 @@ def main():
                     ("wf002", "wall friction 0.02", {"wall_friction": 0.02}),
                     ("damp034", "normal damping 0.34 (Rockable example's restitution 0.1)",
                      {"normal_damping": 0.34}),
-                    ("mu045", "friction 0.45 between the bodies (paper: 0.30)", {"friction": 0.45}),
-                    ("cundall03", "Cundall numerical damping 0.3 (ours: 0.1)", {}, {"numerical_damping": 0.3})]
+                    # The compression's friction is oedometer.friction (contact.friction
+                    # would change nothing there, and the engine refuses it).
+                    ("mu045", "friction 0.45 between the bodies (paper: 0.30)", {}, {},
+                     {"friction": 0.45}),
+                    ("cundall03", "Cundall numerical damping 0.3 (ours: 0.1)", {},
+                     {"numerical_damping": 0.3})]
         known = [v[0] for v in variants]
         wanted = [w for w in a.variants.split(",") if w]
         for w in wanted:
             if w not in known:
                 ap.error("unknown variant %r (known: %s)" % (w, ", ".join(known)))
-        for name, what, contact, *time in variants:
+        for name, what, contact, *more in variants:
             if name not in wanted:
                 continue
+            time = more[0] if more else {}
+            oedometer = more[1] if len(more) > 1 else {}
             spec = {"kind": "oedometer", "seed": 1,
                     "name": "screen at %g m/s: %s" % (a.plate_velocity, what),
                     "contact": dict({"max_overlap": 1.6}, **contact),
-                    "oedometer": {"sample": {"file": a.sample},
-                                  "plate_velocity": a.plate_velocity,
-                                  "max_strain": a.max_strain}}
+                    "oedometer": dict({"sample": {"file": a.sample},
+                                       "plate_velocity": a.plate_velocity,
+                                       "max_strain": a.max_strain}, **oedometer)}
             if time:
-                spec["time"] = time[0]
+                spec["time"] = time
             jobs.append({"name": name, "spec": spec})
     else:
         for seed in a.seeds:

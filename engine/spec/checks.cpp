@@ -64,10 +64,39 @@ class SemanticChecks {
     check_shell();
     check_radial();
     check_deposition();
+    check_ignored_friction();
     check_time();
   }
 
  private:
+  // contact.friction is the friction between bodies of a scene and a radial run.
+  // A deposition falls with deposition.friction and an oedometer compresses with
+  // oedometer.friction, so there a value of it would change nothing: refused,
+  // naming the key that does. Its default is let through: a resolved spec (every
+  // default written out) must parse to itself.
+  void check_ignored_friction() {
+    if (!given_) return;
+    const json* c = child(*given_, "contact");
+    const json* mu = c ? child(*c, "friction") : nullptr;
+    const RunKindInfo* kind = kind_of_doc();
+    if (!mu || !kind) return;
+    if (const KindSchema* schema = find_kind_schema(kind->name)) {
+      const json* node = schema_node_at(schema->doc, {"contact", "friction"});
+      const json* def = node ? child(*node, "default") : nullptr;
+      if (def && *def == *mu) return;
+    }
+    if (kind->id == RunKind::deposition) {
+      add("/contact/friction",
+          "a deposition's shells fall with deposition.friction (and deposition.wall_friction "
+          "against the walls): contact.friction would change nothing; set deposition.friction");
+    } else if (kind->id == RunKind::oedometer) {
+      add("/contact/friction",
+          "an oedometer compresses with oedometer.friction (an inline deposition falls with "
+          "oedometer.sample.deposition.friction): contact.friction would change nothing; set "
+          "oedometer.friction");
+    }
+  }
+
   void check_time() {
     if (!given_) return;
     const json* t = child(*given_, "time");

@@ -56,5 +56,26 @@ TEST(SpecDeposition, WallFrictionDefaultsToTheDepositionFriction) {
                         "/deposition/wall_friction"));
 }
 
+// contact.friction acts in a scene and a radial run only; a deposition and an
+// oedometer have their own frictions, so a value there is refused by name
+// instead of being silently ignored (the default passes: resolved specs carry it).
+TEST(SpecDeposition, ContactFrictionOfADepositionOrAnOedometerIsRefusedNamingTheirOwn) {
+  const auto dep = error_of(json{{"kind", "deposition"}, {"contact", {{"friction", 0.45}}}});
+  EXPECT_ISSUE(dep, "/contact/friction", "set deposition.friction");
+  const auto oed = error_of(json{{"kind", "oedometer"},
+                                 {"contact", {{"friction", 0.45}}},
+                                 {"oedometer", {{"sample", {{"file", "x.h5"}}}}}});
+  EXPECT_ISSUE(oed, "/contact/friction", "set oedometer.friction");
+  // The default, and a resolved spec holding it, pass; so does the oedometer's own key.
+  const RunSpec ok = parse_spec(
+      R"({"kind": "oedometer", "contact": {"friction": 0.3},
+          "oedometer": {"friction": 0.45, "sample": {"file": "x.h5"}}})");
+  EXPECT_DOUBLE_EQ(ok.oedometer.friction, 0.45);
+  EXPECT_EQ(parse_spec(ok.resolved.dump()).resolved, ok.resolved);
+  // A radial run's friction is contact.friction.
+  EXPECT_DOUBLE_EQ(parse_spec(R"({"kind": "radial", "contact": {"friction": 0.45}})").contact.friction,
+                   0.45);
+}
+
 }  // namespace
 }  // namespace tube
