@@ -15,6 +15,14 @@ OUT_DIR/report.md and the SVG figures:
 and, where RUN_DIR/inspect/ holds `dem inspect` records of an oedometer's
 checkpoints (bench/ensemble/inspect.sh), a table of what carries the load.
 
+A RUN_DIR may be a folder of thinned copies of finished members
+(bench/ensemble/archive.py, e.g. docs/validation/ensemble/members), read like
+a live one. It may also hold recorded.json: members whose runs are gone and
+whose numbers survive only in an earlier report, as a list of objects with
+"name", "source" (where the numbers were read) and any of the member-row keys
+(stress_0.3, stress_e094, rate, d_50, ... in SI units). They count in the
+tables, marked "recorded", and cannot be drawn (no curves).
+
 Means are over members (depositions of different seeds); "sd" is the sample
 standard deviation (n - 1). The paper's curves are not digitised: what is
 compared with numbers is Table 1 (n, e, e*), the rate of 2 on [15 %, 40 %], the
@@ -71,6 +79,39 @@ def read_job(run_dir, name):
     run["failed"] = os.path.exists(os.path.join(run_dir, name + ".failed"))
     run["running"] = run["summary"] is None and not run["failed"]
     return run
+
+
+# The member-row keys a recorded member may give (oedometer_row's).
+RECORDED_KEYS = (["e0", "eps_max", "steps", "wall", "rate", "rate_r2", "d_50", "d_60",
+                  "eps_all_broken", "I_median", "I_p90", "I_frac_above_1e3", "I_median_late",
+                  "E0", "eq33_dev_measured_d", "eq33_dev_linear_d", "eps_e094", "stress_e094",
+                  "eps_e0879", "stress_e0879", "deposition_n"]
+                 + ["stress_%g" % x for x in STRAINS])
+
+
+def recorded_rows(run_dirs):
+    """The members of RUN_DIR/recorded.json (see the module's text)."""
+    rows = []
+    for d in run_dirs:
+        path = os.path.join(d, "recorded.json")
+        if not os.path.exists(path):
+            continue
+        with open(path, encoding="utf-8") as f:
+            entries = json.load(f)
+        for i, e in enumerate(entries):
+            for key in ("name", "source"):
+                if key not in e:
+                    sys.exit("report.py: %s: member %d has no %r" % (path, i, key))
+            unknown = sorted(set(e) - set(RECORDED_KEYS) - {"name", "source"})
+            if unknown:
+                sys.exit("report.py: %s: %s: unknown keys %s (known: %s)"
+                         % (path, e["name"], ", ".join(unknown), ", ".join(RECORDED_KEYS)))
+            row = {k: None for k in RECORDED_KEYS}
+            row.update({k: v for k, v in e.items()})
+            row.update({"recorded": True, "running": False, "failed": False, "curves": None,
+                        "summary": {}, "deposition": {"n": e.get("deposition_n")}})
+            rows.append(row)
+    return rows
 
 
 def jobs(run_dirs):
@@ -344,6 +385,8 @@ def main(argv):
     deps = [deposition_row(j) for j in all_jobs if j["name"].startswith("dep-")]
     deps_by_name = {d["name"]: d for d in deps}
     oeds = [oedometer_row(j, deps_by_name) for j in all_jobs if j["name"].startswith("oed-")]
+    have = {r["name"] for r in oeds}
+    oeds += [r for r in recorded_rows(run_dirs) if r["name"] not in have]
     fig5(os.path.join(out, "fig5_density_friction.svg"), [d for d in deps if not d["running"]])
     w = []
     w.append("# The paper's oedometer results over an ensemble (sample 6)\n")
@@ -388,12 +431,16 @@ def main(argv):
         for r in oeds:
             dep = r["deposition"] or {}
             w.append("| %s%s | %s | %s | %s | %s / %s / %s | %s | %s | %s | %s | %s | %s |" % (
-                r["name"], " (running)" if r["running"] else "", s6.fmt(dep.get("n"), 6), s6.fmt(r["e0"]),
+                r["name"], " (running)" if r["running"] else " (recorded)" if r.get("recorded") else "", s6.fmt(dep.get("n"), 6), s6.fmt(r["e0"]),
                 s6.fmt(r["eps_max"], 3), s6.fmt(_mpa(r["stress_0.3"])), s6.fmt(_mpa(r["stress_0.5"])),
                 s6.fmt(_mpa(r["stress_0.6"])), s6.fmt(r["eps_e094"], 3), s6.fmt(_mpa(r["stress_e094"])),
                 s6.fmt(r["rate"], 3), s6.fmt(r["d_50"], 3), s6.fmt(r["steps"]), s6.fmt_s(r["wall"])))
         w.append("\nStresses are means over eps_a ± %g (a 203-shell curve is a series of force-chain "
                  "collapses).\n" % WINDOW)
+        for r in oeds:
+            if r.get("recorded"):
+                w.append("%s (recorded): its run's data are gone; its numbers are read from %s. "
+                         "It counts in the tables, and is not in the figures.\n" % (r["name"], r["source"]))
         w.append("### Against the paper\n")
         # A value at a fixed strain or density is final once a member has passed
         # it (plus the window), so running members count there; quantities over
@@ -424,34 +471,36 @@ def main(argv):
         w.append("| max \\|e* - Eq. 3.3\\| with the measured d | %s | |" % pm([r["eq33_dev_measured_d"] for r in oeds], 3))
         w.append("| max \\|e* - Eq. 3.3\\| with d = 2 eps_a | %s | |" % pm([r["eq33_dev_linear_d"] for r in oeds], 3))
         w.append("")
-        oeds = oeds_all  # the figures draw every member, running ones too
-        MPa = 1e-6
-        curve_figure(os.path.join(out, "fig7_stress_strain.svg"), oeds, "stress", "axial stress (MPa)",
-                     "Fig. 7: axial stress, sample 6 ensemble (0.05 m/s)", scale=MPa, logy=True,
-                     hlines=[(18.17, "paper, eps_a = 60 %: 18.17 MPa", "#1b7837", "6,3")])
-        line = [(x, min(1.0, 2 * (x - 0.15) + _mean_at(oeds, "d", 0.15))) for x in (0.15, 0.2, 0.3, 0.4)]
-        curve_figure(os.path.join(out, "fig8_breakage.svg"), oeds, "d", "broken-cluster fraction d (-)",
-                     "Fig. 8: broken clusters, with the paper's rate 2 on [0.15, 0.40]",
-                     extra=[{"x": [p[0] for p in line], "y": [p[1] for p in line],
-                             "label": "rate 2 (paper)", "color": "#1b7837", "dash": "6,3", "width": 2}])
-        ex = []
-        for i, r in enumerate(oeds[:1]):
-            e0, E0 = r["e0"], r["E0"]
-            xs = [k * 0.01 for k in range(0, 81)]
-            e = [(1 + e0) * math.exp(-x) - 1 for x in xs]
-            lin = [(ee - (1 - min(1, 2 * x)) * E0) / (1 + (1 - min(1, 2 * x)) * E0) for ee, x in zip(e, xs)]
-            ex.append({"x": xs, "y": lin, "label": "Eq. 3.3, d = 2 eps_a (e0 of %s)" % r["name"],
-                       "color": "#1b7837", "dash": "6,3", "width": 2})
-        curve_figure(os.path.join(out, "fig9_void_ratios.svg"), oeds, "estar",
-                     "void ratio e* (-)", "Fig. 9/11: e* of each member beside Eq. 3.3", extra=ex)
-        curve_figure(os.path.join(out, "fig_inertial_number.svg"), oeds, "I", "inertial number I (-)",
-                     "Inertial number", logy=True,
-                     hlines=[(1e-4, "paper: of the order of 1e-4", "#1b7837", "6,3"),
-                             (1e-3, "quasi-static limit 1e-3", "#b2182b", "2,3")])
-        w.append("![Fig. 7](fig7_stress_strain.svg)\n")
-        w.append("![Fig. 8](fig8_breakage.svg)\n")
-        w.append("![Fig. 9](fig9_void_ratios.svg)\n")
-        w.append("![I](fig_inertial_number.svg)\n")
+        # The figures draw every member with curves, running ones too.
+        oeds = [r for r in oeds_all if r["curves"] is not None]
+        if oeds:
+            MPa = 1e-6
+            curve_figure(os.path.join(out, "fig7_stress_strain.svg"), oeds, "stress", "axial stress (MPa)",
+                         "Fig. 7: axial stress, sample 6 ensemble (0.05 m/s)", scale=MPa, logy=True,
+                         hlines=[(18.17, "paper, eps_a = 60 %: 18.17 MPa", "#1b7837", "6,3")])
+            line = [(x, min(1.0, 2 * (x - 0.15) + _mean_at(oeds, "d", 0.15))) for x in (0.15, 0.2, 0.3, 0.4)]
+            curve_figure(os.path.join(out, "fig8_breakage.svg"), oeds, "d", "broken-cluster fraction d (-)",
+                         "Fig. 8: broken clusters, with the paper's rate 2 on [0.15, 0.40]",
+                         extra=[{"x": [p[0] for p in line], "y": [p[1] for p in line],
+                                 "label": "rate 2 (paper)", "color": "#1b7837", "dash": "6,3", "width": 2}])
+            ex = []
+            for i, r in enumerate(oeds[:1]):
+                e0, E0 = r["e0"], r["E0"]
+                xs = [k * 0.01 for k in range(0, 81)]
+                e = [(1 + e0) * math.exp(-x) - 1 for x in xs]
+                lin = [(ee - (1 - min(1, 2 * x)) * E0) / (1 + (1 - min(1, 2 * x)) * E0) for ee, x in zip(e, xs)]
+                ex.append({"x": xs, "y": lin, "label": "Eq. 3.3, d = 2 eps_a (e0 of %s)" % r["name"],
+                           "color": "#1b7837", "dash": "6,3", "width": 2})
+            curve_figure(os.path.join(out, "fig9_void_ratios.svg"), oeds, "estar",
+                         "void ratio e* (-)", "Fig. 9/11: e* of each member beside Eq. 3.3", extra=ex)
+            curve_figure(os.path.join(out, "fig_inertial_number.svg"), oeds, "I", "inertial number I (-)",
+                         "Inertial number", logy=True,
+                         hlines=[(1e-4, "paper: of the order of 1e-4", "#1b7837", "6,3"),
+                                 (1e-3, "quasi-static limit 1e-3", "#b2182b", "2,3")])
+            w.append("![Fig. 7](fig7_stress_strain.svg)\n")
+            w.append("![Fig. 8](fig8_breakage.svg)\n")
+            w.append("![Fig. 9](fig9_void_ratios.svg)\n")
+            w.append("![I](fig_inertial_number.svg)\n")
     loads = inspect_rows(run_dirs)
     if loads:
         load_section(w, loads)

@@ -87,6 +87,8 @@ int dem_main(int argc, char** argv) {
   }
   if (cmd != "run" && cmd != "validate" && cmd != "inspect") return usage("unknown command '" + cmd + "'");
 
+  // run and inspect work in a run folder (--out); inspect reads its checkpoint.
+  const bool in_run_folder = cmd == "run" || cmd == "inspect";
   std::string spec_path, out_dir, run_id = "local", runs_dir;
   int threads = 0, parallel_min = 0;
   bool resume = false, resume_any_engine = false;
@@ -98,7 +100,7 @@ int dem_main(int argc, char** argv) {
       (void)name;
       return &args[++k];
     };
-    if (a == "--out" && (cmd == "run" || cmd == "inspect")) {
+    if (a == "--out" && in_run_folder) {
       const std::string* v = value("--out");
       if (!v) return usage("--out needs a directory");
       out_dir = *v;
@@ -130,7 +132,7 @@ int dem_main(int argc, char** argv) {
       if (v->empty() || *end != '\0' || !(t >= 0) || !std::isfinite(t))
         return usage("--checkpoint-every must be a number of seconds >= 0 (0 = no checkpoints)");
       checkpoint_every = t;
-    } else if (a == "--runs-dir" && (cmd == "run" || cmd == "inspect")) {
+    } else if (a == "--runs-dir" && in_run_folder) {
       const std::string* v = value("--runs-dir");
       if (!v) return usage("--runs-dir needs a directory");
       runs_dir = *v;
@@ -148,7 +150,7 @@ int dem_main(int argc, char** argv) {
   }
   if (spec_path.empty()) return usage("missing SPEC.json");
   if (resume_any_engine && !resume) return usage("--resume-any-engine goes with --resume");
-  if ((cmd == "run" || cmd == "inspect") && out_dir.empty()) return usage("missing --out DIR");
+  if (in_run_folder && out_dir.empty()) return usage("missing --out DIR");
 
   std::string text;
   if (!read_text(spec_path, &text)) {

@@ -151,5 +151,37 @@ class ArchiveTest(unittest.TestCase):
             self.assertIn("DEST_DIR must not be RUN_DIR", r.stderr)
 
 
+class RecordedMembersTest(unittest.TestCase):
+    def test_a_recorded_member_counts_in_the_tables_and_not_in_the_figures(self):
+        with tempfile.TemporaryDirectory() as d:
+            src, out = os.path.join(d, "run"), os.path.join(d, "report")
+            os.makedirs(src)
+            write_member(src, "oed-a", "oedometer", oedometer_rows(),
+                         {"e0": E0_SAMPLE, "E0": 1.17, "steps": 680000, "wall_time_s": 5000.0})
+            full = report.oedometer_row(report.read_job(src, "oed-a"), {})
+            with open(os.path.join(src, "recorded.json"), "w", encoding="utf-8") as f:
+                json.dump([{"name": "oed-old", "source": "an old report", "rate": 1.0,
+                            "stress_0.3": 3 * full["stress_0.3"]}], f)
+            report.main(["report.py", out, src])
+            with open(os.path.join(out, "report.md"), encoding="utf-8") as f:
+                text = f.read()
+            self.assertIn("| oed-old (recorded) |", text)
+            self.assertIn("read from an old report", text)
+            # the rate: 2 and 1 -> 1.5 +- 0.71 over n = 2
+            self.assertIn("| breakage rate on [0.15, 0.40] | 1.5 ± 0.71 (n=2) | 2 |", text)
+            with open(os.path.join(out, "fig7_stress_strain.svg"), encoding="utf-8") as f:
+                svg = f.read()
+            self.assertIn("oed-a", svg)
+            self.assertNotIn("oed-old", svg)
+
+    def test_a_recorded_member_with_an_unknown_key_is_refused_by_name(self):
+        with tempfile.TemporaryDirectory() as d:
+            with open(os.path.join(d, "recorded.json"), "w", encoding="utf-8") as f:
+                json.dump([{"name": "oed-old", "source": "x", "stress_60": 1.0}], f)
+            with self.assertRaises(SystemExit) as e:
+                report.recorded_rows([d])
+            self.assertIn("oed-old: unknown keys stress_60", str(e.exception.code))
+
+
 if __name__ == "__main__":
     unittest.main()
