@@ -20,10 +20,12 @@
       base's stress at e = 0.94 is 4 % below the 0.05 m/s run's, at e = 0.879
       54 % above (one run each: rate and chaos not separated), so compare the
       variants with each other, not with the paper. Compare with screen.py.
-      Two more, asked for with --variants: friction 0.45 between the bodies
+      Three more, asked for with --variants: friction 0.45 between the bodies
       (mu045: how much the stress of the crushed packing depends on friction)
       and Cundall damping 0.3 (cundall03: the paper uses a numerical damping of
-      the resultants "like in [17]" without its value; ours is 0.1).
+      the resultants "like in [17]" without its value; ours is 0.1), and
+      Rockable's bond (rockbond: a mode-II bond dashpot and Eq. 2.2 on the
+      total bond force, bond.tangential_damping and bond.yield_on_total_force).
       --variants base,kn13,... picks variants by name (default: the first four).
 
 Prints the JSON list on stdout. Names: dep-mu<MU>-s<SEED>, oed-mu<MU>-s<SEED>.
@@ -82,7 +84,11 @@ def main():
                     ("mu045", "friction 0.45 between the bodies (paper: 0.30)", {}, {},
                      {"friction": 0.45}),
                     ("cundall03", "Cundall numerical damping 0.3 (ours: 0.1)", {},
-                     {"numerical_damping": 0.3})]
+                     {"numerical_damping": 0.3}),
+                    # Rockable's bond: dashpots in both directions, Eq. 2.2 on the total force.
+                    ("rockbond", "bond dashpot in mode II too and Eq. 2.2 on the total bond force "
+                     "(Rockable's bond)", {}, {}, {},
+                     {"bond": {"tangential_damping": True, "yield_on_total_force": True}})]
         known = [v[0] for v in variants]
         wanted = [w for w in a.variants.split(",") if w]
         for w in wanted:
@@ -93,6 +99,7 @@ def main():
                 continue
             time = more[0] if more else {}
             oedometer = more[1] if len(more) > 1 else {}
+            top = more[2] if len(more) > 2 else {}
             spec = {"kind": "oedometer", "seed": 1,
                     "name": "screen at %g m/s: %s" % (a.plate_velocity, what),
                     "contact": dict({"max_overlap": 1.6}, **contact),
@@ -101,6 +108,7 @@ def main():
                                        "max_strain": a.max_strain}, **oedometer)}
             if time:
                 spec["time"] = time
+            spec.update(top)
             jobs.append({"name": name, "spec": spec})
     else:
         for seed in a.seeds:

@@ -30,6 +30,8 @@ WorldSettings world_settings(const RunSpec& spec) {
   w.kI = spec.bond.kI;
   w.kII = spec.bond.kII;
   w.q = spec.bond.q;
+  w.bond_tangential_damping = spec.bond.tangential_damping;
+  w.bond_yield_on_total_force = spec.bond.yield_on_total_force;
   w.dt = spec.time.dt.value_or(0.0);  // 0: chosen from the estimate (choose_time_step)
   return w;
 }

@@ -99,6 +99,8 @@ void fill_common(const json& r, RunSpec& spec) {
   spec.bond.fII = b.at("fII").get<double>();
   spec.bond.q = b.at("q").get<double>();
   spec.bond.weibull_modulus = b.at("weibull_modulus").get<double>();
+  spec.bond.tangential_damping = b.at("tangential_damping").get<bool>();
+  spec.bond.yield_on_total_force = b.at("yield_on_total_force").get<bool>();
 
   const json& t = r.at("time");
   if (const auto it = t.find("dt"); it != t.end()) spec.time.dt = it->get<double>();

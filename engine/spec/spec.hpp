@@ -34,6 +34,8 @@ struct BondSettings {
   double fII = 50;              // mode II yield force f_II* (N)
   double q = 2;                 // shape exponent of the yield function (-)
   double weibull_modulus = 0;   // 0 = every interface has f_I*; > 0 = Weibull scatter (-)
+  bool tangential_damping = false;    // a dashpot on the sliding velocity too
+  bool yield_on_total_force = false;  // Eq. 2.2 on the force with its dashpots
 };
 
 struct TimeSettings {

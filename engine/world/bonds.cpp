@@ -148,6 +148,7 @@ void World::compute_bond_forces(double spring_dt) {
   if (ni == 0) return;
   const double kI = settings_.kI, kII = settings_.kII, q = settings_.q, dt = spring_dt;
   const double two_zeta = 2 * settings_.normal_damping;
+  const bool damp_t = settings_.bond_tangential_damping, yield_total = settings_.bond_yield_on_total_force;
   // One task per interface: its bodies' state is read once for its bonds.
 #pragma omp parallel for schedule(static) if (4 * ni >= settings_.parallel_min)
   for (int i = 0; i < ni; ++i) {
@@ -164,11 +165,14 @@ void World::compute_bond_forces(double spring_dt) {
     const double ra = model_.radius[a], rsum = model_.radius[a] + model_.radius[b];
     const Vec3 xa = state_.x[a], xb = state_.x[b], va = state_.v[a], vb = state_.v[b],
                wa = state_.omega[a], wb = state_.omega[b];
-    double cn = 0;
+    // Dashpots (N s/m): c = 2 zeta sqrt(k m_eff), on the opening velocity (k_I)
+    // and, with bond_tangential_damping, on the sliding velocity (k_II).
+    double cn = 0, ct = 0;
     if (two_zeta > 0) {
       const double imass = model_.inv_mass[a] + model_.inv_mass[b];
-      cn = two_zeta *
-           std::sqrt(kI * (imass > 0 ? 1.0 / imass : std::min(model_.mass[a], model_.mass[b])));
+      const double m_eff = imass > 0 ? 1.0 / imass : std::min(model_.mass[a], model_.mass[b]);
+      cn = two_zeta * std::sqrt(kI * m_eff);
+      if (damp_t) ct = two_zeta * std::sqrt(kII * m_eff);
     }
     const double inv_fI = 1.0 / f.fI_star, inv_fII = 1.0 / f.fII_star;
     for (int k = f.bond0; k < f.bond1; ++k) {
@@ -191,11 +195,16 @@ void World::compute_bond_forces(double spring_dt) {
         const double f2_new = bd.fII.squaredNorm();
         if (f2_new > 0) bd.fII *= std::sqrt(f2_old / f2_new);
       }
-      bd.fII -= (kII * dt) * (vrel - vn * n);
-      const Vec3 force = (bd.fI - cn * vn) * n + bd.fII;  // on body b (N)
-      // Eq. 2.2: the yield function; NaN (a broken state) counts as failed.
-      const double s2 = bd.fII.squaredNorm() * (inv_fII * inv_fII);  // (|f_II| / f_II*)^2
-      bd.phi = -bd.fI * inv_fI + (q == 2 ? s2 : std::pow(s2, 0.5 * q)) - 1;
+      const Vec3 vt = vrel - vn * n;
+      bd.fII -= (kII * dt) * vt;
+      const double f_I = bd.fI - cn * vn;  // with its dashpot (N, > 0 in compression)
+      const Vec3 f_II = damp_t ? Vec3(bd.fII - ct * vt) : bd.fII;
+      const Vec3 force = f_I * n + f_II;  // on body b (N)
+      // Eq. 2.2: the yield function, of the elastic forces (Eq. 2.1) or, with
+      // bond_yield_on_total_force, of the total ones; NaN (a broken state)
+      // counts as failed.
+      const double s2 = (yield_total ? f_II : bd.fII).squaredNorm() * (inv_fII * inv_fII);
+      bd.phi = -(yield_total ? f_I : bd.fI) * inv_fI + (q == 2 ? s2 : std::pow(s2, 0.5 * q)) - 1;
       bond_set_.bf[k] = force;
       bond_set_.bta[k] = aa.cross(-force);
       bond_set_.btb[k] = ab.cross(force);

@@ -161,6 +161,9 @@ void settings_fields(Ar& ar, S& s, P& p) {
   ar.io(p.dt), ar.io(p.adaptive_dt_fraction), ar.io(s.numerical_damping), ar.io(s.gravity);
   ar.io(s.neighbor_skin), ar.io(s.max_overlap_fraction);
   // s.parallel_min, s.relist_fraction, s.contact_sleep, s.profile: machine tuning, not saved.
+  // s.bond_tangential_damping, s.bond_yield_on_total_force: the bond law's form,
+  // set by the builder from the spec and never changed: not saved (blobs of
+  // version 5 from before they existed still load).
 }
 
 TUBE_PIN_SIZE(BodyState, 136);

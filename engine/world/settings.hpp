@@ -28,6 +28,12 @@ struct WorldSettings {
   double kII = 5.5e6;           // mode II (sliding) stiffness k_II (N/m)
   double q = 2;                 // exponent of the yield function (-)
   bool bonds_breakable = true;  // false: bonds never break (deposition)
+  // The bond's dashpot (damping ratio normal_damping) acts on the opening
+  // velocity; with bond_tangential_damping also on the sliding one (on k_II).
+  // bond_yield_on_total_force: Eq. 2.2 takes f_I and f_II with their dashpots
+  // (the paper's code's form); false: the elastic forces of Eq. 2.1.
+  bool bond_tangential_damping = false;
+  bool bond_yield_on_total_force = false;
   // (friction, wall_friction, bonds_breakable, dt and adaptive_dt_fraction are
   // the StepParams' values at construction.)
 

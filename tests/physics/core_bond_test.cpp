@@ -5,6 +5,7 @@
 // time-step estimate.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "physics_util.hpp"
@@ -154,6 +155,56 @@ TEST_F(Bond, MixedModeFailureForceFollowsEquation22) {
     const InterfaceBreak& br = p.w.breaks().front();
     // The recorded ratios satisfy Eq. 2.2 at the break.
     EXPECT_NEAR(-br.fI_ratio + br.fII_ratio * br.fII_ratio - 1, 0.0, 2e-3) << deg;
+  }
+}
+
+// The paper's code's bond (bond.tangential_damping, bond.yield_on_total_force):
+// with damping ratio zeta the bond dashpots are c = 2 zeta sqrt(k m_eff), on the
+// opening velocity (k_I) and, when asked, on the sliding one (k_II). Here
+// m_eff = m (both bodies driven: the smaller mass).
+double dashpot(const TestWorld& w, double k, double zeta) {
+  return 2 * zeta * std::sqrt(k * std::min(w.mass(0), w.mass(1)));
+}
+
+TEST_F(Bond, TangentialDashpotAddsItsForceInShear) {
+  const double zeta = 0.5;
+  for (bool on : {false, true}) {
+    WorldSettings s = bond_settings();
+    s.normal_damping = zeta;
+    s.bond_tangential_damping = on;
+    Pair p(Vec3(0, kSpeed, 0), s);
+    p.w.prepare();
+    p.w.run(200);  // d = 2e-7 m: far below the strength
+    const double d = p.displacement().y();
+    const double ct = on ? dashpot(p.w, kII, zeta) : 0.0;
+    // 4 bonds: spring 4 k_II d and dashpot 4 c_t v against the sliding, up to the
+    // second-order tilt of the bonds (d / (2 r) = 1e-4 here).
+    EXPECT_LT(rel_err(-p.force().y(), 4 * (kII * d + ct * kSpeed)), 1e-3) << on;
+    if (on) {
+      EXPECT_GT(4 * ct * kSpeed, 0.5 * 4 * kII * d);  // the dashpot is not negligible here
+    }
+  }
+}
+
+TEST_F(Bond, YieldOnTotalForceBreaksWhenSpringAndDashpotReachTheStrength) {
+  const double zeta = 0.5;
+  const double step_df = 4 * kI * kSpeed * kDt;
+  for (bool total : {false, true}) {
+    WorldSettings s = bond_settings();
+    s.normal_damping = zeta;
+    s.bond_yield_on_total_force = total;
+    Pair p(Vec3(kSpeed, 0, 0), s);
+    const Loading l = load_to_failure(Vec3(1, 0, 0), p);
+    ASSERT_GE(l.break_step, 0) << total;
+    // Opening at v: per bond the elastic f_I = -k_I d and the dashpot -c_n v.
+    // Elastic yield: k_I d reaches f_I*, and the bond then carries f_I* + c_n v.
+    // Total yield: k_I d + c_n v reaches f_I*.
+    const double cnv = dashpot(p.w, kI, zeta) * kSpeed;
+    const double expected = total ? 4 * fIs : 4 * (fIs + cnv);
+    EXPECT_NEAR(l.peak, expected, step_df + 1e-9) << total;
+    // The recorded ratio is the elastic force's.
+    EXPECT_NEAR(p.w.breaks().front().fI_ratio, total ? -(fIs - cnv) / fIs : -1.0,
+                step_df / (4 * fIs) + 1e-12) << total;
   }
 }
 
