@@ -1,13 +1,14 @@
 #!/usr/bin/env python3
 """Compares the oedometers of a screening (plan.py screen): one row per variant.
 
-Usage: bench/ensemble/screen.py RUN_DIR [OUT.md]
+Usage: bench/ensemble/screen.py [--base MPA] RUN_DIR [OUT.md]
 
 RUN_DIR holds run.py's outputs (NAME.ndjson, NAME.spec.json). For each job:
 the axial stress at eps_a = 0.3, 0.5, 0.6 and at the void ratios e = 0.94
 (sample 6's e at the paper's 60 %) and e = 0.879 (sample 1's, whose stress the
 paper quotes: 18.17 MPa), each a mean over eps_a +- 0.01 as in report.py; the
-ratio of the stress at e = 0.94 to the first job's (the baseline); the intact
+ratio of the stress at e = 0.94 to the first job's (the baseline), or to
+--base MPA when the baseline ran elsewhere (screening.md's recorded one); the intact
 bonds at the end; the median inertial number past eps_a = 0.2. A job still
 running shows what it has reached. Writes markdown to OUT.md, or stdout.
 Python 3 standard library only.
@@ -51,6 +52,14 @@ def fmt(x, digits=3):
 
 
 def main(argv):
+    argv = list(argv)
+    base = None
+    if len(argv) > 2 and argv[1] == "--base":
+        try:
+            base = float(argv[2])
+        except ValueError:
+            sys.exit("screen.py: --base wants the baseline's stress at e = 0.94 in MPa, not %r" % argv[2])
+        del argv[1:3]
     if len(argv) < 2:
         sys.exit(__doc__)
     run_dir = argv[1]
@@ -64,7 +73,6 @@ def main(argv):
            "| eps_a at e = 0.94 | stress at e = 0.94 (MPa) | / base | eps_a at e = 0.879 "
            "| stress at e = 0.879 (MPa) | intact bonds at the end | I, median past 0.2 | wall time |",
            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    base = None
     for name in names:
         path = os.path.join(run_dir, name + ".ndjson")
         if not os.path.exists(path):
