@@ -20,12 +20,13 @@
       base's stress at e = 0.94 is 4 % below the 0.05 m/s run's, at e = 0.879
       54 % above (one run each: rate and chaos not separated), so compare the
       variants with each other, not with the paper. Compare with screen.py.
-      Three more, asked for with --variants: friction 0.45 between the bodies
+      Four more, asked for with --variants: friction 0.45 between the bodies
       (mu045: how much the stress of the crushed packing depends on friction)
       and Cundall damping 0.3 (cundall03: the paper uses a numerical damping of
       the resultants "like in [17]" without its value; ours is 0.1), and
       Rockable's bond (rockbond: a mode-II bond dashpot and Eq. 2.2 on the
-      total bond force, bond.tangential_damping and bond.yield_on_total_force).
+      total bond force, bond.tangential_damping and bond.yield_on_total_force),
+      and rockall: damp034, cundall03 and rockbond at once.
       --variants base,kn13,... picks variants by name (default: the first four).
 
 Prints the JSON list on stdout. Names: dep-mu<MU>-s<SEED>, oed-mu<MU>-s<SEED>.
@@ -88,6 +89,12 @@ def main():
                     # Rockable's bond: dashpots in both directions, Eq. 2.2 on the total force.
                     ("rockbond", "bond dashpot in mode II too and Eq. 2.2 on the total bond force "
                      "(Rockable's bond)", {}, {}, {},
+                     {"bond": {"tangential_damping": True, "yield_on_total_force": True}}),
+                    # Everything the paper leaves open set as its code's example or form:
+                    # damp034, cundall03 and rockbond at once, friction 0.30 as the paper.
+                    ("rockall", "damp034 + cundall03 + rockbond at once (the paper's code's "
+                     "damping and bond form, friction 0.30)", {"normal_damping": 0.34},
+                     {"numerical_damping": 0.3}, {},
                      {"bond": {"tangential_damping": True, "yield_on_total_force": True}})]
         known = [v[0] for v in variants]
         wanted = [w for w in a.variants.split(",") if w]
