@@ -24,7 +24,9 @@ The report's stresses are means over eps_a +- 0.01, so a 0.002 strain step
 keeps about ten rows per window; `--check` reports, for every number of the
 report's member rows, the largest relative difference between the member read
 from RUN_DIR and from its thinned copy. A member still running (no summary) is
-refused: its copy would be out of date at once. Python 3 standard library only.
+refused: its copy would be out of date at once. A failed member (an error
+record and run.py's NAME.failed marker) is kept with both: what it reached
+before the error still counts in the report. Python 3 standard library only.
 """
 
 import argparse
@@ -90,10 +92,16 @@ def archive(run_dir, dest, name, strain_step, time_step, keep_events=False):
             if line:
                 records.append(json.loads(line))
     summary = next((r for r in records if r.get("type") == "summary"), None)
-    if summary is None:
-        raise SystemExit(f"archive.py: {src}: no summary record (the member is still running "
-                         "or failed); only finished members are archived")
-    kind = summary.get("kind")
+    failed = os.path.exists(os.path.join(run_dir, name + ".failed"))
+    error = next((r for r in records if r.get("type") == "error"), None)
+    if summary is None and not (failed and error):
+        raise SystemExit(f"archive.py: {src}: no summary record (the member is still running); "
+                         "only members that ended are archived")
+    if summary is not None:
+        kind = summary.get("kind")
+    else:  # a failed member: what it reached is kept, with its error and its marker
+        kind = "oedometer" if any("axial_strain" in r for r in records
+                                  if r.get("type") == "history") else "deposition"
     if kind not in ("oedometer", "deposition"):
         raise SystemExit(f"archive.py: {src}: kind {kind!r}: only oedometer and deposition "
                          "members are archived")
@@ -113,7 +121,7 @@ def archive(run_dir, dest, name, strain_step, time_step, keep_events=False):
             kept.update({c: rounded(r[c]) for c in columns if c in r})
             f.write(json.dumps(kept, separators=(",", ":")) + "\n")
     os.replace(out + ".tmp", out)
-    for ext in (".spec.json", ".log"):
+    for ext in (".spec.json", ".log", ".failed"):
         p = os.path.join(run_dir, name + ext)
         if os.path.exists(p):
             shutil.copyfile(p, os.path.join(dest, name + ext) + ".tmp")
@@ -134,7 +142,7 @@ def check(run_dir, dest, names):
     for name in names:
         full = report.read_job(run_dir, name)
         thinned = report.read_job(dest, name)
-        if full["summary"].get("kind") == "oedometer":
+        if any("axial_strain" in r for r in full["history"][:1]):
             a = report.oedometer_row(full, {})
             b = report.oedometer_row(thinned, {})
         else:

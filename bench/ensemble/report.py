@@ -431,7 +431,8 @@ def main(argv):
         for r in oeds:
             dep = r["deposition"] or {}
             w.append("| %s%s | %s | %s | %s | %s / %s / %s | %s | %s | %s | %s | %s | %s |" % (
-                r["name"], " (running)" if r["running"] else " (recorded)" if r.get("recorded") else "", s6.fmt(dep.get("n"), 6), s6.fmt(r["e0"]),
+                r["name"], " (running)" if r["running"] else " (recorded)" if r.get("recorded")
+                else " (ended by an error)" if r["failed"] else "", s6.fmt(dep.get("n"), 6), s6.fmt(r["e0"]),
                 s6.fmt(r["eps_max"], 3), s6.fmt(_mpa(r["stress_0.3"])), s6.fmt(_mpa(r["stress_0.5"])),
                 s6.fmt(_mpa(r["stress_0.6"])), s6.fmt(r["eps_e094"], 3), s6.fmt(_mpa(r["stress_e094"])),
                 s6.fmt(r["rate"], 3), s6.fmt(r["d_50"], 3), s6.fmt(r["steps"]), s6.fmt_s(r["wall"])))

@@ -134,6 +134,22 @@ class ArchiveTest(unittest.TestCase):
             self.assertAlmostEqual(kept["top"], full["top"], delta=1e-12)
             self.assertAlmostEqual(kept["top"], 0.14 + 1e-6 * 777, delta=1e-12)
 
+    def test_a_failed_member_is_kept_with_its_error_and_its_marker(self):
+        with tempfile.TemporaryDirectory() as d:
+            src, dst = os.path.join(d, "run"), os.path.join(d, "kept")
+            os.makedirs(src)
+            write_member(src, "oed-f", "oedometer", oedometer_rows(6520, 0.652), None)
+            with open(os.path.join(src, "oed-f.ndjson"), "a", encoding="utf-8") as f:
+                f.write(json.dumps({"type": "error", "message": "overlap deeper than 1 x r"}) + "\n")
+            open(os.path.join(src, "oed-f.failed"), "w").close()
+            r = self.run_archive(src, dst, "oed-f")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertTrue(os.path.exists(os.path.join(dst, "oed-f.failed")))
+            kept = report.oedometer_row(report.read_job(dst, "oed-f"), {})
+            self.assertTrue(kept["failed"])
+            self.assertAlmostEqual(kept["eps_max"], 0.652, places=9)
+            self.assertIsNotNone(kept["stress_0.6"])
+
     def test_a_running_member_and_a_missing_one_are_refused_by_name(self):
         with tempfile.TemporaryDirectory() as d:
             src, dst = os.path.join(d, "run"), os.path.join(d, "kept")
