@@ -74,48 +74,46 @@ def main():
             for mu in a.frictions:
                 jobs.append(deposition(mu, seed))
     elif a.what == "screen":
+        # Each variant: name, description, and the spec groups it changes
+        # (contact, time, oedometer, bond), merged into the baseline's.
+        rock_bond = {"tangential_damping": True, "yield_on_total_force": True}
         variants = [("base", "baseline (paper parameters)", {}),
                     ("kn13", "kn = kt = 7.15e6 (x1.3, Rockable's contact multiplicity)",
-                     {"kn": 7.15e6, "kt": 7.15e6}),
-                    ("wf002", "wall friction 0.02", {"wall_friction": 0.02}),
+                     {"contact": {"kn": 7.15e6, "kt": 7.15e6}}),
+                    ("wf002", "wall friction 0.02", {"contact": {"wall_friction": 0.02}}),
                     ("damp034", "normal damping 0.34 (Rockable example's restitution 0.1)",
-                     {"normal_damping": 0.34}),
+                     {"contact": {"normal_damping": 0.34}}),
                     # The compression's friction is oedometer.friction (contact.friction
                     # would change nothing there, and the engine refuses it).
-                    ("mu045", "friction 0.45 between the bodies (paper: 0.30)", {}, {},
-                     {"friction": 0.45}),
-                    ("cundall03", "Cundall numerical damping 0.3 (ours: 0.1)", {},
-                     {"numerical_damping": 0.3}),
+                    ("mu045", "friction 0.45 between the bodies (paper: 0.30)",
+                     {"oedometer": {"friction": 0.45}}),
+                    ("cundall03", "Cundall numerical damping 0.3 (ours: 0.1)",
+                     {"time": {"numerical_damping": 0.3}}),
                     # Rockable's bond: dashpots in both directions, Eq. 2.2 on the total force.
                     ("rockbond", "bond dashpot in mode II too and Eq. 2.2 on the total bond force "
-                     "(Rockable's bond)", {}, {}, {},
-                     {"bond": {"tangential_damping": True, "yield_on_total_force": True}}),
+                     "(Rockable's bond)", {"bond": rock_bond}),
                     # Everything the paper leaves open set as its code's example or form:
                     # damp034, cundall03 and rockbond at once, friction 0.30 as the paper.
                     ("rockall", "damp034 + cundall03 + rockbond at once (the paper's code's "
-                     "damping and bond form, friction 0.30)", {"normal_damping": 0.34},
-                     {"numerical_damping": 0.3}, {},
-                     {"bond": {"tangential_damping": True, "yield_on_total_force": True}})]
+                     "damping and bond form, friction 0.30)",
+                     {"contact": {"normal_damping": 0.34}, "time": {"numerical_damping": 0.3},
+                      "bond": rock_bond})]
         known = [v[0] for v in variants]
         wanted = [w for w in a.variants.split(",") if w]
         for w in wanted:
             if w not in known:
                 ap.error("unknown variant %r (known: %s)" % (w, ", ".join(known)))
-        for name, what, contact, *more in variants:
+        for name, what, changes in variants:
             if name not in wanted:
                 continue
-            time = more[0] if more else {}
-            oedometer = more[1] if len(more) > 1 else {}
-            top = more[2] if len(more) > 2 else {}
             spec = {"kind": "oedometer", "seed": 1,
                     "name": "screen at %g m/s: %s" % (a.plate_velocity, what),
-                    "contact": dict({"max_overlap": 1.6}, **contact),
-                    "oedometer": dict({"sample": {"file": a.sample},
-                                       "plate_velocity": a.plate_velocity,
-                                       "max_strain": a.max_strain}, **oedometer)}
-            if time:
-                spec["time"] = time
-            spec.update(top)
+                    "contact": {"max_overlap": 1.6},
+                    "oedometer": {"sample": {"file": a.sample},
+                                  "plate_velocity": a.plate_velocity,
+                                  "max_strain": a.max_strain}}
+            for group, values in changes.items():
+                spec[group] = dict(spec.get(group, {}), **values)
             jobs.append({"name": name, "spec": spec})
     else:
         for seed in a.seeds:
