@@ -163,7 +163,8 @@ void settings_fields(Ar& ar, S& s, P& p) {
   // s.parallel_min, s.relist_fraction, s.contact_sleep, s.profile: machine tuning, not saved.
   // s.bond_tangential_damping, s.bond_yield_on_total_force: the bond law's form,
   // set by the builder from the spec and never changed: not saved (blobs of
-  // version 5 from before they existed still load).
+  // version 5 from before they existed still load); in the structure hash
+  // when either is on.
 }
 
 TUBE_PIN_SIZE(BodyState, 136);
@@ -276,6 +277,15 @@ struct WorldCheckpoint {
     for (const Bond& b : w.bond_set_.bonds) h.add(b.va), h.add(b.vb), h.add(b.iface);
     for (const BondInterface& f : w.bond_set_.ifaces)
       h.add(f.a), h.add(f.b), h.add(f.bond0), h.add(f.bond1);
+    // The bond law's form is not saved (settings_fields) but must be the
+    // saver's: a blob made with another form is refused by name of the hash.
+    // Hashed only when a non-default form is on, so that blobs from before the
+    // options existed (both off) keep their hash.
+    if (w.settings_.bond_tangential_damping || w.settings_.bond_yield_on_total_force) {
+      h.add(std::string("bond form"));
+      h.add(w.settings_.bond_tangential_damping);
+      h.add(w.settings_.bond_yield_on_total_force);
+    }
     return h.value();
   }
 

@@ -7,6 +7,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
+#include <tuple>
 
 #include "physics_util.hpp"
 
@@ -205,6 +207,48 @@ TEST_F(Bond, YieldOnTotalForceBreaksWhenSpringAndDashpotReachTheStrength) {
     // The recorded ratio is the elastic force's.
     EXPECT_NEAR(p.w.breaks().front().fI_ratio, total ? -(fIs - cnv) / fIs : -1.0,
                 step_df / (4 * fIs) + 1e-12) << total;
+  }
+}
+
+// The bond law's form is not in the checkpoint but in its structure hash: a
+// state saved with the paper's code's form does not load into a world with the
+// default form, nor the other way, and one saved with the default form loads
+// into the default form (the hash is the one of blobs made before the options).
+TEST_F(Bond, CheckpointRefusesAnotherBondForm) {
+  auto saved = [](bool damp_t, bool total) {
+    WorldSettings s = bond_settings();
+    s.normal_damping = 0.5;
+    s.bond_tangential_damping = damp_t;
+    s.bond_yield_on_total_force = total;
+    Pair p(Vec3(0, kSpeed, 0), s);
+    p.w.prepare();
+    p.w.run(50);
+    return p.w.save_state();
+  };
+  auto load_error = [](bool damp_t, bool total, const std::string& blob) -> std::string {
+    WorldSettings s = bond_settings();
+    s.normal_damping = 0.5;
+    s.bond_tangential_damping = damp_t;
+    s.bond_yield_on_total_force = total;
+    Pair p(Vec3(0, kSpeed, 0), s);
+    try {
+      p.w.load_state(blob);
+    } catch (const std::runtime_error& e) {
+      return e.what();
+    }
+    return "";
+  };
+  const std::string plain = saved(false, false), damped = saved(true, false),
+                    total = saved(false, true);
+  EXPECT_EQ(load_error(false, false, plain), "");
+  EXPECT_EQ(load_error(true, false, damped), "");
+  EXPECT_EQ(load_error(false, true, total), "");
+  for (const auto& [blob, damp_t, tot] :
+       {std::tuple{plain, true, false}, std::tuple{plain, false, true},
+        std::tuple{damped, false, false}, std::tuple{damped, false, true},
+        std::tuple{total, false, false}, std::tuple{total, true, true}}) {
+    const std::string e = load_error(damp_t, tot, blob);
+    EXPECT_NE(e.find("same counts"), std::string::npos) << damp_t << tot << ": " << e;
   }
 }
 
