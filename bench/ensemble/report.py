@@ -49,6 +49,11 @@ PAPER_STRESS_60 = 18.17e6  # Pa, Fig. 6b
 E_AT_60 = 0.94             # the paper's sample-6 e at eps_a = 0.6: (1 + 2.538) / e^0.6 - 1
 E1_AT_60 = 0.879           # sample 1's (1926 shells, e0 = 2.423: the 18.17 MPa's own sample) e at 0.6
 STRAINS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6)
+# Stresses (Pa) at which the void ratio is read: the inverse view of the stress
+# at equal e. Near the end the curve is so steep (about a factor 3 per 0.05 of
+# strain) that a small shift of the crushed packing's jamming density is a
+# large factor in stress; e at equal stress measures that shift directly.
+STRESSES = (1e6, 3e6, 5e6, 10e6, PAPER_STRESS_60)
 WINDOW = 0.01              # stresses are means over eps_a +- WINDOW (the curve is a series of collapses)
 
 
@@ -197,6 +202,22 @@ def band(curves, grid):
     return mean, lo, hi
 
 
+def stress_crossing(stress, e_curve, sigma):
+    """The first strain where the stress, averaged over eps_a +- WINDOW, reaches
+    sigma (Pa), and e there; (None, None) when the curve never does or does only
+    inside its last window (where the average is one-sided)."""
+    if not stress or not e_curve:
+        return None, None
+    last = stress[-1][0]
+    for x, _ in stress:
+        if x > last - WINDOW:
+            break
+        m = window_mean(stress, x)
+        if m is not None and m >= sigma:
+            return x, s6.interp_at(e_curve, x)
+    return None, None
+
+
 def monotone(points):
     """Keeps the points of strictly increasing x (the strain of a compression grows;
     a resumed run's repeated rows are already removed)."""
@@ -320,6 +341,9 @@ def oedometer_row(run, deps_by_name):
         row["eps_" + key] = e_cross
         row["stress_" + key] = (window_mean(c["stress"], e_cross)
                                 if e_cross is not None and eps_max >= e_cross + WINDOW else None)
+    for sig in STRESSES:
+        eps_s, e_s = stress_crossing(c["stress"], c["e"], sig)
+        row["eps_at_%g" % sig], row["e_at_%g" % sig] = eps_s, e_s
     fit = s6.linfit([(x, d) for x, d in c["d"] if 0.15 <= x <= 0.40]) if eps_max and eps_max >= 0.40 else None
     row["rate"] = fit[0] if fit else None
     row["rate_r2"] = fit[2] if fit else None
@@ -463,6 +487,24 @@ def main(argv):
         w.append("| eps_a where e = 0.94 | %s | 0.60 |" % pm([r["eps_e094"] for r in oeds_all], 3))
         w.append("| axial stress at e = 0.879 (MPa) | %s | 18.17 (sample 1's e at 60 %%: e0 = 2.423, the 18.17 MPa's own sample) |" % pm([_mpa(r["stress_e0879"]) for r in oeds_all], 3))
         w.append("| eps_a where e = 0.879 | %s | 0.60 (sample 1) |" % pm([r["eps_e0879"] for r in oeds_all], 3))
+        for sig in STRESSES:
+            paper = ("e 0.94 at eps_a 0.60 (sample 6's e at 60 %), 0.879 (sample 1's)"
+                     if sig == PAPER_STRESS_60 else "curve not digitised")
+            reached = [r for r in oeds_all if r.get("e_at_%g" % sig) is not None]
+            text = ("e %s at eps_a %s" % (pm([r["e_at_%g" % sig] for r in reached], 3),
+                                          pm([r["eps_at_%g" % sig] for r in reached], 3))
+                    if reached else "")
+            short = [r for r in oeds_all if r.get("e_at_%g" % sig) is None and not r.get("recorded")]
+            if short:
+                text += ("; " if text else "") + "not reached by %d (%s)" % (len(short), ", ".join(
+                    "%s%s, to %s MPa" % (r["name"], " running" if r["running"] else "",
+                                          s6.fmt(_mpa(max((y for _, y in r["curves"]["stress"]),
+                                                          default=None)), 3))  # peak, unaveraged
+                    for r in short))
+            if any(r.get("recorded") for r in oeds_all):
+                text += ("; " if text else "") + "recorded members have no curve"
+            w.append("| void ratio where the stress first reaches %g MPa | %s | %s |" % (
+                sig * 1e-6, text, paper))
         w.append("| breakage rate on [0.15, 0.40] | %s | 2 |" % pm([r["rate"] for r in oeds_all], 3))
         w.append("| broken-cluster fraction d at eps_a = 0.5 | %s | 1 (\"once all the initial bonds are broken, eps_a >= 50 %%\") |" % pm([r["d_50"] for r in oeds_all], 3))
         w.append("| d at eps_a = 0.6 | %s | 1 (\"all grains are crushed\", Fig. 6b) |" % pm([r["d_60"] for r in oeds_all], 3))

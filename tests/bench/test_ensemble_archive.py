@@ -167,6 +167,33 @@ class ArchiveTest(unittest.TestCase):
             self.assertIn("DEST_DIR must not be RUN_DIR", r.stderr)
 
 
+class StressCrossingTest(unittest.TestCase):
+    """e at equal stress: where the averaged stress 1e5 exp(6 eps) first reaches
+    sigma, eps = ln(sigma / 1e5) / 6, and e = 3.5 exp(-eps) - 1 there."""
+
+    def curves(self):
+        rows = oedometer_rows()
+        stress = [(r["axial_strain"], r["axial_stress"]) for r in rows]
+        e = [(r["axial_strain"], r["void_ratio"]) for r in rows]
+        return stress, e
+
+    def test_the_crossing_is_where_the_averaged_stress_reaches_sigma(self):
+        stress, e = self.curves()
+        for sigma in (1e6, 3e6, 5e6):
+            eps, ev = report.stress_crossing(stress, e, sigma)
+            want = math.log(sigma / 1e5) / 6
+            # the +-0.01 window leaves 0.5 % of the 5 % ripple: ~1e-3 in eps
+            self.assertAlmostEqual(eps, want, delta=2e-3, msg=sigma)
+            self.assertAlmostEqual(ev, (1 + E0_SAMPLE) * math.exp(-eps) - 1, delta=1e-6, msg=sigma)
+
+    def test_a_stress_not_reached_or_only_in_the_last_window_gives_none(self):
+        stress, e = self.curves()
+        self.assertEqual(report.stress_crossing(stress, e, 1e7), (None, None))  # eps 0.77 > 0.68
+        # 5.65 MPa is reached at eps 0.672: only within the last 0.01
+        self.assertEqual(report.stress_crossing(stress, e, 5.65e6), (None, None))
+        self.assertEqual(report.stress_crossing([], e, 1e6), (None, None))
+
+
 class RecordedMembersTest(unittest.TestCase):
     def test_a_recorded_member_counts_in_the_tables_and_not_in_the_figures(self):
         with tempfile.TemporaryDirectory() as d:
