@@ -38,6 +38,44 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// Whether the checkpoint's resolved spec (old_text, written by another engine)
+// is this one's but for keys this engine added since, at their defaults: every
+// key of the old spec is here with the same value, and every key here that the
+// old spec lacks is absent from the spec as given (the default filled it in).
+// Those keys are listed in *added as JSON pointers. A key the old spec has and
+// this one lacks (removed since), or any changed value, is another spec.
+bool same_spec_but_new_defaults(const std::string& old_text, const nlohmann::json& now,
+                                const nlohmann::json& given, std::string* added) {
+  nlohmann::json old;
+  try {
+    old = nlohmann::json::parse(old_text);
+  } catch (const nlohmann::json::exception&) {
+    return false;
+  }
+  std::string list;
+  // given_here: the given spec's node at the same place (null when absent).
+  auto walk = [&](auto&& self, const nlohmann::json& o, const nlohmann::json& n,
+                  const nlohmann::json* given_here, const std::string& at) -> bool {
+    if (!o.is_object() || !n.is_object()) return o == n;
+    for (const auto& [key, value] : o.items())
+      if (!n.contains(key)) return false;
+    for (const auto& [key, value] : n.items()) {
+      const nlohmann::json* g =
+          given_here && given_here->is_object() && given_here->contains(key) ? &given_here->at(key) : nullptr;
+      if (!o.contains(key)) {
+        if (g) return false;  // the spec sets a key the checkpoint's run did not have
+        list += (list.empty() ? "" : ", ") + at + "/" + key;
+        continue;
+      }
+      if (!self(self, o.at(key), value, g, at + "/" + key)) return false;
+    }
+    return true;
+  };
+  if (!walk(walk, old, now, &given, "")) return false;
+  *added = list;
+  return true;
+}
+
 // SIGTERM / SIGINT during a run: the loop sees it at the top of its next
 // iteration (a consistent state), writes a checkpoint and stops, so that a job
 // service that stops its children loses no work.
@@ -179,9 +217,15 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
     for (const char* name : {"spec", "engine", "world", "driver", "loop"}) {
       if (!sec.count(name)) throw RunFailed("checkpoint " + ckpt_path + ": no '" + name + "' section");
     }
-    if (sec["spec"] != spec_text) {
+    std::string added;  // keys this engine's defaults add to the checkpoint's spec
+    const bool same_spec =
+        sec["spec"] == spec_text ||
+        (opt.resume_any_engine && sec["engine"] != engine_version() &&
+         same_spec_but_new_defaults(sec["spec"], spec.resolved, spec.given, &added));
+    if (!same_spec) {
       if (!opt.inspect)
-        throw RunFailed("checkpoint " + ckpt_path + " belongs to another spec: resume with the spec the run was started with");
+        throw RunFailed("checkpoint " + ckpt_path + " belongs to another spec: resume with the spec the run was started with" +
+                        (opt.resume_any_engine ? std::string(" (--resume-any-engine accepts only keys this engine adds at their defaults, and none the spec sets)") : std::string()));
       log << "inspect: the checkpoint's resolved spec differs from this one (another engine's defaults?); "
              "the world's counts and structure hash still have to match\n";
     }
@@ -193,6 +237,8 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
       }
       log << "resuming a checkpoint of engine " << sec["engine"] << " with engine " << engine_version()
                 << " (--resume-any-engine): the results will not be the bits of an uninterrupted run\n";
+      if (!added.empty())
+        log << "keys this engine adds to the checkpoint's spec, at their defaults: " << added << "\n";
     }
     w.load_state(sec["world"]);
     BlobReader drv(sec["driver"], "checkpoint " + ckpt_path + " (driver)");

@@ -142,6 +142,7 @@ RunSpec parse_spec(const json& doc) {
 
   RunSpec spec = spec_detail::fill_run_spec(resolved);
   spec.resolved = std::move(resolved);
+  spec.given = doc;
   return spec;
 }
 

@@ -169,6 +169,7 @@ struct RunSpec {
   DepositionSpec deposition;  // RunKind::deposition
   OedometerSpec oedometer;    // RunKind::oedometer
   nlohmann::json resolved;  // the spec with every default applied (what `dem validate` prints)
+  nlohmann::json given;     // the spec as written, before any default (what the user set)
 };
 
 }  // namespace tube

@@ -10,6 +10,8 @@
 #include <fstream>
 #include <thread>
 
+#include <nlohmann/json.hpp>
+
 #include "cli_util.hpp"
 #include "io/checkpoint_file.hpp"
 #include "io/result_file.hpp"
@@ -227,6 +229,60 @@ TEST(Checkpoint, AnotherEngineBuildResumesOnlyWhenAskedTo) {
   EXPECT_NE(resumed.err.find("resuming a checkpoint of engine 0.0.1 (git 0000000)"), std::string::npos)
       << resumed.err;
   EXPECT_NE(resumed.err.find("not be the bits"), std::string::npos) << resumed.err;
+  expect_same_results(dir / "through" / "result.h5", out / "result.h5");
+}
+
+// An older engine's checkpoint lacks the keys added since; its resolved spec is
+// this one's minus them. --resume-any-engine resumes it when every such key is
+// at its default (absent from the spec as given) and names them; a spec that
+// sets one, or that differs anywhere else, is still another spec.
+TEST(Checkpoint, AnotherEngineBuildsSpecMayLackKeysAddedSinceAtTheirDefaults) {
+  TempDir dir;
+  const fs::path spec = write_spec(dir, "radial.json", {{"kind", "radial"}, {"output", {{"history_every", 0}}}});
+  ASSERT_NO_FATAL_FAILURE(run_through(dir, spec));
+  const fs::path out = dir / "older";
+  stop_at_first_progress(spec, out, dir / "older.ndjson");
+  ASSERT_TRUE(fs::exists(out / "checkpoint")) << "the run ended before it could be stopped";
+  const CheckpointSections original = read_checkpoint_file((out / "checkpoint").string());
+  // The checkpoint as an engine from before bond.yield_on_total_force wrote it.
+  auto write_older = [&](bool relabel) {
+    CheckpointSections sections = original;
+    for (auto& [name, bytes] : sections) {
+      if (name == "engine" && relabel) bytes = "0.0.1 (git 0000000)";
+      if (name == "spec") {
+        nlohmann::json j = nlohmann::json::parse(bytes);
+        ASSERT_TRUE(j.at("bond").contains("yield_on_total_force")) << bytes;
+        j["bond"].erase("yield_on_total_force");
+        bytes = j.dump();
+      }
+    }
+    write_checkpoint_file((out / "checkpoint").string(), sections);
+  };
+  auto resume = [&](const fs::path& with) {
+    return run_dem({"run", with.string(), "--out", out.string(), "--threads", "1", "--resume",
+                    "--resume-any-engine"}, dir);
+  };
+  // The same engine label: the spec must match exactly, as without the option.
+  ASSERT_NO_FATAL_FAILURE(write_older(false));
+  const CliResult same_engine = resume(spec);
+  EXPECT_EQ(same_engine.exit_code, 1) << same_engine.describe();
+  EXPECT_NE(same_engine.err.find("another spec"), std::string::npos) << same_engine.describe();
+  // The spec sets the new key (even to its default): another spec.
+  ASSERT_NO_FATAL_FAILURE(write_older(true));
+  const fs::path sets = write_spec(dir, "sets.json", {{"kind", "radial"}, {"output", {{"history_every", 0}}},
+                                                      {"bond", {{"yield_on_total_force", false}}}});
+  const CliResult set_key = resume(sets);
+  EXPECT_EQ(set_key.exit_code, 1) << set_key.describe();
+  EXPECT_NE(set_key.err.find("keys this engine adds at their defaults"), std::string::npos) << set_key.describe();
+  // Another value elsewhere: another spec.
+  const fs::path other = write_spec(dir, "other.json", {{"kind", "radial"}, {"output", {{"history_every", 0}}},
+                                                        {"radial", {{"plate_velocity", 0.02}}}});
+  EXPECT_EQ(resume(other).exit_code, 1);
+  EXPECT_TRUE(fs::exists(out / "checkpoint"));
+  // The spec as it was: resumed, the added key named, the result the uninterrupted one's.
+  const CliResult resumed = resume(spec);
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.describe();
+  EXPECT_NE(resumed.err.find("at their defaults: /bond/yield_on_total_force"), std::string::npos) << resumed.err;
   expect_same_results(dir / "through" / "result.h5", out / "result.h5");
 }
 
