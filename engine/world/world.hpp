@@ -188,10 +188,13 @@ class World {
   // Bound on omega_max^2 (rad^2/s^2) of the contacts active now (active_only) or
   // of every contact in the neighbour list: what the adaptive step uses. Not
   // const: they write only their scratch (bound_), nothing a result depends on.
-  double contact_omega2_of(bool active_only);
+  // prune = false solves every touched owner's 6 x 6 exactly instead of ruling
+  // most out by cheaper bounds: the same value, bit for bit, slowly (what the
+  // tests compare the pruned bound with).
+  double contact_omega2_of(bool active_only, bool prune = true);
   // contact_omega2_of(true) for a world without rigid groups, body by body in
   // parallel (the same value, bit for bit: see timestep.cpp).
-  double contact_omega2_by_body();
+  double contact_omega2_by_body(bool prune = true);
 
   // --- stepping --------------------------------------------------------------
   // Computes the contacts and forces of the current state (done by the first

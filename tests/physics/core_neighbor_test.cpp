@@ -409,6 +409,34 @@ TEST_F(Neighbor, PartialRebuildsAndContactSleepGiveTheSameBits) {
   }
 }
 
+// The adaptive step's contact bound rules most bodies out by cheaper bounds
+// (timestep.cpp: tier 0, then block_bound with an upper bound on the 3 x 3
+// block's eigenvalue) and solves only the rest exactly; the largest value must
+// be the one an exact solve of every touched body gives, bit for bit, or the
+// pruning skipped the fastest body. Checked every 25 steps of the mixed scene (5,000 steps)
+// (collisions, breaks, walls), body by body and, with the bonded pairs made
+// rigid groups, by owner.
+TEST_F(Neighbor, AdaptiveBoundPruningKeepsTheExactLargest) {
+  for (bool grouped : {false, true}) {
+    auto w = make_mixed_motion_scene(0.25, false);
+    if (grouped)
+      for (const BondInterface& f : std::vector<BondInterface>(w->interfaces()))
+        if (f.a % 3 == 0) w->add_rigid_group({f.a, f.b});
+    int checked = 0, touching = 0;
+    for (int block = 0; block < 200; ++block) {
+      w->run(25);
+      const double pruned = w->contact_omega2_of(true), exact = w->contact_omega2_of(true, false);
+      EXPECT_EQ(pruned, exact) << "grouped " << grouped << ", step " << w->step_count();
+      ++checked;
+      touching += pruned > 0;
+      // the scratch is left clean: the next pruned call agrees too
+      EXPECT_EQ(w->contact_omega2_of(true), pruned);
+    }
+    EXPECT_EQ(checked, 200);
+    EXPECT_GT(touching, 120) << "the bodies must touch for the check to mean anything";
+  }
+}
+
 // Contact sleep against rotation: needles (4 x 0.3 x 0.3 cm boxes) spinning at
 // 800 to 1200 rad/s about tilted axes, each with a sphere 0.55 to 0.85 rad ahead
 // of either tip in its sweep, no gravity, in a closed box. A needle's centre
