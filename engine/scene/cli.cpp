@@ -28,7 +28,7 @@ constexpr int kExitInvalid = 3;
 
 const char* kUsage =
     "usage:\n"
-    "  dem run SPEC.json --out DIR [--threads N] [--run-id ID] [--parallel-min N]\n"
+    "  dem run SPEC.json --out DIR [--threads N] [--run-id ID] [--parallel-min N] [--profile]\n"
     "          [--checkpoint-every SECONDS (default 600, 0 = none)] [--resume [--resume-any-engine]]\n"
     "          [--runs-dir DIR (an oedometer's sample {\"run\": ID} is DIR/ID/result.h5)]\n"
     "  dem inspect SPEC.json --out DIR   (what carries the load of DIR/checkpoint: one NDJSON\n"
@@ -91,7 +91,7 @@ int dem_main(int argc, char** argv) {
   const bool in_run_folder = cmd == "run" || cmd == "inspect";
   std::string spec_path, out_dir, run_id = "local", runs_dir;
   int threads = 0, parallel_min = 0;
-  bool resume = false, resume_any_engine = false;
+  bool resume = false, resume_any_engine = false, profile = false;
   double checkpoint_every = 600;
   for (size_t k = 1; k < args.size(); ++k) {
     const std::string& a = args[k];
@@ -122,6 +122,8 @@ int dem_main(int argc, char** argv) {
       parallel_min = static_cast<int>(t);
     } else if (a == "--resume" && cmd == "run") {
       resume = true;
+    } else if (a == "--profile" && cmd == "run") {
+      profile = true;
     } else if (a == "--resume-any-engine" && cmd == "run") {
       resume_any_engine = true;
     } else if (a == "--checkpoint-every" && cmd == "run") {
@@ -202,6 +204,7 @@ int dem_main(int argc, char** argv) {
   opt.out_dir = out_dir;
   opt.run_id = run_id;
   opt.parallel_min = parallel_min;
+  opt.profile = profile;
   opt.resume = resume || cmd == "inspect";
   opt.resume_any_engine = resume_any_engine;
   opt.inspect = cmd == "inspect";

@@ -38,6 +38,25 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// --profile: microseconds per step of each phase of World::step, over the
+// steps this process took (StepProfile; the phases are those of world.cpp).
+void log_profile(std::ostream& log, const World& w) {
+  const StepProfile& p = w.profile();
+  if (p.steps == 0) return;
+  const double us = 1e6 / static_cast<double>(p.steps);
+  const double total = p.drift + p.neighbor + p.contacts + p.walls + p.bonds + p.sums + p.kick + p.breaks;
+  std::ostringstream os;
+  os.setf(std::ios::fixed);
+  os.precision(1);
+  os << "profile, us per step over " << p.steps << " steps: total " << total * us << " = drift "
+     << p.drift * us << " + neighbour list " << p.neighbor * us << " + contacts " << p.contacts * us
+     << " + walls " << p.walls * us << " + bonds " << p.bonds * us << " + sums " << p.sums * us
+     << " + kick " << p.kick * us << " + breaks and next dt " << p.breaks * us << "; "
+     << p.pair_cache_builds << " pair-cache builds, " << p.relisted_bodies << " bodies listed anew, "
+     << p.contacts_evaluated << " of " << p.contacts_listed << " listed contacts evaluated\n";
+  log << os.str();
+}
+
 // Whether the checkpoint's resolved spec (old_text, written by another engine)
 // is this one's but for keys this engine added since, at their defaults: every
 // key of the old spec is here with the same value, and every key here that the
@@ -142,6 +161,7 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
   RunDriver* driver = built.driver.get();
   World& w = *scene.world;
   if (opt.parallel_min > 0) w.set_parallel_min(opt.parallel_min);
+  if (opt.profile) w.set_profile(true);
   const double dt = w.params().dt;
   const bool adaptive = w.params().adaptive_dt_fraction > 0;
   std::ostream& log = *opt.log;
@@ -293,6 +313,7 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
         os << "; no checkpoint (--checkpoint-every 0)";
       }
       sink.error(os.str(), {{"step", w.step_count()}, {"time", w.time()}, {"signal", sig}});
+      if (opt.profile) log_profile(log, w);
       throw RunInterrupted(os.str(), sig);
     }
     // A checkpoint holds the state at the top of an iteration, before its step's
@@ -427,6 +448,7 @@ nlohmann::json run_spec(const RunSpec& spec, const RunOptions& opt) {
       << xdmf_path << " (written in " << std::chrono::duration<double>(write_t1 - write_t0).count()
       << " s: fragments and mesh " << derived_s << " s, result.xdmf "
       << std::chrono::duration<double>(write_t1 - xdmf_t0).count() << " s)\n";
+  if (opt.profile) log_profile(log, w);
   return summary;
 }
 

@@ -36,6 +36,10 @@ struct RunOptions {
   // what carries the saved state's load (scene/contact_load.hpp), and return it:
   // no step is taken and nothing in out_dir is written.
   bool inspect = false;
+  // profile (--profile): time the step's phases (World::profile) and print, on
+  // the log when the run ends or is stopped, the microseconds per step of each
+  // (this process's steps only). Results never depend on it.
+  bool profile = false;
 };
 
 // A run that could not finish: the physics went wrong (non-finite values,

@@ -188,6 +188,31 @@ TEST(DemCliRun, FloorCarriesTheWeight) {
 // floor. The history has body_1_fx/_fy/_fz, the contact force on the plate: zero
 // before contact, upward (+z) once it presses the sphere, and balancing the floor's
 // reaction (the sphere's weight and inertia are negligible against it).
+// --profile: the log ends with the microseconds per step of each phase, over
+// the run's steps; the results are those of the run without it, bit for bit.
+TEST(DemCliRun, ProfilePrintsThePhasesAndChangesNoResult) {
+  TempDir dir;
+  const std::string spec = test_spec("run_rest_on_floor.json").string();
+  const CliResult plain = run_dem({"run", spec, "--out", (dir / "plain").string(), "--threads", "1"}, dir);
+  const CliResult timed =
+      run_dem({"run", spec, "--out", (dir / "timed").string(), "--threads", "1", "--profile"}, dir);
+  ASSERT_EQ(plain.exit_code, kOk) << plain.describe();
+  ASSERT_EQ(timed.exit_code, kOk) << timed.describe();
+  EXPECT_EQ(plain.err.find("profile, us per step"), std::string::npos) << plain.err;
+  const auto summary = of_type(ndjson_records(timed.out), "summary");
+  ASSERT_EQ(summary.size(), 1u);
+  const std::string steps = std::to_string(summary[0].at("steps").get<long long>());
+  EXPECT_NE(timed.err.find("profile, us per step over " + steps + " steps: total "), std::string::npos)
+      << timed.err;
+  for (const char* phase : {"drift", "neighbour list", "contacts", "walls", "bonds", "sums", "kick",
+                            "breaks and next dt"})
+    EXPECT_NE(timed.err.find(std::string(" ") + phase + " "), std::string::npos) << phase << ": " << timed.err;
+  const ResultReader a((dir / "plain" / "result.h5").string()), b((dir / "timed" / "result.h5").string());
+  ASSERT_EQ(a.history_names(), b.history_names());
+  for (const std::string& name : a.history_names()) EXPECT_EQ(column(a, name), column(b, name)) << name;
+  EXPECT_EQ(a.final_state().position, b.final_state().position);
+}
+
 TEST(DemCliRun, DrivenPlateReaction) {
   TempDir dir;
   const CliResult r = run_ok(test_spec("run_driven_plate.json"), dir, "out");
