@@ -142,7 +142,7 @@ void World::compute_contact_forces(double spring_dt) {
 #pragma omp parallel for schedule(dynamic, 64) reduction(+ : active, excessive, evaluated) reduction(min : first_bad) if (np >= settings_.parallel_min)
   for (int p = 0; p < np; ++p) {
     using EdgeGeom = StepScratch::EdgeGeom;
-    std::vector<EdgeGeom>& egeom = scratch_.edge_geom[omp_get_thread_num()];
+    std::vector<EdgeGeom>& egeom = scratch_.edge_geom[omp_get_thread_num()].v;
     BodyPair& bp = cache_.pairs[p];
     Vec3 fb = Vec3::Zero(), ta = Vec3::Zero(), tb = Vec3::Zero();
     std::int64_t bad = 0;

@@ -61,19 +61,19 @@ inline int threads_for(int n, int parallel_min) {
 template <class T, class F>
 std::vector<T> collect_in_order(int n, int parallel_min, F body) {
   const int nt = threads_for(n, parallel_min);
-  std::vector<std::vector<T>> parts(nt);
+  std::vector<PerThread<std::vector<T>>> parts(nt);  // a cache line each (state.hpp)
 #pragma omp parallel num_threads(nt)
   {
     const int t = omp_get_thread_num();
     const int b = static_cast<int>(static_cast<long long>(n) * t / nt);
     const int e = static_cast<int>(static_cast<long long>(n) * (t + 1) / nt);
-    body(b, e, parts[t]);
+    body(b, e, parts[t].v);
   }
   size_t total = 0;
-  for (auto& p : parts) total += p.size();
+  for (auto& p : parts) total += p.v.size();
   std::vector<T> out;
   out.reserve(total);
-  for (auto& p : parts) out.insert(out.end(), p.begin(), p.end());
+  for (auto& p : parts) out.insert(out.end(), p.v.begin(), p.v.end());
   return out;
 }
 

@@ -23,13 +23,13 @@ World::Listing World::narrow_phase(const std::vector<std::array<int, 2>>& pairs,
   const std::vector<double>& capr = caps.r;
   const int np = static_cast<int>(pairs.size());
   const int nt = listing::threads_for(np, settings_.parallel_min);
-  std::vector<Listing> parts(nt);
+  std::vector<PerThread<Listing>> parts(nt);  // a cache line each (state.hpp)
 #pragma omp parallel num_threads(nt)
   {
     const int t = omp_get_thread_num();
     const int p0 = static_cast<int>(static_cast<long long>(np) * t / nt);
     const int p1 = static_cast<int>(static_cast<long long>(np) * (t + 1) / nt);
-    Listing& out = parts[t];
+    Listing& out = parts[t].v;
     std::vector<int> va, vb, ea, eb;
     auto near_vertices = [&](int self, int other, double sp, std::vector<int>& out_v) {
       out_v.clear();
@@ -151,7 +151,8 @@ World::Listing World::narrow_phase(const std::vector<std::array<int, 2>>& pairs,
   }
   // The new pairs, in pair order (the threads' blocks concatenated).
   Listing fresh;
-  for (Listing& part : parts) {
+  for (PerThread<Listing>& slot : parts) {
+    Listing& part = slot.v;
     const int dv = static_cast<int>(fresh.vc.size()), de = static_cast<int>(fresh.ec.size());
     const int dc = static_cast<int>(fresh.cand.size());
     for (BodyPair bp : part.pairs) {

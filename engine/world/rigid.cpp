@@ -122,7 +122,7 @@ void World::drift_groups(double dt, bool listed) {
     const Mat3 R = gq_[g].toRotationMatrix();
     gomega_[g] = R * ginertia_[g].cwiseInverse().asDiagonal() * (R.transpose() * gL_[g]);
     // The members' poses before the drift, for their paths (contact sleep).
-    std::vector<std::pair<Vec3, Quat>>& before = scratch_.group_before[omp_get_thread_num()];
+    std::vector<std::pair<Vec3, Quat>>& before = scratch_.group_before[omp_get_thread_num()].v;
     before.clear();
     for (int k = gstart_[g]; k < gstart_[g + 1]; ++k)
       before.emplace_back(state_.x[gbody_[k]], state_.q[gbody_[k]]);

@@ -23,6 +23,15 @@ struct BodyState {
   std::vector<Vec3> omega;  // angular velocity (rad/s), derived from L and q
 };
 
+// One thread's scratch on a cache line of its own: the threads of a parallel
+// loop write their own slot's vector (its size, at every resize or push_back),
+// and vectors side by side in one array would share a 64-byte line, which the
+// cores would then pass back and forth at every write (false sharing).
+template <class T>
+struct alignas(64) PerThread {
+  T v;
+};
+
 // Written by the stages of one step from the state, read by the later stages.
 struct StepScratch {
   // World features of every core, from the poses (the drift stage).
@@ -45,9 +54,9 @@ struct StepScratch {
     Vec3 pa, pb;
     double d2;
   };
-  std::vector<std::vector<EdgeGeom>> edge_geom;
+  std::vector<PerThread<std::vector<EdgeGeom>>> edge_geom;
   // Per-thread scratch of the rigid groups' drift: the members' poses before it.
-  std::vector<std::vector<std::pair<Vec3, Quat>>> group_before;
+  std::vector<PerThread<std::vector<std::pair<Vec3, Quat>>>> group_before;
 };
 
 // Scratch of the adaptive step's bound (World::contact_omega2_of, timestep.cpp),
