@@ -221,14 +221,6 @@ double World::contact_omega2_by_body(bool prune) {
   std::vector<double>& cheap = bound_.cheap;
   sums.assign(n, SpringSums{});
   cheap.assign(n, -1.0);  // < 0: untouched
-  auto tier0 = [&](int b) {
-    const SpringSums& q = sums[b];
-    const double m = model_.mass[b], imin = model_.inertia[b].minCoeff();
-    const double a = q.k0 / m, c = q.j.trace() / imin;
-    const double half = 0.5 * (a - c);
-    const double main = 0.5 * (a + c) + std::sqrt(half * half + 2 * q.p1.squaredNorm() / (m * imin));
-    return std::pow(std::sqrt(main) + std::sqrt(q.e / imin), 2) * (1 + 1e-9);
-  };
   auto bound_with = [&](int b,
                         double (*block)(const SpringSums&, double, const Vec3&, const Mat3&)) {
     const double main =
@@ -265,7 +257,10 @@ double World::contact_omega2_by_body(bool prune) {
       const WallContact& c = cache_.wall_contacts[w];
       if (c.active) add(1.0, scratch_.wv[c.vertex], model_.radius[b]);
     }
-    if (touched) cheap[b] = tier0(b);
+    // The cheap tier, here in the parallel loop: block_bound leaves a few of
+    // the touched bodies to solve exactly (the trace bound of the grouped path
+    // below rules out almost none of a dense packing's).
+    if (touched) cheap[b] = bound_with(b, block_bound);
   }
   int top = -1;
   for (int b = 0; b < n; ++b)
@@ -273,9 +268,8 @@ double World::contact_omega2_by_body(bool prune) {
   if (top < 0) return 0;
   const double first = bound_with(top, scaled_max_eigen);
   double best = first;
-#pragma omp parallel for schedule(dynamic, 64) reduction(max : best) if (n >= settings_.parallel_min)
   for (int b = 0; b < n; ++b)
-    if (b != top && (!prune || (cheap[b] > first && bound_with(b, block_bound) > first)))
+    if (b != top && cheap[b] >= 0 && (!prune || cheap[b] > first))
       best = std::max(best, bound_with(b, scaled_max_eigen));
   return best;
 }
