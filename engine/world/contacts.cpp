@@ -138,8 +138,13 @@ void World::compute_contact_forces(double spring_dt) {
   const auto threads = static_cast<size_t>(omp_get_max_threads());
   if (scratch_.edge_geom.size() < threads) scratch_.edge_geom.resize(threads);
   // One task per body pair; each pair's contacts are summed in list order into
-  // the pair's slot (no shared writes).
-#pragma omp parallel for schedule(dynamic, 64) reduction(+ : active, excessive, evaluated) reduction(min : first_bad) if (np >= settings_.parallel_min)
+  // the pair's slot (no shared writes). A static schedule: the pairs are in
+  // order of their first body, so each thread takes mostly the pairs of the
+  // bodies whose features it wrote in the drift (also static), and reads them
+  // from its own cache; a dynamic schedule sent half the feature reads to the
+  // other core (on 2 threads, contact_bench 443 -> 553 steps/s, the dense
+  // sample-6 state's contact stage 292 -> 237 us per step).
+#pragma omp parallel for schedule(static) reduction(+ : active, excessive, evaluated) reduction(min : first_bad) if (np >= settings_.parallel_min)
   for (int p = 0; p < np; ++p) {
     using EdgeGeom = StepScratch::EdgeGeom;
     std::vector<EdgeGeom>& egeom = scratch_.edge_geom[omp_get_thread_num()].v;
