@@ -91,16 +91,35 @@ class DepositionDriver : public RunDriver {
     r.push_back(seated_phase() ? plate_stress(w) : 0.0);
     return r;
   }
+  // Rest, checked after every step. Falling: the kinetic energy below the
+  // threshold. Seated: below 10 x the threshold, the plate slower than
+  // rest_speed_, and the plate stress within kSeatingTolerance of its target
+  // at every step (seating_test "every_step") or on average over the window
+  // ("window_mean": the window restarts when a full one averages outside).
   void observe(const World& w) override {
     bool quiet = w.kinetic_energy() < (seating() ? kSeatedEnergyFactor : 1.0) * threshold_;
+    const double ratio = seated_phase() ? plate_stress(w) / d_.seating_stress : 1.0;
+    const bool mean_test = seated_phase() && d_.seating_window_mean;
     if (seated_phase())
-      quiet = quiet && std::abs(plate_stress(w) / d_.seating_stress - 1) <= kSeatingTolerance &&
+      quiet = quiet && (mean_test || std::abs(ratio - 1) <= kSeatingTolerance) &&
               std::abs(w.walls()[kTop].velocity.z()) <= rest_speed_;
-    if (quiet) {
-      if (rest_since_ < 0) rest_since_ = w.time();
-    } else {
+    if (!quiet) {
       rest_since_ = -1;
+      return;
     }
+    if (rest_since_ < 0 || (mean_test && window_full(w) && !window_mean_ok())) {
+      rest_since_ = w.time();
+      window_sum_ = 0;
+      window_n_ = 0;
+    }
+    if (mean_test) {
+      window_sum_ += ratio;
+      ++window_n_;
+    }
+  }
+  bool window_full(const World& w) const { return w.time() - rest_since_ >= d_.rest_time; }
+  bool window_mean_ok() const {
+    return window_n_ > 0 && std::abs(window_sum_ / static_cast<double>(window_n_) - 1) <= kSeatingTolerance;
   }
   // The seating plate (h0 as an oedometer measures it, deposition.seating_stress):
   // once the fallen sample is at rest the plate is put down on its highest skin
@@ -128,7 +147,10 @@ class DepositionDriver : public RunDriver {
     const double v = std::clamp(gain * (target - plate_stress(w)), -vmax, vmax);
     w.wall(kTop).velocity = Vec3(0, 0, -v);
   }
-  bool at_rest(const World& w) const { return rest_since_ >= 0 && w.time() - rest_since_ >= d_.rest_time; }
+  bool at_rest(const World& w) const {
+    return rest_since_ >= 0 && window_full(w) &&
+           (!(seated_phase() && d_.seating_window_mean) || window_mean_ok());
+  }
   // The sample is ready: at rest, and seated when a seating stress is asked for.
   bool settled(const World& w) const { return at_rest(w) && (!seating() || seated_phase()); }
   bool finished(const World& w) const override { return settled(w) || w.time() >= d_.max_time; }
@@ -155,6 +177,9 @@ class DepositionDriver : public RunDriver {
       s["seating_stress"] = d_.seating_stress;  // Pa, the target
       s["plate_stress"] = seated_phase() ? plate_stress(w) : 0.0;  // Pa, at the end
       s["seating_time"] = seated_phase() ? w.time() - seat_start_ : 0.0;  // s, simulated
+      s["seating_test"] = d_.seating_window_mean ? "window_mean" : "every_step";
+      if (d_.seating_window_mean && window_n_ > 0)  // Pa, over the last window
+        s["plate_stress_window_mean"] = d_.seating_stress * window_sum_ / static_cast<double>(window_n_);
     }
     s["number_density"] = w.cluster_count() / (vol_.area() * h);
     s["void_ratio"] = vol_.e(h);
@@ -164,17 +189,27 @@ class DepositionDriver : public RunDriver {
     s["max_overlap_at_rows"] = std::max(max_overlap_, w.max_overlap());  // m
     s["broken_interfaces"] = w.broken_interfaces();
   }
+  // The window's sums only with seating_test "window_mean", so that the
+  // checkpoints of "every_step" runs keep the layout they had before it.
   void save(BlobWriter& o) const override {
     o.put(rest_since_);
     o.put(max_overlap_);
     o.put(phase_);
     o.put(seat_start_);
+    if (d_.seating_window_mean) {
+      o.put(window_sum_);
+      o.put(window_n_);
+    }
   }
   void load(BlobReader& in) override {
     rest_since_ = in.get<double>();
     max_overlap_ = in.get<double>();
     phase_ = in.get<std::int32_t>();
     seat_start_ = in.get<double>();
+    if (d_.seating_window_mean) {
+      window_sum_ = in.get<double>();
+      window_n_ = in.get<std::int64_t>();
+    }
   }
   std::string describe(const World& w) const override {
     std::ostringstream os;
@@ -197,6 +232,10 @@ class DepositionDriver : public RunDriver {
   double rest_since_ = -1;
   std::int32_t phase_ = kFalling;
   double seat_start_ = 0;  // simulated time the seating plate was put down (s)
+  // seating_test "window_mean": the sum of plate stress / target over the
+  // steps of the current rest window, and their number.
+  double window_sum_ = 0;
+  std::int64_t window_n_ = 0;
   mutable double max_overlap_ = 0;  // deepest contact overlap seen at history rows (m)
 };
 

@@ -184,6 +184,7 @@ DepositionSpec to_deposition(const json& d, const Vec3& gravity) {
   out.grid_gap = d.at("grid_gap").get<double>();
   out.seating_stress = d.at("seating_stress").get<double>();
   out.seating_velocity = d.at("seating_velocity").get<double>();
+  out.seating_window_mean = d.at("seating_test").get<std::string>() == "window_mean";
   out.rigid_shells = d.at("rigid_shells").get<bool>();
   out.horizontal = d.at("orientations").get<std::string>() == "horizontal";
   out.gravity = gravity;

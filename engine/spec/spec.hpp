@@ -133,6 +133,7 @@ struct DepositionSpec {
   double grid_gap = 0.001;          // m
   double seating_stress = 1000;     // Pa on the upper plate that measures h0 (0 = no plate)
   double seating_velocity = 0.05;   // m/s, the seating plate's largest speed
+  bool seating_window_mean = false; // seating_test "window_mean": the stress averaged over rest_time
   bool rigid_shells = true;         // each shell one rigid body while depositing
   bool horizontal = false;          // orientations: axes horizontal (else uniformly random)
   Vec3 gravity = Vec3(0, 0, -9.81); // m/s^2

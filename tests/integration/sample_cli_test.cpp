@@ -127,6 +127,33 @@ class SampleRuns : public ::testing::Test {
 TempDir* SampleRuns::dir_ = nullptr;
 CliResult* SampleRuns::deposition_ = nullptr;
 
+// seating_test "window_mean": the seated rest asks the plate stress averaged
+// over the rest window (not at every step) to be within 5 % of the target; the
+// summary names the test and gives that average. A seated rest passing the
+// every-step test passes this one too, so the same sample seats no later.
+TEST(SampleSeating, WindowMeanTestSeatsOnTheAveragedStress) {
+  TempDir dir;
+  nlohmann::json spec = kDeposition;
+  spec["deposition"]["seating_test"] = "window_mean";
+  const fs::path path = write_spec(dir, "mean.json", spec);
+  const CliResult r = run_dem({"run", path.string(), "--out", (dir.path() / "mean").string(), "--threads", "1"}, dir);
+  ASSERT_EQ(r.exit_code, 0) << r.describe();
+  const nlohmann::json s = summary_of(r);
+  EXPECT_TRUE(s["at_rest"].get<bool>()) << s.dump(2);
+  EXPECT_EQ(s["seating_test"], "window_mean");
+  ASSERT_TRUE(s.contains("plate_stress_window_mean")) << s.dump(2);
+  EXPECT_NEAR(s["plate_stress_window_mean"].get<double>(), 1000.0, 50.0);
+  EXPECT_GT(s["seating_time"].get<double>(), 0.0);
+  // The default test, on the same sample (SampleRuns' run is this spec without the key).
+  const fs::path plain = write_spec(dir, "plain.json", kDeposition);
+  const CliResult p = run_dem({"run", plain.string(), "--out", (dir.path() / "plain").string(), "--threads", "1"}, dir);
+  ASSERT_EQ(p.exit_code, 0) << p.describe();
+  const nlohmann::json sp = summary_of(p);
+  EXPECT_EQ(sp["seating_test"], "every_step");
+  EXPECT_FALSE(sp.contains("plate_stress_window_mean"));
+  EXPECT_LE(s["seating_time"].get<double>(), sp["seating_time"].get<double>() + 1e-12);
+}
+
 TEST_F(SampleRuns, DepositionSettlesWithoutDeepOverlapsOrBreaks) {
   ASSERT_EQ(deposition_->exit_code, 0) << deposition_->describe();
   const nlohmann::json s = summary_of(*deposition_);

@@ -33,6 +33,13 @@ TEST(SpecDeposition, SeatingPlateMeasuresH0ByDefault) {
                         "/deposition/seating_stress"));
   EXPECT_TRUE(has_issue(error_of(json{{"kind", "deposition"}, {"deposition", {{"seating_velocity", 0}}}}),
                         "/deposition/seating_velocity"));
+  // The seated rest's stress test: at every step by default, or on the window's average.
+  EXPECT_FALSE(spec.deposition.seating_window_mean);
+  EXPECT_EQ(spec.resolved["deposition"]["seating_test"], "every_step");
+  const RunSpec mean = parse_spec(R"({"kind": "deposition", "deposition": {"seating_test": "window_mean"}})");
+  EXPECT_TRUE(mean.deposition.seating_window_mean);
+  EXPECT_TRUE(has_issue(error_of(json{{"kind", "deposition"}, {"deposition", {{"seating_test", "mean"}}}}),
+                        "/deposition/seating_test"));
 }
 
 TEST(SpecDeposition, WallFrictionDefaultsToTheDepositionFriction) {
