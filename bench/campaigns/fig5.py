@@ -38,7 +38,19 @@ def mean_sd(fields, name, scale=1.0, digits=4):
     return f"{m:.{digits}g} ± {s['std'] * scale:.2g} (n={s['count']})"
 
 
-def markdown(stats, parameter):
+def unsettled(table, parameter):
+    """(point, seed) of the succeeded members whose deposition stopped at its
+    max_time without coming to rest (summary at_rest: false), from a GET
+    /campaigns/ID/table answer: their n is the plate's last position."""
+    cols = table["columns"]
+    at = {c: i for i, c in enumerate(cols)}
+    if "at_rest" not in at or parameter not in at:
+        return []
+    return sorted((r[at[parameter]], r[at["seed"]]) for r in table["rows"]
+                  if r[at["state"]] == "succeeded" and r[at["at_rest"]] is False)
+
+
+def markdown(stats, parameter, not_at_rest=None):
     """The table of every parameter point of the first stage, beside Table 1."""
     rows = []
     for g in stats["groups"]:
@@ -50,13 +62,22 @@ def markdown(stats, parameter):
         rows.append((g["point"][parameter],
                      f"| {g['point'][parameter]:g} | {g['succeeded']} | {g['failed']} | "
                      f"{mean_sd(f, 'number_density', digits=6)} | {dev} | {mean_sd(f, 'void_ratio')} | "
-                     f"{mean_sd(f, 'void_ratio_star')} | {mean_sd(f, 'packing_height', 100)} | "
+                     f"{mean_sd(f, 'void_ratio_star')} | {mean_sd(f, 'initial_height', 100)} | "
                      f"{mean_sd(f, 'time', digits=3)} | {mean_sd(f, 'wall_time_s', 1 / 60, 3)} |"))
     head = ("| deposition friction | succeeded | failed | n (1/m^3) | against Table 1 | e | e* | h0 (cm) "
             "| simulated time (s) | wall time per run (min) |\n|---|---|---|---|---|---|---|---|---|---|\n")
     foot = ("\nTable 1, sample 6: n = 158,800 /m^3, e = 2.538, e* = 0.632, h0 = 13.5 cm. Means over the "
             "succeeded members; ± is the sample standard deviation (n - 1). h0 is the seating plate's "
-            "height at the seating stress (the `deposition` summary's `packing_height`).\n")
+            "height at the seating stress (the `deposition` summary's `initial_height`).\n")
+    if not_at_rest is None:
+        foot += ("\n(Made from saved stats: whether every member came to rest is in the campaign's "
+                 "table, not read here.)\n")
+    elif not_at_rest:
+        foot += ("\nStopped at max_time without coming to rest (at_rest: false; counted above, their n is "
+                 "the plate's last position): " + ", ".join(f"{x:g} seed {seed}" for x, seed in not_at_rest)
+                 + ".\n")
+    else:
+        foot += "\nEvery succeeded member came to rest (at_rest: true in the campaign's table).\n"
     return head + "\n".join(r for _, r in sorted(rows, key=lambda r: r[0])) + "\n" + foot
 
 
@@ -164,13 +185,16 @@ def main(argv=None):
     ap.add_argument("--markdown", help="also write the table of every parameter point here")
     ap.add_argument("--stats-out", help="save the stats answer the figure was made from here")
     a = ap.parse_args(argv)
+    not_at_rest = None
     if a.stats:
         with open(a.stats, encoding="utf-8") as f:
             stats = json.load(f)
     elif a.campaign:
         import tubedem  # noqa: PLC0415
 
-        stats = tubedem.Client(a.server, a.token).get(f"/campaigns/{a.campaign}/stats")
+        client = tubedem.Client(a.server, a.token)
+        stats = client.get(f"/campaigns/{a.campaign}/stats")
+        not_at_rest = unsettled(client.get(f"/campaigns/{a.campaign}/table"), a.parameter)
     else:
         ap.error("give --campaign ID (with --server) or --stats FILE")
     points = points_of(stats, a.parameter, a.field)
@@ -179,7 +203,7 @@ def main(argv=None):
     # stops reading (`| head`) must not cut the writing short.
     outputs = [(a.stats_out, lambda: json.dumps(stats, indent=1) + "\n"),
                (a.output, lambda: svg(points, a.parameter, a.field, title)),
-               (a.markdown, lambda: markdown(stats, a.parameter))]
+               (a.markdown, lambda: markdown(stats, a.parameter, not_at_rest))]
     written = []
     for path, text in outputs:
         if path:
