@@ -120,12 +120,40 @@ def recorded_rows(run_dirs):
 
 
 def jobs(run_dirs):
-    out = []
+    """Every job of the RUN_DIRs; a name in more than one (an archived member and
+    its live run folder) is read from the first RUN_DIR that has it."""
+    out, seen = [], set()
     for d in run_dirs:
         for f in sorted(os.listdir(d)):
-            if f.endswith(".ndjson"):
+            if f.endswith(".ndjson") and f[:-len(".ndjson")] not in seen:
+                seen.add(f[:-len(".ndjson")])
                 out.append(read_job(d, f[:-len(".ndjson")]))
     return out
+
+
+# What an ensemble member runs with: the paper's oedometer (friction 0.30, plate at
+# 0.05 m/s) and the engine's defaults. contact.max_overlap only moves where a run
+# stops on a deep overlap, not its trajectory.
+PAPER_OEDOMETER = {"friction": 0.3, "plate_velocity": 0.05}
+TRAJECTORY_NEUTRAL = {("contact", "max_overlap")}
+
+
+def variant_of(spec):
+    """None for a member of the paper's protocol; else what its spec changes, in words
+    (a screen or a hypothesis run: reported apart, never averaged with the members)."""
+    parts = []
+    oed = spec.get("oedometer", {})
+    for key, paper in PAPER_OEDOMETER.items():
+        if key in oed and oed[key] != paper:
+            parts.append("oedometer.%s %g" % (key, oed[key]))
+    for group in ("contact", "bond", "time", "shell", "gravity"):
+        value = spec.get(group)
+        if isinstance(value, dict):
+            parts += ["%s.%s %s" % (group, k, json.dumps(v)) for k, v in sorted(value.items())
+                      if (group, k) not in TRAJECTORY_NEUTRAL]
+        elif value is not None:
+            parts.append("%s %s" % (group, json.dumps(value)))
+    return ", ".join(parts) or None
 
 
 # Engines before 6289c78 had no deposition.wall_friction: their depositions ran
@@ -327,6 +355,7 @@ def oedometer_row(run, deps_by_name):
     dep = deps_by_name.get(os.path.basename(os.path.dirname(sample)))
     eps_max = c["e"][-1][0] if c["e"] else None
     row = {"name": run["name"], "running": run["running"], "failed": run["failed"],
+           "variant": variant_of(run["spec"]),
            "eps_max": eps_max, "curves": c, "summary": s, "deposition": dep,
            "wall": s.get("wall_time_s"), "steps": s.get("steps")}
     e0 = s.get("e0")
@@ -411,6 +440,10 @@ def main(argv):
     oeds = [oedometer_row(j, deps_by_name) for j in all_jobs if j["name"].startswith("oed-")]
     have = {r["name"] for r in oeds}
     oeds += [r for r in recorded_rows(run_dirs) if r["name"] not in have]
+    # Runs that change the protocol (variant_of) are listed, apart, and kept out of
+    # the ensemble's statistics and figures.
+    variants = [r for r in oeds if r.get("variant")]
+    oeds = [r for r in oeds if not r.get("variant")]
     fig5(os.path.join(out, "fig5_density_friction.svg"), [d for d in deps if not d["running"]])
     w = []
     w.append("# The paper's oedometer results over an ensemble (sample 6)\n")
@@ -462,6 +495,19 @@ def main(argv):
                 s6.fmt(r["rate"], 3), s6.fmt(r["d_50"], 3), s6.fmt(r["steps"]), s6.fmt_s(r["wall"])))
         w.append("\nStresses are means over eps_a ± %g (a 203-shell curve is a series of force-chain "
                  "collapses).\n" % WINDOW)
+        if variants:
+            w.append("Runs that change the paper's protocol, listed here and kept out of the ensemble "
+                     "below (its statistics and figures):\n")
+            w.append("| run | what it changes | reached eps_a | stress at 0.3 / 0.5 / 0.6 (MPa) | stress at e = 0.94 (MPa) | stress at e = 0.879 (MPa) | e where the stress reaches 5 MPa |")
+            w.append("|---|---|---|---|---|---|---|")
+            for r in variants:
+                w.append("| %s%s | %s | %s | %s / %s / %s | %s | %s | %s |" % (
+                    r["name"], " (running)" if r["running"] else " (ended by an error)" if r["failed"] else "",
+                    r["variant"], s6.fmt(r["eps_max"], 3), s6.fmt(_mpa(r["stress_0.3"])),
+                    s6.fmt(_mpa(r["stress_0.5"])), s6.fmt(_mpa(r["stress_0.6"])),
+                    s6.fmt(_mpa(r["stress_e094"])), s6.fmt(_mpa(r["stress_e0879"])),
+                    s6.fmt(r.get("e_at_5e+06"), 3)))
+            w.append("")
         for r in oeds:
             if r.get("recorded"):
                 w.append("%s (recorded): its run's data are gone; its numbers are read from %s. "

@@ -194,6 +194,34 @@ class StressCrossingTest(unittest.TestCase):
         self.assertEqual(report.stress_crossing([], e, 1e6), (None, None))
 
 
+class VariantTest(unittest.TestCase):
+    """A run that changes the paper's protocol is a variant, kept apart from the ensemble."""
+
+    def test_what_a_spec_changes_is_named_and_the_paper_s_protocol_is_none(self):
+        paper = {"kind": "oedometer", "oedometer": {"plate_velocity": 0.05, "friction": 0.3, "max_strain": 0.68,
+                                                    "sample": {"file": "x.h5"}},
+                 "contact": {"max_overlap": 1.6}}
+        self.assertIsNone(report.variant_of(paper))
+        self.assertIsNone(report.variant_of({"kind": "oedometer"}))
+        f045 = json.loads(json.dumps(paper))
+        f045["oedometer"]["friction"] = 0.45
+        self.assertEqual(report.variant_of(f045), "oedometer.friction 0.45")
+        fast = json.loads(json.dumps(paper))
+        fast["oedometer"]["plate_velocity"] = 0.5
+        fast["time"] = {"numerical_damping": 0.3}
+        fast["contact"]["normal_damping"] = 0.34
+        self.assertEqual(report.variant_of(fast), "oedometer.plate_velocity 0.5, contact.normal_damping 0.34, "
+                                                  "time.numerical_damping 0.3")
+
+    def test_a_name_in_two_run_dirs_is_read_from_the_first(self):
+        with tempfile.TemporaryDirectory() as a, tempfile.TemporaryDirectory() as b:
+            write_member(a, "oed-x", "oedometer", oedometer_rows(n=50), None)
+            write_member(b, "oed-x", "oedometer", oedometer_rows(n=80), None)
+            got = report.jobs([a, b])
+            self.assertEqual([j["name"] for j in got], ["oed-x"])
+            self.assertEqual(got[0]["dir"], a)
+
+
 class RecordedMembersTest(unittest.TestCase):
     def test_a_recorded_member_counts_in_the_tables_and_not_in_the_figures(self):
         with tempfile.TemporaryDirectory() as d:
