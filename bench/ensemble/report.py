@@ -237,11 +237,20 @@ def stress_crossing(stress, e_curve, sigma):
     if not stress or not e_curve:
         return None, None
     last = stress[-1][0]
+    # The window [x - WINDOW, x + WINDOW] slides along the (increasing) strains:
+    # one pass, the same means as window_mean's.
+    lo = hi = 0
+    total = 0.0
     for x, _ in stress:
         if x > last - WINDOW:
             break
-        m = window_mean(stress, x)
-        if m is not None and m >= sigma:
+        while hi < len(stress) and stress[hi][0] - x <= WINDOW:
+            total += stress[hi][1]
+            hi += 1
+        while x - stress[lo][0] > WINDOW:
+            total -= stress[lo][1]
+            lo += 1
+        if total / (hi - lo) >= sigma:
             return x, s6.interp_at(e_curve, x)
     return None, None
 
