@@ -387,27 +387,50 @@ void World::step() {
   // half kick, drift, world features, motion since the last list rebuild.
   const bool grouped = !gmass_.empty();
   if (!sleep_consistent()) reset_sleep();
+  // Bodies four at a time: the free rotations of a block's free bodies run as the
+  // lanes of one free_rotation4 (world/rotation.hpp, the same bits as one at a time).
+  const int blocks = (n + 3) / 4;
 #pragma omp parallel for schedule(static) if (n >= settings_.parallel_min)
-  for (int b = 0; b < n; ++b) {
-    if (grouped && group_of_[b] >= 0) continue;  // moved with its group below
-    if (!model_.driven[b]) {
-      state_.v[b] += (0.5 * dt * model_.inv_mass[b]) * scratch_.force[b];
-      state_.L[b] += (0.5 * dt) * scratch_.torque[b];
+  for (int blk = 0; blk < blocks; ++blk) {
+    const int b0 = 4 * blk, b1 = std::min(n, b0 + 4);
+    Vec3 x0[4];
+    Quat q0[4];
+    Quat* lane_q[4];
+    const Vec3* lane_L[4];
+    const Vec3* lane_I[4];
+    int lanes = 0;
+    for (int b = b0; b < b1; ++b) {
+      if (grouped && group_of_[b] >= 0) continue;  // moved with its group below
+      if (!model_.driven[b]) {
+        state_.v[b] += (0.5 * dt * model_.inv_mass[b]) * scratch_.force[b];
+        state_.L[b] += (0.5 * dt) * scratch_.torque[b];
+      }
+      x0[b - b0] = state_.x[b];
+      q0[b - b0] = state_.q[b];
+      state_.x[b] += dt * state_.v[b];
+      if (model_.driven[b]) {
+        state_.q[b] = rotate_world(state_.q[b], state_.omega[b], dt);
+      } else {
+        lane_q[lanes] = &state_.q[b];
+        lane_L[lanes] = &state_.L[b];
+        lane_I[lanes] = &model_.inertia[b];
+        ++lanes;
+      }
     }
-    const Vec3 x0 = state_.x[b];
-    const Quat q0 = state_.q[b];
-    state_.x[b] += dt * state_.v[b];
-    if (model_.driven[b]) {
-      state_.q[b] = rotate_world(state_.q[b], state_.omega[b], dt);
+    if (lanes == 4) {
+      free_rotation4(lane_q, lane_L, lane_I, dt);
     } else {
-      state_.q[b] = free_rotation(state_.q[b], state_.L[b], model_.inertia[b], dt);
+      for (int j = 0; j < lanes; ++j) *lane_q[j] = free_rotation(*lane_q[j], *lane_L[j], *lane_I[j], dt);
     }
-    // One rotation matrix per body for omega, the features and the second kick.
-    const Mat3& R = scratch_.drift_R[b] = state_.q[b].toRotationMatrix();
-    refresh_omega(b, R);  // driven: imposed, left as it is
-    cache_.path[b] += step_motion(b, x0, q0);
-    update_body_features(b, R);
-    if (listed) cache_.motion[b] = motion_bound(b);
+    for (int b = b0; b < b1; ++b) {
+      if (grouped && group_of_[b] >= 0) continue;
+      // One rotation matrix per body for omega, the features and the second kick.
+      const Mat3& R = scratch_.drift_R[b] = state_.q[b].toRotationMatrix();
+      refresh_omega(b, R);  // driven: imposed, left as it is
+      cache_.path[b] += step_motion(b, x0[b - b0], q0[b - b0]);
+      update_body_features(b, R);
+      if (listed) cache_.motion[b] = motion_bound(b);
+    }
   }
   if (grouped) drift_groups(dt, listed);
   for (Wall& w : walls_) w.point += dt * w.velocity;

@@ -29,10 +29,13 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <numeric>
+#include <random>
 #include <vector>
 
 #include "physics_util.hpp"
+#include "world/rotation.hpp"
 
 namespace tube {
 namespace {
@@ -149,6 +152,42 @@ TEST_F(Rotation, DzhanibekovFlipPeriodAboveSeparatrix) { check_flips(Vec3(0, 10.
 
 // Perturbation on the I1 axis: L^2 < 2 E I2 (omega_1 goes as dn).
 TEST_F(Rotation, DzhanibekovFlipPeriodBelowSeparatrix) { check_flips(Vec3(0.1, 10.0, 0), 4e-4); }
+
+// The four-lane free rotation (the drift stage's) gives free_rotation's bits, lane
+// by lane: random orientations, momenta and inertias, turns from 1e-9 to 3 rad a
+// sub-flow (the Taylor branch, the sin/cos branch, and lanes of both at once), and
+// zero momenta.
+TEST(RotationLanes, FourLanesGiveTheBitsOfOneBodyAtATime) {
+  std::mt19937_64 rng(20261225);
+  std::uniform_real_distribution<double> u(-1, 1), e(-9, 0.5);
+  auto bits_equal = [](const Quat& a, const Quat& b) {
+    for (int k = 0; k < 4; ++k)
+      if (std::memcmp(&a.coeffs()[k], &b.coeffs()[k], sizeof(double)) != 0) return false;
+    return true;
+  };
+  int large = 0, mismatches = 0;
+  for (int trial = 0; trial < 20000; ++trial) {
+    Quat q[4], ref[4];
+    Vec3 L[4], I[4];
+    const double h = std::pow(10.0, -3 - 4 * (0.5 + 0.5 * u(rng)));  // 1e-7 .. 1e-3 s
+    for (int j = 0; j < 4; ++j) {
+      q[j] = Quat(u(rng), u(rng), u(rng), u(rng)).normalized();
+      I[j] = Vec3(1 + 0.5 * u(rng), 1 + 0.5 * u(rng), 1 + 0.5 * u(rng)) * 1e-9;
+      // |L| h / I from 1e-9 to ~3 rad.
+      const Vec3 dir(u(rng), u(rng), u(rng));
+      L[j] = (trial % 97 == 0 && j == 1) ? Vec3::Zero() : Vec3(dir * (std::pow(10.0, e(rng)) * 1e-9 / h));
+      ref[j] = free_rotation(q[j], L[j], I[j], h);
+      if ((L[j].cwiseQuotient(I[j]) * h).cwiseAbs().maxCoeff() > 2e-3) ++large;
+    }
+    Quat* qp[4] = {&q[0], &q[1], &q[2], &q[3]};
+    const Vec3* Lp[4] = {&L[0], &L[1], &L[2], &L[3]};
+    const Vec3* Ip[4] = {&I[0], &I[1], &I[2], &I[3]};
+    free_rotation4(qp, Lp, Ip, h);
+    for (int j = 0; j < 4; ++j) mismatches += !bits_equal(q[j], ref[j]);
+  }
+  EXPECT_EQ(mismatches, 0);
+  EXPECT_GT(large, 5000);  // the sin/cos branch was taken often
+}
 
 }  // namespace
 }  // namespace tube
