@@ -28,6 +28,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "law/bond_law.hpp"
 #include "world/world.hpp"
 
 namespace tube {
@@ -149,6 +150,7 @@ void World::compute_bond_forces(double spring_dt) {
   const double kI = settings_.kI, kII = settings_.kII, q = settings_.q, dt = spring_dt;
   const double two_zeta = 2 * settings_.normal_damping;
   const bool damp_t = settings_.bond_tangential_damping, yield_total = settings_.bond_yield_on_total_force;
+  const BondLawParams law{kI, kII, q, dt, damp_t, yield_total};
   // One task per interface: its bodies' state is read once for its bonds.
 #pragma omp parallel for schedule(static) if (4 * ni >= settings_.parallel_min)
   for (int i = 0; i < ni; ++i) {
@@ -162,52 +164,49 @@ void World::compute_bond_forces(double spring_dt) {
       continue;
     }
     const int a = f.a, b = f.b;
-    const double ra = model_.radius[a], rsum = model_.radius[a] + model_.radius[b];
-    const Vec3 xa = state_.x[a], xb = state_.x[b], va = state_.v[a], vb = state_.v[b],
-               wa = state_.omega[a], wb = state_.omega[b];
+    BondPairState st;
+    st.ra = model_.radius[a];
+    st.rsum = model_.radius[a] + model_.radius[b];
+    st.xa = state_.x[a];
+    st.xb = state_.x[b];
+    st.va = state_.v[a];
+    st.vb = state_.v[b];
+    st.wa = state_.omega[a];
+    st.wb = state_.omega[b];
     // Dashpots (N s/m): c = 2 zeta sqrt(k m_eff), on the opening velocity (k_I)
     // and, with bond_tangential_damping, on the sliding velocity (k_II).
-    double cn = 0, ct = 0;
+    st.cn = 0;
+    st.ct = 0;
     if (two_zeta > 0) {
       const double imass = model_.inv_mass[a] + model_.inv_mass[b];
       const double m_eff = imass > 0 ? 1.0 / imass : std::min(model_.mass[a], model_.mass[b]);
-      cn = two_zeta * std::sqrt(kI * m_eff);
-      if (damp_t) ct = two_zeta * std::sqrt(kII * m_eff);
+      st.cn = two_zeta * std::sqrt(kI * m_eff);
+      if (damp_t) st.ct = two_zeta * std::sqrt(kII * m_eff);
     }
-    const double inv_fI = 1.0 / f.fI_star, inv_fII = 1.0 / f.fII_star;
+    st.inv_fI = 1.0 / f.fI_star;
+    st.inv_fII = 1.0 / f.fII_star;
+    if (f.bond1 - f.bond0 == 4) {  // the paper's interfaces: four bonds, one per lane
+      const Vec3 *pa[4], *pb[4];
+      Vec3 *fII[4], *force[4], *ta[4], *tb[4];
+      double *fI[4], *phi[4];
+      for (int j = 0; j < 4; ++j) {
+        Bond& bd = bond_set_.bonds[f.bond0 + j];
+        pa[j] = &scratch_.wv[bd.va];
+        pb[j] = &scratch_.wv[bd.vb];
+        fII[j] = &bd.fII;
+        fI[j] = &bd.fI;
+        phi[j] = &bd.phi;
+        force[j] = &bond_set_.bf[f.bond0 + j];
+        ta[j] = &bond_set_.bta[f.bond0 + j];
+        tb[j] = &bond_set_.btb[f.bond0 + j];
+      }
+      bond_force4(law, st, pa, pb, fII, fI, phi, force, ta, tb);
+      continue;
+    }
     for (int k = f.bond0; k < f.bond1; ++k) {
       Bond& bd = bond_set_.bonds[k];
-      const Vec3 d = scratch_.wv[bd.vb] - scratch_.wv[bd.va];
-      const double dist = d.norm();
-      const Vec3 n = d * (1.0 / dist);  // dist > 0: a zero distance makes it non-finite, caught below
-      const double delta_I = rsum - dist;  // m, > 0 in compression
-      // Contact point: middle of the gap (or overlap) between the two spheres.
-      const Vec3 pc = scratch_.wv[bd.va] + (ra - 0.5 * delta_I) * n;
-      const Vec3 aa = pc - xa, ab = pc - xb;
-      const Vec3 vrel = (vb + wb.cross(ab)) - (va + wa.cross(aa));
-      const double vn = vrel.dot(n);
-      bd.fI = kI * delta_I;  // Eq. 2.1, mode I (N)
-      // Eq. 2.1, mode II: carry the spring into the current plane, keep its
-      // magnitude, add the increment of the sliding displacement.
-      const double f2_old = bd.fII.squaredNorm();
-      if (f2_old > 0) {
-        bd.fII -= bd.fII.dot(n) * n;
-        const double f2_new = bd.fII.squaredNorm();
-        if (f2_new > 0) bd.fII *= std::sqrt(f2_old / f2_new);
-      }
-      const Vec3 vt = vrel - vn * n;
-      bd.fII -= (kII * dt) * vt;
-      const double f_I = bd.fI - cn * vn;  // with its dashpot (N, > 0 in compression)
-      const Vec3 f_II = damp_t ? Vec3(bd.fII - ct * vt) : bd.fII;
-      const Vec3 force = f_I * n + f_II;  // on body b (N)
-      // Eq. 2.2: the yield function, of the elastic forces (Eq. 2.1) or, with
-      // bond_yield_on_total_force, of the total ones; NaN (a broken state)
-      // counts as failed.
-      const double s2 = (yield_total ? f_II : bd.fII).squaredNorm() * (inv_fII * inv_fII);
-      bd.phi = -(yield_total ? f_I : bd.fI) * inv_fI + (q == 2 ? s2 : std::pow(s2, 0.5 * q)) - 1;
-      bond_set_.bf[k] = force;
-      bond_set_.bta[k] = aa.cross(-force);
-      bond_set_.btb[k] = ab.cross(force);
+      bond_force(law, st, scratch_.wv[bd.va], scratch_.wv[bd.vb], bd.fII, bd.fI, bd.phi, bond_set_.bf[k],
+                 bond_set_.bta[k], bond_set_.btb[k]);
     }
   }
 }
