@@ -128,6 +128,30 @@ int World::find_separating_face(int a, int b, double rsum) const {
   return -1;
 }
 
+// Bounds of share.size() contiguous ranges of [0, cost.size()): range t is
+// (*split)[t] .. (*split)[t + 1], and holds about the fraction share[t] (the
+// shares sum to 1) of the total cost; (*work)[t] is the cost it got.
+static void balanced_split(const std::vector<std::int32_t>& cost, const std::vector<double>& share,
+                           std::vector<int>* split, std::vector<std::int64_t>* work) {
+  const int n = static_cast<int>(cost.size()), parts = static_cast<int>(share.size());
+  split->assign(parts + 1, n);
+  (*split)[0] = 0;
+  work->assign(parts, 0);
+  std::int64_t total = 0;
+  for (std::int32_t c : cost) total += c;
+  double cut = share[0] * static_cast<double>(total);
+  int t = 0;
+  std::int64_t acc = 0;
+  for (int p = 0; p < n; ++p) {
+    while (t + 1 < parts && static_cast<double>(acc) >= cut) {
+      (*split)[++t] = p;
+      cut += share[t] * static_cast<double>(total);
+    }
+    acc += cost[p];
+    (*work)[t] += cost[p];
+  }
+}
+
 void World::compute_contact_forces(double spring_dt) {
   const int np = static_cast<int>(cache_.pairs.size());
   const CoreFeatures core = core_features();
@@ -138,14 +162,54 @@ void World::compute_contact_forces(double spring_dt) {
   const auto threads = static_cast<size_t>(omp_get_max_threads());
   if (scratch_.edge_geom.size() < threads) scratch_.edge_geom.resize(threads);
   // One task per body pair; each pair's contacts are summed in list order into
-  // the pair's slot (no shared writes). A static schedule: the pairs are in
-  // order of their first body, so each thread takes mostly the pairs of the
-  // bodies whose features it wrote in the drift (also static), and reads them
-  // from its own cache; a dynamic schedule sent half the feature reads to the
-  // other core (on 2 threads, contact_bench 443 -> 553 steps/s, the dense
-  // sample-6 state's contact stage 292 -> 237 us per step).
-#pragma omp parallel for schedule(static) reduction(+ : active, excessive, evaluated) reduction(min : first_bad) if (np >= settings_.parallel_min)
-  for (int p = 0; p < np; ++p) {
+  // the pair's slot (no shared writes), so which thread evaluates a pair changes
+  // no result. Each thread takes one contiguous range of pairs: the pairs are in
+  // order of their first body, so a thread takes mostly the pairs of the bodies
+  // whose features it wrote in the drift and reads them from its own cache (a
+  // dynamic schedule sent half the feature reads to the other core: on 2
+  // threads, contact_bench 443 -> 553 steps/s). The ranges hold equal work, not
+  // equal counts (balanced_split): the work of a pair is 1 + the contacts it
+  // evaluated at the last step, and on the dense sample-6 state equal counts
+  // left one thread waiting 96 of 231 us per step.
+  const int nthreads = np >= settings_.parallel_min ? static_cast<int>(threads) : 1;
+  std::vector<std::int32_t>& cost = scratch_.pair_cost;
+  if (cost.size() != static_cast<size_t>(np) || scratch_.pair_cost_list != stats_.rebuilds) {
+    cost.resize(np);  // a new list: its listed contacts until evaluated
+    for (int p = 0; p < np; ++p)
+      cost[p] = 1 + (cache_.pairs[p].v1 - cache_.pairs[p].v0) + (cache_.pairs[p].e1 - cache_.pairs[p].e0);
+    scratch_.pair_cost_list = stats_.rebuilds;
+  }
+  // Each thread's share of the work: in proportion to the rate (work per
+  // second) it kept up over the last steps. Equal work did not balance: on the
+  // dense sample-6 state the first thread's pairs took 1.7 times as long per
+  // evaluated contact (241 against 137 us per step), and balancing by time made
+  // the stage 248 -> 179 us per step on 2 threads.
+  std::vector<double>& rate = scratch_.thread_rate;
+  if (rate.size() != static_cast<size_t>(nthreads)) rate.assign(nthreads, 0.0);  // 0: not measured yet
+  std::vector<double>& share = scratch_.thread_share;
+  share.resize(nthreads);
+  double rates = 0;
+  bool measured = true;
+  for (double r : rate) {
+    rates += r;
+    measured = measured && r > 0;
+  }
+  for (int t = 0; t < nthreads; ++t) share[t] = measured ? rate[t] / rates : 1.0 / nthreads;
+  std::vector<int>& split = scratch_.pair_split;
+  std::vector<std::int64_t>& work = scratch_.thread_work;
+  balanced_split(cost, share, &split, &work);
+#pragma omp parallel num_threads(nthreads) reduction(+ : active, excessive, evaluated) reduction(min : first_bad) if (nthreads > 1)
+  {
+  const int thread = omp_get_thread_num();
+  const double start = nthreads > 1 ? omp_get_wtime() : 0.0;
+  for (int p = split[thread]; p < split[thread + 1]; ++p) {
+    // The pair's work, for the next step's split: set on every way out of the body.
+    struct CostOnExit {
+      std::int32_t& cost;
+      const std::int64_t& evaluated;
+      const std::int64_t before;
+      ~CostOnExit() { cost = static_cast<std::int32_t>(1 + (evaluated - before)); }
+    } cost_on_exit{cost[p], evaluated, evaluated};
     using EdgeGeom = StepScratch::EdgeGeom;
     std::vector<EdgeGeom>& egeom = scratch_.edge_geom[omp_get_thread_num()].v;
     BodyPair& bp = cache_.pairs[p];
@@ -298,6 +362,15 @@ void World::compute_contact_forces(double spring_dt) {
       excessive += bad;
       first_bad = std::min(first_bad, p);
     }
+  }
+  if (nthreads > 1) {  // this thread's rate, smoothed over about ten steps
+    const double seconds = omp_get_wtime() - start;
+    if (seconds > 0 && work[thread] > 0)
+    {
+      const double measured = static_cast<double>(work[thread]) / seconds;
+      rate[thread] = rate[thread] > 0 ? 0.9 * rate[thread] + 0.1 * measured : measured;
+    }
+  }
   }
   stats_.active_contacts = active;
   profile_.contacts_listed += static_cast<std::int64_t>(cache_.vcon.size() + cache_.econ.size());
