@@ -25,9 +25,9 @@
 //                       (the next step's first half kick uses them:
 //                       forces_ready), fc, tc; not drift_R (within one step only)
 //                       nor the per-thread edge_geom and group_before (within
-//                       one stage only) nor pair_cost, thread_rate, ... (the contact
-//                       stage's work split: performance only, remade from the
-//                       list after a restore)
+//                       one stage only) nor pair_cost and the RateSplits (how
+//                       the contact stage and the drift split their items among
+//                       the threads: performance only, remade after a restore)
 //   walls               point, velocity (drivers move walls), force, and
 //                       normal/axis/radius (writable through World::wall());
 //                       kind and name are saved and must match
@@ -176,14 +176,15 @@ void fields(Ar& ar, S& s) {
   ar.io(s.x), ar.io(s.q), ar.io(s.v), ar.io(s.L), ar.io(s.omega);
 }
 
-TUBE_PIN_SIZE(StepScratch, 376);
+TUBE_PIN_SIZE(StepScratch, 472);
 template <class Ar, Is<StepScratch> S>
 void fields(Ar& ar, S& s) {
   ar.io(s.wv), ar.io(s.ew), ar.io(s.fw);
   ar.io(s.force), ar.io(s.torque), ar.io(s.fc), ar.io(s.tc), ar.io(s.forces_ready);
   // s.drift_R: within one step() only; s.edge_geom, s.group_before: within one
-  // stage only; s.pair_cost ... thread_work: how the contact stage
-  // splits its pairs among threads, which changes no result. Not saved.
+  // stage only; s.pair_cost, pair_split, drift_split: how the contact stage and
+  // the drift split their items among the threads, which changes no result.
+  // Not saved.
 }
 
 TUBE_PIN_SIZE(ContactCache, 600);

@@ -128,30 +128,6 @@ int World::find_separating_face(int a, int b, double rsum) const {
   return -1;
 }
 
-// Bounds of share.size() contiguous ranges of [0, cost.size()): range t is
-// (*split)[t] .. (*split)[t + 1], and holds about the fraction share[t] (the
-// shares sum to 1) of the total cost; (*work)[t] is the cost it got.
-static void balanced_split(const std::vector<std::int32_t>& cost, const std::vector<double>& share,
-                           std::vector<int>* split, std::vector<std::int64_t>* work) {
-  const int n = static_cast<int>(cost.size()), parts = static_cast<int>(share.size());
-  split->assign(parts + 1, n);
-  (*split)[0] = 0;
-  work->assign(parts, 0);
-  std::int64_t total = 0;
-  for (std::int32_t c : cost) total += c;
-  double cut = share[0] * static_cast<double>(total);
-  int t = 0;
-  std::int64_t acc = 0;
-  for (int p = 0; p < n; ++p) {
-    while (t + 1 < parts && static_cast<double>(acc) >= cut) {
-      (*split)[++t] = p;
-      cut += share[t] * static_cast<double>(total);
-    }
-    acc += cost[p];
-    (*work)[t] += cost[p];
-  }
-}
-
 void World::compute_contact_forces(double spring_dt) {
   const int np = static_cast<int>(cache_.pairs.size());
   const CoreFeatures core = core_features();
@@ -179,30 +155,18 @@ void World::compute_contact_forces(double spring_dt) {
       cost[p] = 1 + (cache_.pairs[p].v1 - cache_.pairs[p].v0) + (cache_.pairs[p].e1 - cache_.pairs[p].e0);
     scratch_.pair_cost_list = stats_.rebuilds;
   }
-  // Each thread's share of the work: in proportion to the rate (work per
-  // second) it kept up over the last steps. Equal work did not balance: on the
-  // dense sample-6 state the first thread's pairs took 1.7 times as long per
-  // evaluated contact (241 against 137 us per step), and balancing by time made
-  // the stage 248 -> 179 us per step on 2 threads.
-  std::vector<double>& rate = scratch_.thread_rate;
-  if (rate.size() != static_cast<size_t>(nthreads)) rate.assign(nthreads, 0.0);  // 0: not measured yet
-  std::vector<double>& share = scratch_.thread_share;
-  share.resize(nthreads);
-  double rates = 0;
-  bool measured = true;
-  for (double r : rate) {
-    rates += r;
-    measured = measured && r > 0;
-  }
-  for (int t = 0; t < nthreads; ++t) share[t] = measured ? rate[t] / rates : 1.0 / nthreads;
-  std::vector<int>& split = scratch_.pair_split;
-  std::vector<std::int64_t>& work = scratch_.thread_work;
-  balanced_split(cost, share, &split, &work);
+  // Each thread's share of the work in proportion to the rate it kept up over
+  // the last steps (RateSplit). Equal work did not balance: on the dense
+  // sample-6 state the first thread's pairs took 1.7 times as long per evaluated
+  // contact (241 against 137 us per step); by rate the stage took 248 -> 179 us
+  // per step on 2 threads.
+  RateSplit& split = scratch_.pair_split;
+  split.split(cost, nthreads);
 #pragma omp parallel num_threads(nthreads) reduction(+ : active, excessive, evaluated) reduction(min : first_bad) if (nthreads > 1)
   {
   const int thread = omp_get_thread_num();
   const double start = nthreads > 1 ? omp_get_wtime() : 0.0;
-  for (int p = split[thread]; p < split[thread + 1]; ++p) {
+  for (int p = split.bounds[thread]; p < split.bounds[thread + 1]; ++p) {
     // The pair's work, for the next step's split: set on every way out of the body.
     struct CostOnExit {
       std::int32_t& cost;
@@ -363,14 +327,7 @@ void World::compute_contact_forces(double spring_dt) {
       first_bad = std::min(first_bad, p);
     }
   }
-  if (nthreads > 1) {  // this thread's rate, smoothed over about ten steps
-    const double seconds = omp_get_wtime() - start;
-    if (seconds > 0 && work[thread] > 0)
-    {
-      const double measured = static_cast<double>(work[thread]) / seconds;
-      rate[thread] = rate[thread] > 0 ? 0.9 * rate[thread] + 0.1 * measured : measured;
-    }
-  }
+  if (nthreads > 1) split.record(thread, omp_get_wtime() - start);
   }
   stats_.active_contacts = active;
   profile_.contacts_listed += static_cast<std::int64_t>(cache_.vcon.size() + cache_.econ.size());

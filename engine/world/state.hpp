@@ -10,6 +10,7 @@
 
 #include "collision/contact_kernels.hpp"
 #include "core/types.hpp"
+#include "world/rate_split.hpp"
 
 namespace tube {
 
@@ -55,17 +56,13 @@ struct StepScratch {
     double d2;
   };
   std::vector<PerThread<std::vector<EdgeGeom>>> edge_geom;
-  // How the contact stage splits its pairs among the threads (performance only:
-  // which thread evaluates a pair changes no result). pair_cost, per pair of
-  // the list built at rebuild pair_cost_list: 1 + the contacts evaluated in it
-  // at its last step. thread_rate: each thread's work per second, smoothed over
-  // steps (0: not measured); thread_share: its fraction of the work this step;
-  // pair_split, thread_work: its range of pairs and the work in it.
+  // How the contact stage and the drift split their items among the threads
+  // (world/rate_split.hpp; performance only). pair_cost, per pair of the list
+  // built at rebuild pair_cost_list: 1 + the contacts evaluated in it at its
+  // last step.
   std::vector<std::int32_t> pair_cost;
   std::int64_t pair_cost_list = -1;
-  std::vector<double> thread_rate, thread_share;
-  std::vector<int> pair_split;
-  std::vector<std::int64_t> thread_work;
+  RateSplit pair_split, drift_split;
   // Per-thread scratch of the rigid groups' drift: the members' poses before it.
   std::vector<PerThread<std::vector<std::pair<Vec3, Quat>>>> group_before;
 };

@@ -389,9 +389,17 @@ void World::step() {
   if (!sleep_consistent()) reset_sleep();
   // Bodies four at a time: the free rotations of a block's free bodies run as the
   // lanes of one free_rotation4 (world/rotation.hpp, the same bits as one at a time).
+  // Each thread one contiguous range of blocks, sized to its measured rate
+  // (RateSplit; the bodies are independent here, so the split changes no result).
   const int blocks = (n + 3) / 4;
-#pragma omp parallel for schedule(static) if (n >= settings_.parallel_min)
-  for (int blk = 0; blk < blocks; ++blk) {
+  const int nthreads = n >= settings_.parallel_min ? omp_get_max_threads() : 1;
+  RateSplit& split = scratch_.drift_split;
+  split.split_uniform(blocks, nthreads);
+#pragma omp parallel num_threads(nthreads) if (nthreads > 1)
+  {
+  const int thread = omp_get_thread_num();
+  const double start = nthreads > 1 ? omp_get_wtime() : 0.0;
+  for (int blk = split.bounds[thread]; blk < split.bounds[thread + 1]; ++blk) {
     const int b0 = 4 * blk, b1 = std::min(n, b0 + 4);
     Vec3 x0[4];
     Quat q0[4];
@@ -431,6 +439,8 @@ void World::step() {
       update_body_features(b, R);
       if (listed) cache_.motion[b] = motion_bound(b);
     }
+  }
+  if (nthreads > 1) split.record(thread, omp_get_wtime() - start);
   }
   if (grouped) drift_groups(dt, listed);
   for (Wall& w : walls_) w.point += dt * w.velocity;
