@@ -89,6 +89,7 @@ struct BoundScratch {
   std::vector<SpringSums> body_sums;  // per body, refilled at each call (contact_omega2_by_body)
   std::vector<int> touched;           // owners with a spring this call
   std::vector<double> cheap;          // their tier-0 bounds (either function)
+  RateSplit split;                    // contact_omega2_by_body's bodies among the threads
 };
 
 }  // namespace tube

@@ -15,6 +15,8 @@
 #include <cmath>
 #include <limits>
 
+#include <omp.h>
+
 #include "world/world.hpp"
 
 namespace tube {
@@ -227,8 +229,17 @@ double World::contact_omega2_by_body(bool prune) {
         block(sums[b], model_.mass[b], model_.inertia[b], state_.q[b].toRotationMatrix());
     return std::pow(std::sqrt(main) + std::sqrt(sums[b].e / model_.inertia[b].minCoeff()), 2);
   };
-#pragma omp parallel for schedule(static) if (n >= settings_.parallel_min)
-  for (int b = 0; b < n; ++b) {
+  // Each thread one contiguous range of bodies sized to its measured rate
+  // (RateSplit): the bodies carry very different numbers of contacts, and each
+  // writes only its own slots, so the split changes no result.
+  const int nthreads = n >= settings_.parallel_min ? omp_get_max_threads() : 1;
+  RateSplit& split = bound_.split;
+  split.split_uniform(n, nthreads);
+#pragma omp parallel num_threads(nthreads) if (nthreads > 1)
+  {
+  const int thread = omp_get_thread_num();
+  const double start = nthreads > 1 ? omp_get_wtime() : 0.0;
+  for (int b = split.bounds[thread]; b < split.bounds[thread + 1]; ++b) {
     if (model_.driven[b]) continue;
     SpringSums& s = sums[b];
     bool touched = false;
@@ -261,6 +272,8 @@ double World::contact_omega2_by_body(bool prune) {
     // the touched bodies to solve exactly (the trace bound of the grouped path
     // below rules out almost none of a dense packing's).
     if (touched) cheap[b] = bound_with(b, block_bound);
+  }
+  if (nthreads > 1) split.record(thread, omp_get_wtime() - start);
   }
   int top = -1;
   for (int b = 0; b < n; ++b)
