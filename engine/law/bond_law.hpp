@@ -12,6 +12,7 @@
 
 #include "core/lanes.hpp"
 #include "core/types.hpp"
+#include "law/spring.hpp"
 
 namespace tube {
 
@@ -49,14 +50,9 @@ inline void bond_force(const BondLawParams& p, const BondPairState& s, const Vec
   const Vec3 vrel = (s.vb + s.wb.cross(ab)) - (s.va + s.wa.cross(aa));
   const double vn = vrel.dot(n);
   fI = p.kI * delta_I;  // Eq. 2.1, mode I (N)
-  // Eq. 2.1, mode II: carry the spring into the current plane, keep its
-  // magnitude, add the increment of the sliding displacement.
-  const double f2_old = fII.squaredNorm();
-  if (f2_old > 0) {
-    fII -= fII.dot(n) * n;
-    const double f2_new = fII.squaredNorm();
-    if (f2_new > 0) fII *= std::sqrt(f2_old / f2_new);
-  }
+  // Eq. 2.1, mode II: carry the spring into the current plane (law/spring.hpp),
+  // keep its magnitude, add the increment of the sliding displacement.
+  carry_into_plane(fII, n);
   const Vec3 vt = vrel - vn * n;
   fII -= (p.kII * p.dt) * vt;
   const double f_I = fI - s.cn * vn;  // with its dashpot (N, > 0 in compression)

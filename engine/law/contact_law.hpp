@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "core/types.hpp"
+#include "law/spring.hpp"
 
 namespace tube {
 
@@ -42,12 +43,7 @@ inline Vec3 frictional_contact_force(const Vec3& n, double overlap, const Vec3& 
 
   // Carry the spring into the current tangent plane, keeping its magnitude
   // (the contact plane rotates with the bodies).
-  const double ft2_old = ft.squaredNorm();
-  if (ft2_old > 0) {
-    ft -= ft.dot(n) * n;
-    const double ft2_new = ft.squaredNorm();
-    if (ft2_new > 0) ft *= std::sqrt(ft2_old / ft2_new);
-  }
+  carry_into_plane(ft, n);
   const Vec3 vt = vrel - vn * n;
   ft -= (p.kt * dt) * vt;
   const double cap = p.mu * fn;

@@ -11,6 +11,8 @@
 #include <cstdint>
 #include <vector>
 
+#include <omp.h>
+
 namespace tube {
 
 struct RateSplit {
@@ -77,5 +79,19 @@ struct RateSplit {
   }
   double share(int t) const { return shares[t]; }
 };
+
+// body(i) for i in [0, n), on `threads` threads (1: on the caller), thread t on
+// split's range t, each thread's seconds recorded for the next call's split.
+template <class Body>
+void parallel_ranges(RateSplit& split, int n, int threads, Body&& body) {
+  split.split_uniform(n, threads);
+#pragma omp parallel num_threads(threads) if (threads > 1)
+  {
+    const int t = omp_get_thread_num();
+    const double start = threads > 1 ? omp_get_wtime() : 0.0;
+    for (int i = split.bounds[t]; i < split.bounds[t + 1]; ++i) body(i);
+    if (threads > 1) split.record(t, omp_get_wtime() - start);
+  }
+}
 
 }  // namespace tube

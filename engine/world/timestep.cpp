@@ -233,14 +233,8 @@ double World::contact_omega2_by_body(bool prune) {
   // (RateSplit): the bodies carry very different numbers of contacts, and each
   // writes only its own slots, so the split changes no result.
   const int nthreads = n >= settings_.parallel_min ? omp_get_max_threads() : 1;
-  RateSplit& split = bound_.split;
-  split.split_uniform(n, nthreads);
-#pragma omp parallel num_threads(nthreads) if (nthreads > 1)
-  {
-  const int thread = omp_get_thread_num();
-  const double start = nthreads > 1 ? omp_get_wtime() : 0.0;
-  for (int b = split.bounds[thread]; b < split.bounds[thread + 1]; ++b) {
-    if (model_.driven[b]) continue;
+  parallel_ranges(bound_.split, n, nthreads, [&](int b) {
+    if (model_.driven[b]) return;
     SpringSums& s = sums[b];
     bool touched = false;
     auto add = [&](double weight, const Vec3& p, double rho) {
@@ -272,9 +266,7 @@ double World::contact_omega2_by_body(bool prune) {
     // the touched bodies to solve exactly (the trace bound of the grouped path
     // below rules out almost none of a dense packing's).
     if (touched) cheap[b] = bound_with(b, block_bound);
-  }
-  if (nthreads > 1) split.record(thread, omp_get_wtime() - start);
-  }
+  });
   int top = -1;
   for (int b = 0; b < n; ++b)
     if (cheap[b] >= 0 && (top < 0 || cheap[b] > cheap[top])) top = b;

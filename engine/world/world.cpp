@@ -393,13 +393,7 @@ void World::step() {
   // (RateSplit; the bodies are independent here, so the split changes no result).
   const int blocks = (n + 3) / 4;
   const int nthreads = n >= settings_.parallel_min ? omp_get_max_threads() : 1;
-  RateSplit& split = scratch_.drift_split;
-  split.split_uniform(blocks, nthreads);
-#pragma omp parallel num_threads(nthreads) if (nthreads > 1)
-  {
-  const int thread = omp_get_thread_num();
-  const double start = nthreads > 1 ? omp_get_wtime() : 0.0;
-  for (int blk = split.bounds[thread]; blk < split.bounds[thread + 1]; ++blk) {
+  parallel_ranges(scratch_.drift_split, blocks, nthreads, [&](int blk) {
     const int b0 = 4 * blk, b1 = std::min(n, b0 + 4);
     Vec3 x0[4];
     Quat q0[4];
@@ -439,9 +433,7 @@ void World::step() {
       update_body_features(b, R);
       if (listed) cache_.motion[b] = motion_bound(b);
     }
-  }
-  if (nthreads > 1) split.record(thread, omp_get_wtime() - start);
-  }
+  });
   if (grouped) drift_groups(dt, listed);
   for (Wall& w : walls_) w.point += dt * w.velocity;
   clock.lap(&StepProfile::drift);
